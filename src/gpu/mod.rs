@@ -1,0 +1,175 @@
+//! Adapter and device selection, typed buffer helpers and readback.
+//!
+//! The adapter is chosen deterministically: `VIBRODEM_ADAPTER` (or the `--adapter` flag, or
+//! wgpu's `WGPU_ADAPTER_NAME`) picks the first adapter whose name contains that text; otherwise
+//! the best kind (discrete > integrated > virtual > CPU), ties broken by name. `WGPU_BACKEND`
+//! restricts the backends as usual.
+
+pub mod kernels;
+
+use std::sync::{Arc, Mutex};
+
+use anyhow::{anyhow, bail, Context, Result};
+use wgpu::util::DeviceExt;
+
+/// How to get a software adapter on a machine without a GPU.
+pub const INSTALL_HINT: &str = "no usable GPU adapter (Vulkan/Metal/DX12) was found. On Debian/Ubuntu install the \
+software Vulkan driver with `apt-get install -y --no-install-recommends mesa-vulkan-drivers libvulkan1` \
+(Mesa lavapipe), or install your GPU vendor's Vulkan driver";
+
+/// Immediate data size used by every kernel (see `Immediates` in shaders/common.wgsl).
+pub const IMMEDIATE_BYTES: u32 = 16;
+
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+fn kind_rank(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+impl Gpu {
+    /// Opens a device. `name` (or the environment, see module docs) selects the adapter.
+    pub fn new(name: Option<&str>) -> Result<Gpu> {
+        pollster::block_on(Self::new_async(name))
+    }
+
+    async fn new_async(name: Option<&str>) -> Result<Gpu> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+        // only adapters that can run our kernels
+        adapters.retain(|a| {
+            a.features().contains(wgpu::Features::IMMEDIATES)
+                && a.limits().max_immediate_size >= IMMEDIATE_BYTES
+                && a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+        });
+        let wanted = name
+            .map(str::to_string)
+            .or_else(|| std::env::var("VIBRODEM_ADAPTER").ok())
+            .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
+            .filter(|s| !s.is_empty());
+        let adapter = if let Some(w) = &wanted {
+            let wl = w.to_lowercase();
+            let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+            adapters
+                .into_iter()
+                .find(|a| a.get_info().name.to_lowercase().contains(&wl))
+                .ok_or_else(|| {
+                    anyhow!(
+                        "no adapter whose name contains {w:?}; usable adapters: {}. {INSTALL_HINT}",
+                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                    )
+                })?
+        } else {
+            adapters.sort_by_key(|a| {
+                let i = a.get_info();
+                (kind_rank(i.device_type), i.name.clone(), i.backend as u32)
+            });
+            adapters.into_iter().next().ok_or_else(|| anyhow!("{INSTALL_HINT}"))?
+        };
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("vibrodem"),
+                required_features: wgpu::Features::IMMEDIATES,
+                required_limits: limits.clone(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .with_context(|| format!("could not open a device on adapter {:?}", info.name))?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            sink.lock().unwrap().push(e.to_string());
+        }));
+        Ok(Gpu { device, queue, info, limits, errors })
+    }
+
+    /// One line naming the adapter, for logs and summaries.
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {:?}, driver {} {})", self.info.name, self.info.backend, self.info.device_type,
+            self.info.driver, self.info.driver_info)
+    }
+
+    /// Turns any uncaptured wgpu error since the last call into an error.
+    pub fn check(&self, what: &str) -> Result<()> {
+        let mut e = self.errors.lock().unwrap();
+        if e.is_empty() {
+            return Ok(());
+        }
+        let msg = e.join("\n");
+        e.clear();
+        bail!("GPU error during {what}: {msg}")
+    }
+
+    pub fn storage(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        // wgpu rejects zero-sized bindings: pad empty buffers to one word
+        let pad = [0u8; 16];
+        let data = if contents.is_empty() { &pad[..] } else { contents };
+        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: data,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        })
+    }
+
+    pub fn storage_zeroed(&self, label: &str, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.max(16).next_multiple_of(4),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// Copies `ranges` (buffer, offset, size) into one staging buffer and maps it once.
+    pub fn read(&self, ranges: &[(&wgpu::Buffer, u64, u64)]) -> Result<Vec<Vec<u8>>> {
+        let total: u64 = ranges.iter().map(|r| r.2.next_multiple_of(4)).sum();
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: total.max(4),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        let mut off = 0;
+        for (buf, o, s) in ranges {
+            if *s > 0 {
+                enc.copy_buffer_to_buffer(buf, *o, &staging, off, Some(s.next_multiple_of(4)));
+            }
+            off += s.next_multiple_of(4);
+        }
+        self.queue.submit(Some(enc.finish()));
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("GPU poll failed: {e}"))?;
+        rx.recv().map_err(|_| anyhow!("readback callback dropped"))?.map_err(|e| anyhow!("buffer map failed: {e}"))?;
+        let view = slice.get_mapped_range().map_err(|e| anyhow!("mapped range: {e:?}"))?;
+        let mut out = Vec::with_capacity(ranges.len());
+        let mut off = 0usize;
+        for (_, _, s) in ranges {
+            out.push(view[off..off + *s as usize].to_vec());
+            off += s.next_multiple_of(4) as usize;
+        }
+        drop(view);
+        staging.unmap();
+        self.check("readback")?;
+        Ok(out)
+    }
+}

@@ -1,0 +1,10 @@
+//! vibrodem: a GPU discrete-element engine (wgpu/WGSL) for dense vibrated granular matter.
+//! See README.md for the map of the code.
+
+pub mod gpu;
+pub mod observe;
+pub mod output;
+pub mod reference;
+pub mod run;
+pub mod scenario;
+pub mod sim;

@@ -1,0 +1,111 @@
+//! Command line: parse, call the library, print. No physics here.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+use vibrodem::{gpu::Gpu, run, scenario};
+
+#[derive(Parser)]
+#[command(name = "vibrodem", version, about = "GPU discrete-element engine for dense vibrated granular matter")]
+struct Cli {
+    /// Adapter to use: first whose name contains this text (default: VIBRODEM_ADAPTER, WGPU_ADAPTER_NAME, else the best GPU)
+    #[arg(long, global = true)]
+    adapter: Option<String>,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scenario (default: the bundled small vibrated bed) and write series.csv, summary.json
+    Run {
+        /// Scenario TOML file; omitted: the embedded default scene
+        scenario: Option<PathBuf>,
+        /// Output folder
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Override any scenario key, e.g. --set materials.grain.k_n=1.2e8 (repeatable)
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Number of steps (overrides run.steps)
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Write a LAMMPS-style dump every N steps to OUT/dump.lammpstrj
+        #[arg(long)]
+        dump_every: Option<u64>,
+        /// Warn instead of refusing a time step the stability check finds too large
+        #[arg(long)]
+        allow_large_dt: bool,
+    },
+    /// Validate a scenario and print its stability report, without running it
+    Check {
+        scenario: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// List the adapters wgpu can see
+    Adapters,
+}
+
+fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
+    match path {
+        Some(p) => scenario::load_file(p, set),
+        None => scenario::load_str(scenario::DEFAULT_SCENARIO, "<embedded default scenario>", std::path::Path::new("."), set),
+    }
+}
+
+fn real_main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Run { scenario, out, mut set, steps, dump_every, allow_large_dt } => {
+            if allow_large_dt {
+                set.push("run.allow_large_dt=true".into());
+            }
+            let scene = load(scenario.as_ref(), &set)?;
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            eprintln!("scene: {} ({} grains, dt = {:e} s, {} steps)", scene.name, scene.particles.len(), scene.dt_s, steps.unwrap_or(scene.steps));
+            let opt = run::RunOptions { out_dir: out.clone(), steps, dump_every, progress: true };
+            let r = run::run_scene(&gpu, &scene, &opt)?;
+            let s = &r.summary;
+            println!("{} grains x {} steps in {:.2} s: {:.3e} particle-steps/s on {}", s["grains"], s["steps"],
+                s["wall_time_s"].as_f64().unwrap_or(0.0), s["particle_steps_per_s"].as_f64().unwrap_or(0.0), gpu.info.name);
+            if let Some(f) = s.get("final") {
+                println!("final: K = {:.4e} J, K_rot = {:.4e} J, contacts = {}", f["K_J"].as_f64().unwrap_or(0.0), f["K_rot_J"].as_f64().unwrap_or(0.0), f["contacts"]);
+            }
+            println!("wrote {}/series.csv, {}/summary.json{}", out.display(), out.display(),
+                if dump_every.is_some() { format!(", {}/dump.lammpstrj", out.display()) } else { String::new() });
+        }
+        Cmd::Check { scenario, set } => {
+            let scene = scenario::load_file(&scenario, &set)?;
+            let rep = scenario::stability::check(&scene, None);
+            println!("{}: {} grains, {} materials, {} walls; effects {:?}", scene.source, scene.particles.len(), scene.n_types(), scene.walls.len(), scene.effects);
+            println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
+        }
+        Cmd::Adapters => {
+            let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+            let list = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+            if list.is_empty() {
+                anyhow::bail!("{}", vibrodem::gpu::INSTALL_HINT);
+            }
+            for a in list {
+                let i = a.get_info();
+                println!("{} ({:?}, {:?}, driver {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! Observables sampled on the GPU (shaders/observe.wgsl) and their names.
+
+/// Scalars of every sample record, in the order observe.wgsl writes them.
+pub const BASE_FIELDS: [&str; 13] = [
+    "K_J",            // translational kinetic energy, sum m v^2 / 2
+    "K_rot_J",        // rotational kinetic energy, sum I w^2 / 2
+    "px_kg_m_s",
+    "py_kg_m_s",
+    "pz_kg_m_s",
+    "spin_x_kg_m2_s", // sum I w (spin angular momentum)
+    "spin_y_kg_m2_s",
+    "spin_z_kg_m2_s",
+    "contacts",       // grain-grain pairs in contact
+    "max_overlap_m",
+    "U_elastic_J",    // Hertz energy stored in grain-grain and grain-wall contacts
+    "U_grav_J",       // -sum m g.x
+    "wall_contacts",
+];
+
+pub mod field {
+    pub const K: usize = 0;
+    pub const K_ROT: usize = 1;
+    pub const PX: usize = 2;
+    pub const SPIN_X: usize = 5;
+    pub const CONTACTS: usize = 8;
+    pub const MAX_OVERLAP: usize = 9;
+    pub const U_ELASTIC: usize = 10;
+    pub const U_GRAV: usize = 11;
+    pub const WALL_CONTACTS: usize = 12;
+    /// First of the three components of the force the grains exert on wall `w` (N).
+    pub fn wall_force(w: usize) -> usize {
+        super::BASE_FIELDS.len() + 3 * w
+    }
+}
+
+pub fn stride(n_walls: usize) -> usize {
+    BASE_FIELDS.len() + 3 * n_walls
+}
+
+pub fn field_names(n_walls: usize) -> Vec<String> {
+    let mut v: Vec<String> = BASE_FIELDS.iter().map(|s| s.to_string()).collect();
+    for w in 0..n_walls {
+        for c in ["x", "y", "z"] {
+            v.push(format!("wall{w}_f{c}_N"));
+        }
+    }
+    v
+}
+
+/// One sampled record of one replica.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub step: u64,
+    pub t_s: f64,
+    pub values: Vec<f64>,
+}
+
+impl Sample {
+    pub fn get(&self, field: usize) -> f64 {
+        self.values[field]
+    }
+    /// Total mechanical energy K + K_rot + U_elastic + U_grav (J).
+    pub fn energy(&self) -> f64 {
+        self.get(field::K) + self.get(field::K_ROT) + self.get(field::U_ELASTIC) + self.get(field::U_GRAV)
+    }
+}

@@ -1,0 +1,270 @@
+//! The f64 CPU twin of the engine: the same contact law, walls and velocity Verlet, written as
+//! plain loops over all pairs (O(N^2), no neighbour list, no shortcuts). Tests use it as the
+//! oracle for the GPU kernels; keep it simple rather than fast.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use crate::observe::{self, Sample};
+use crate::scenario::{PairCoeffs, Scene};
+use crate::sim::layout::DrivePhase;
+
+pub struct Reference {
+    pub scene: Scene,
+    pub x: Vec<DVec3>,
+    pub v: Vec<DVec3>,
+    pub w: Vec<DVec3>,
+    pub f: Vec<DVec3>,
+    pub tau: Vec<DVec3>,
+    m: Vec<f64>,
+    rad: Vec<f64>,
+    inv_i: Vec<f64>,
+    /// Tangential history of pair (a, b), a < b, as seen from a.
+    hist: HashMap<(usize, usize), DVec3>,
+    wall_hist: HashMap<(usize, usize), DVec3>,
+    drive: Vec<DrivePhase>,
+    pub step: u64,
+    // per-step observables of the last force evaluation
+    contacts: usize,
+    max_overlap: f64,
+    u_elastic: f64,
+    wall_contacts: usize,
+    wall_force: Vec<DVec3>,
+}
+
+fn v3(a: [f64; 3]) -> DVec3 {
+    DVec3::from_array(a)
+}
+
+/// Hertz normal force magnitude along n (PHYSICS.md §1), not clamped.
+pub fn hertz_normal(pc: &PairCoeffs, xi: f64, p: f64, m_eff: f64, vn: f64) -> f64 {
+    p * (pc.k_n * xi - m_eff * pc.gamma_n * vn)
+}
+
+/// Tangential history update and force, in LAMMPS's order (PHYSICS.md §1).
+pub fn tangential(pc: &PairCoeffs, p: f64, m_eff: f64, fn_abs: f64, vt: DVec3, n: DVec3, s: &mut DVec3, dt: f64, update: bool) -> DVec3 {
+    let mut sh = *s;
+    if update {
+        sh += vt * dt;
+    }
+    let shrmag = sh.length();
+    if update {
+        sh -= sh.dot(n) * n;
+    }
+    let damp = m_eff * pc.gamma_t;
+    let mut ft = -p * (pc.k_t * sh + damp * vt);
+    let fs = ft.length();
+    let fmax = pc.mu * fn_abs;
+    if fs > fmax {
+        if shrmag != 0.0 {
+            let ratio = fmax / fs;
+            let c = damp / pc.k_t;
+            if update {
+                sh = ratio * (sh + c * vt) - c * vt;
+            }
+            ft *= ratio;
+        } else {
+            ft = DVec3::ZERO;
+        }
+    }
+    *s = sh;
+    ft
+}
+
+impl Reference {
+    pub fn new(scene: &Scene) -> Self {
+        let s = scene.clone();
+        let ps = &s.particles;
+        let rot = s.effects.rotation;
+        let drive = s
+            .walls
+            .iter()
+            .map(|w| match &w.motion {
+                Some(m) => DrivePhase::new(m.frequency_hz, m.phase_rad, s.dt_s),
+                None => DrivePhase { phase0: 0, phase_inc: 0 },
+            })
+            .collect();
+        let mut r = Reference {
+            x: ps.iter().map(|p| v3(p.x_m)).collect(),
+            v: ps.iter().map(|p| v3(p.v_m_s)).collect(),
+            w: ps.iter().map(|p| if rot { v3(p.w_rad_s) } else { DVec3::ZERO }).collect(),
+            f: vec![DVec3::ZERO; ps.len()],
+            tau: vec![DVec3::ZERO; ps.len()],
+            m: ps.iter().map(|p| p.mass_kg).collect(),
+            rad: ps.iter().map(|p| p.radius_m).collect(),
+            inv_i: ps.iter().map(|p| if rot { 1.0 / (0.4 * p.mass_kg * p.radius_m * p.radius_m) } else { 0.0 }).collect(),
+            hist: HashMap::new(),
+            wall_hist: HashMap::new(),
+            drive,
+            step: 0,
+            contacts: 0,
+            max_overlap: 0.0,
+            u_elastic: 0.0,
+            wall_contacts: 0,
+            wall_force: vec![DVec3::ZERO; s.walls.len()],
+            scene: s,
+        };
+        r.forces(false);
+        r
+    }
+
+    fn wall_state(&self, k: usize, level: u64) -> (DVec3, DVec3) {
+        let w = &self.scene.walls[k];
+        match &w.motion {
+            None => (DVec3::ZERO, DVec3::ZERO),
+            Some(m) => {
+                let ph = self.drive[k].phase_at(level);
+                let om = 2.0 * std::f64::consts::PI * m.frequency_hz;
+                (v3(m.axis) * (m.amplitude_m * ph.sin()), v3(m.axis) * (m.amplitude_m * om * ph.cos()))
+            }
+        }
+    }
+
+    fn forces(&mut self, update: bool) {
+        let n = self.x.len();
+        let s = &self.scene;
+        let (fric, rot, dt) = (s.effects.friction, s.effects.rotation, s.dt_s);
+        self.f.iter_mut().for_each(|f| *f = DVec3::ZERO);
+        self.tau.iter_mut().for_each(|t| *t = DVec3::ZERO);
+        self.contacts = 0;
+        self.max_overlap = 0.0;
+        self.u_elastic = 0.0;
+        self.wall_contacts = 0;
+        for a in 0..n {
+            for b in a + 1..n {
+                let d = self.x[a] - self.x[b];
+                let rsum = self.rad[a] + self.rad[b];
+                let dist = d.length();
+                if dist >= rsum {
+                    self.hist.remove(&(a, b));
+                    continue;
+                }
+                let nrm = d / dist;
+                let xi = rsum - dist;
+                let r_eff = self.rad[a] * self.rad[b] / rsum;
+                let m_eff = self.m[a] * self.m[b] / (self.m[a] + self.m[b]);
+                let pc = s.pair(s.particles[a].material, s.particles[b].material);
+                let p = (r_eff * xi).sqrt();
+                let vr = self.v[a] - self.v[b];
+                let vn = vr.dot(nrm);
+                let fnm = hertz_normal(&pc, xi, p, m_eff, vn);
+                let mut fab = fnm * nrm;
+                let mut ft = DVec3::ZERO;
+                if fric {
+                    let mut vt = vr - vn * nrm;
+                    if rot {
+                        vt -= (self.rad[a] * self.w[a] + self.rad[b] * self.w[b]).cross(nrm);
+                    }
+                    let sh = self.hist.entry((a, b)).or_insert(DVec3::ZERO);
+                    ft = tangential(&pc, p, m_eff, fnm.abs(), vt, nrm, sh, dt, update);
+                    fab += ft;
+                }
+                let nxft = nrm.cross(ft);
+                self.f[a] += fab;
+                self.f[b] -= fab;
+                self.tau[a] -= self.rad[a] * nxft;
+                self.tau[b] -= self.rad[b] * nxft;
+                self.contacts += 1;
+                self.max_overlap = self.max_overlap.max(xi);
+                self.u_elastic += 0.4 * pc.k_n * p * xi * xi;
+            }
+        }
+        let level = self.step;
+        self.wall_force.iter_mut().for_each(|f| *f = DVec3::ZERO);
+        for k in 0..s.walls.len() {
+            let (disp, wv) = self.wall_state(k, level);
+            let wall = &s.walls[k];
+            let nrm = v3(wall.normal);
+            for i in 0..n {
+                let h = (self.x[i] - v3(wall.point_m) - disp).dot(nrm);
+                let xi = self.rad[i] - h;
+                if xi <= 0.0 {
+                    self.wall_hist.remove(&(i, k));
+                    continue;
+                }
+                let pc = s.pair(s.particles[i].material, wall.material);
+                let p = (self.rad[i] * xi).sqrt();
+                let vr = self.v[i] - wv;
+                let vn = vr.dot(nrm);
+                let fnm = hertz_normal(&pc, xi, p, self.m[i], vn);
+                let mut fw = fnm * nrm;
+                if fric {
+                    let mut vt = vr - vn * nrm;
+                    if rot {
+                        vt -= (self.rad[i] * self.w[i]).cross(nrm);
+                    }
+                    let sh = self.wall_hist.entry((i, k)).or_insert(DVec3::ZERO);
+                    let ft = tangential(&pc, p, self.m[i], fnm.abs(), vt, nrm, sh, dt, update);
+                    fw += ft;
+                    self.tau[i] -= self.rad[i] * nrm.cross(ft);
+                }
+                self.f[i] += fw;
+                self.wall_force[k] -= fw;
+                self.wall_contacts += 1;
+                self.u_elastic += 0.4 * pc.k_n * p * xi * xi;
+            }
+        }
+    }
+
+    fn accel(&self, i: usize) -> DVec3 {
+        let g = if self.scene.effects.gravity { v3(self.scene.gravity_m_s2) } else { DVec3::ZERO };
+        self.f[i] / self.m[i] + g
+    }
+
+    /// One velocity-Verlet step (PHYSICS.md §2).
+    pub fn step(&mut self) {
+        let dt = self.scene.dt_s;
+        let rot = self.scene.effects.rotation;
+        for i in 0..self.x.len() {
+            let a = self.accel(i);
+            self.v[i] += 0.5 * dt * a;
+            self.x[i] += dt * self.v[i];
+            if rot {
+                self.w[i] += 0.5 * dt * self.tau[i] * self.inv_i[i];
+            }
+        }
+        self.step += 1;
+        self.forces(true);
+        for i in 0..self.x.len() {
+            let a = self.accel(i);
+            self.v[i] += 0.5 * dt * a;
+            if rot {
+                self.w[i] += 0.5 * dt * self.tau[i] * self.inv_i[i];
+            }
+        }
+    }
+
+    pub fn run(&mut self, steps: u64) {
+        for _ in 0..steps {
+            self.step();
+        }
+    }
+
+    /// The observables of the current state, in the GPU's record layout.
+    pub fn sample(&self) -> Sample {
+        let mut v = vec![0.0f64; observe::stride(self.scene.walls.len())];
+        let g = if self.scene.effects.gravity { v3(self.scene.gravity_m_s2) } else { DVec3::ZERO };
+        for i in 0..self.x.len() {
+            let (m, vi, wi) = (self.m[i], self.v[i], self.w[i]);
+            v[0] += 0.5 * m * vi.length_squared();
+            let inertia = if self.inv_i[i] > 0.0 { 1.0 / self.inv_i[i] } else { 0.0 };
+            v[1] += 0.5 * inertia * wi.length_squared();
+            for a in 0..3 {
+                v[2 + a] += m * vi[a];
+                v[5 + a] += inertia * wi[a];
+            }
+            v[11] -= m * g.dot(self.x[i]);
+        }
+        v[8] = self.contacts as f64;
+        v[9] = self.max_overlap;
+        v[10] = self.u_elastic;
+        v[12] = self.wall_contacts as f64;
+        for (k, f) in self.wall_force.iter().enumerate() {
+            for a in 0..3 {
+                v[observe::field::wall_force(k) + a] = f[a];
+            }
+        }
+        Sample { step: self.step, t_s: self.step as f64 * self.scene.dt_s, values: v }
+    }
+}

@@ -1,0 +1,155 @@
+//! Particle sources: CSV files and seeded random insertion.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Context, Result};
+
+use super::schema::RandomSection;
+use super::{key_error, Particle};
+
+/// SplitMix64: tiny, seedable, and the same on every platform.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+    /// A uniformly random unit vector.
+    pub fn direction(&mut self) -> [f64; 3] {
+        let z = self.range(-1.0, 1.0);
+        let phi = self.range(0.0, 2.0 * std::f64::consts::PI);
+        let s = (1.0 - z * z).sqrt();
+        [s * phi.cos(), s * phi.sin(), z]
+    }
+}
+
+pub const CSV_HEADER: &str = "id,type,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass";
+
+/// Reads `id,type,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass` (SI). `type` is a material name or its
+/// 1-based index in the scenario's (alphabetical) material order, as the dump writes it.
+pub fn read_csv(path: &Path, materials: &[String]) -> Result<Vec<Particle>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read particle file {}", path.display()))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (_, header) = lines.next().ok_or_else(|| anyhow!("{} is empty", path.display()))?;
+    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_lowercase()).collect();
+    let want: Vec<&str> = CSV_HEADER.split(',').collect();
+    if cols != want {
+        bail!("{}: header must be `{CSV_HEADER}`, found `{header}`", path.display());
+    }
+    let mut out = Vec::new();
+    for (ln, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != want.len() {
+            bail!("{}:{}: expected {} fields, found {}", path.display(), ln + 1, want.len(), f.len());
+        }
+        let num = |k: usize| -> Result<f64> {
+            f[k].parse::<f64>().map_err(|_| anyhow!("{}:{}: column `{}` = {:?} is not a number", path.display(), ln + 1, want[k], f[k]))
+        };
+        let id: u64 = f[0].parse().map_err(|_| anyhow!("{}:{}: column `id` = {:?} is not a non-negative integer", path.display(), ln + 1, f[0]))?;
+        let material = match materials.iter().position(|m| m == f[1]) {
+            Some(m) => m,
+            None => match f[1].parse::<usize>() {
+                Ok(k) if (1..=materials.len()).contains(&k) => k - 1,
+                _ => bail!("{}:{}: column `type` = {:?} must be a material name or index 1..={} of {materials:?}", path.display(), ln + 1, f[1], materials.len()),
+            },
+        };
+        out.push(Particle {
+            id,
+            material,
+            x_m: [num(2)?, num(3)?, num(4)?],
+            v_m_s: [num(5)?, num(6)?, num(7)?],
+            w_rad_s: [num(8)?, num(9)?, num(10)?],
+            radius_m: num(11)?,
+            mass_kg: num(12)?,
+        });
+    }
+    Ok(out)
+}
+
+/// Non-overlapping random spheres in a box (rejection sampling on a hash grid).
+pub fn random_box(r: &RandomSection, material: usize, seed: u64, file: &str) -> Result<Vec<Particle>> {
+    let k = "particles.random";
+    if r.count == 0 || r.count > 50_000_000 {
+        return Err(key_error(file, &format!("{k}.count"), r.count, "must be in 1..=50000000"));
+    }
+    if !(r.radius_m > 0.0 && r.radius_m.is_finite()) {
+        return Err(key_error(file, &format!("{k}.radius_m"), r.radius_m, "must be > 0 (m)"));
+    }
+    let r_hi = r.radius_max_m.unwrap_or(r.radius_m);
+    if !(r_hi >= r.radius_m && r_hi.is_finite()) {
+        return Err(key_error(file, &format!("{k}.radius_max_m"), r_hi, "must be >= radius_m (m)"));
+    }
+    if !(r.min_gap_m >= 0.0) {
+        return Err(key_error(file, &format!("{k}.min_gap_m"), r.min_gap_m, "must be >= 0 (m)"));
+    }
+    if !(r.speed_m_s >= 0.0 && r.speed_m_s.is_finite()) {
+        return Err(key_error(file, &format!("{k}.speed_m_s"), r.speed_m_s, "must be >= 0 (m/s)"));
+    }
+    let mass_of: Box<dyn Fn(f64) -> f64> = match (r.mass_kg, r.density_kg_m3) {
+        (Some(m), None) if m > 0.0 => Box::new(move |_| m),
+        (None, Some(rho)) if rho > 0.0 => Box::new(move |rad: f64| rho * 4.0 / 3.0 * std::f64::consts::PI * rad.powi(3)),
+        _ => return Err(key_error(file, &format!("{k}.mass_kg / {k}.density_kg_m3"), "", "give exactly one of them, > 0 (kg or kg/m^3)")),
+    };
+    for a in 0..3 {
+        if r.box_hi_m[a] - r.box_lo_m[a] < 2.0 * r_hi {
+            return Err(key_error(file, &format!("{k}.box_hi_m"), format!("{:?}", r.box_hi_m), "the box must be wider than one diameter on every axis"));
+        }
+    }
+    let mut rng = Rng::new(seed);
+    let cell = 2.0 * r_hi + r.min_gap_m;
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    let mut out: Vec<Particle> = Vec::with_capacity(r.count as usize);
+    let key_of = |x: &[f64; 3]| [(x[0] / cell).floor() as i64, (x[1] / cell).floor() as i64, (x[2] / cell).floor() as i64];
+    let max_tries = 2000 * r.count.max(100);
+    let mut tries = 0u64;
+    while (out.len() as u64) < r.count {
+        tries += 1;
+        if tries > max_tries {
+            return Err(key_error(file, &format!("{k}.count"), r.count,
+                &format!("only {} spheres fit in the box without overlap; enlarge box_lo_m/box_hi_m or lower count", out.len())));
+        }
+        let rad = if r_hi > r.radius_m { rng.range(r.radius_m, r_hi) } else { r.radius_m };
+        let x = [0, 1, 2].map(|a| rng.range(r.box_lo_m[a] + rad, r.box_hi_m[a] - rad));
+        let c = key_of(&x);
+        let mut ok = true;
+        'scan: for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    if let Some(v) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        for &j in v {
+                            let q = &out[j];
+                            let d2: f64 = (0..3).map(|a| (q.x_m[a] - x[a]).powi(2)).sum();
+                            let min = q.radius_m + rad + r.min_gap_m;
+                            if d2 < min * min {
+                                ok = false;
+                                break 'scan;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let v = if r.speed_m_s > 0.0 { rng.direction().map(|d| d * r.speed_m_s) } else { [0.0; 3] };
+        grid.entry(c).or_default().push(out.len());
+        out.push(Particle { id: out.len() as u64 + 1, material, x_m: x, v_m_s: v, w_rad_s: [0.0; 3], radius_m: rad, mass_kg: mass_of(rad) });
+    }
+    Ok(out)
+}

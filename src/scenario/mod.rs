@@ -1,0 +1,445 @@
+//! Scenarios: TOML files (schema.rs), `--set` overrides, validation with file/key/range errors,
+//! and the resolved [`Scene`] the engine runs.
+
+pub mod insert;
+pub mod schema;
+pub mod stability;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+
+pub use schema::ScenarioFile;
+
+/// The small scene `vibrodem run` runs when given no scenario.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairCoeffs {
+    pub k_n: f64,
+    pub k_t: f64,
+    pub gamma_n: f64,
+    pub gamma_t: f64,
+    pub mu: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    pub amplitude_m: f64,
+    pub frequency_hz: f64,
+    pub phase_rad: f64,
+    pub axis: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum WallKind {
+    Plane,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wall {
+    pub kind: WallKind,
+    pub point_m: [f64; 3],
+    pub normal: [f64; 3],
+    pub material: usize,
+    pub motion: Option<Motion>,
+}
+
+impl Wall {
+    /// Displacement (m) and velocity (m/s) of the wall at time t (s).
+    pub fn state_at(&self, t_s: f64) -> ([f64; 3], [f64; 3]) {
+        match &self.motion {
+            None => ([0.0; 3], [0.0; 3]),
+            Some(m) => {
+                let w = 2.0 * std::f64::consts::PI * m.frequency_hz;
+                let ph = w * t_s + m.phase_rad;
+                let d = m.amplitude_m * ph.sin();
+                let v = m.amplitude_m * w * ph.cos();
+                (m.axis.map(|a| a * d), m.axis.map(|a| a * v))
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Particle {
+    pub id: u64,
+    pub material: usize,
+    pub x_m: [f64; 3],
+    pub v_m_s: [f64; 3],
+    pub w_rad_s: [f64; 3],
+    pub radius_m: f64,
+    pub mass_kg: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Positions {
+    Compensated,
+    Plain,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Effects {
+    pub rotation: bool,
+    pub friction: bool,
+    pub gravity: bool,
+}
+
+/// A validated scene, everything resolved to indices and SI numbers.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub name: String,
+    pub source: String,
+    pub dt_s: f64,
+    pub steps: u64,
+    pub sample_every: u64,
+    pub seed: u64,
+    pub skin_m: f64,
+    pub gravity_m_s2: [f64; 3],
+    pub max_overlap_ratio: f64,
+    pub positions: Positions,
+    pub max_neighbors: u32,
+    pub cell_capacity: u32,
+    pub rebuild_every_step: bool,
+    pub domain_lo_m: [f64; 3],
+    pub domain_hi_m: [f64; 3],
+    pub effects: Effects,
+    /// Material names; a particle's or wall's `material` indexes this.
+    pub materials: Vec<String>,
+    /// Symmetric T x T table, row-major.
+    pub pairs: Vec<PairCoeffs>,
+    pub walls: Vec<Wall>,
+    pub particles: Vec<Particle>,
+}
+
+impl Scene {
+    pub fn n_types(&self) -> usize {
+        self.materials.len()
+    }
+    pub fn pair(&self, a: usize, b: usize) -> PairCoeffs {
+        self.pairs[a * self.n_types() + b]
+    }
+    pub fn r_max(&self) -> f64 {
+        self.particles.iter().map(|p| p.radius_m).fold(0.0, f64::max)
+    }
+    pub fn r_min(&self) -> f64 {
+        self.particles.iter().map(|p| p.radius_m).fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// A scenario error names the file, the key and the valid range.
+pub fn key_error(file: &str, key: &str, value: impl std::fmt::Display, range: &str) -> anyhow::Error {
+    anyhow!("{file}: key `{key}` = {value} is invalid: {range}")
+}
+
+/// Parses scenario text, applies `--set key=value` overrides, validates, and resolves it.
+/// `origin` names the file in messages; `base_dir` resolves relative paths (particle files).
+pub fn load_str(text: &str, origin: &str, base_dir: &Path, overrides: &[String]) -> Result<Scene> {
+    let file: ScenarioFile = if overrides.is_empty() {
+        toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?
+    } else {
+        let mut value: toml::Table = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+        for o in overrides {
+            apply_override(&mut value, o).map_err(|e| anyhow!("{origin}: --set {o}: {e}"))?;
+        }
+        let patched = toml::to_string(&value).map_err(|e| anyhow!("{origin}: {e}"))?;
+        toml::from_str(&patched).map_err(|e| anyhow!("{origin} (after --set overrides): {e}"))?
+    };
+    resolve(file, origin, base_dir)
+}
+
+pub fn load_file(path: &Path, overrides: &[String]) -> Result<Scene> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    load_str(&text, &path.display().to_string(), &base, overrides)
+}
+
+/// `a.b.c=value`: value is read as a TOML value (number, bool, array, quoted string), or else as
+/// a bare string. A numeric segment indexes an array (`walls.0.material=...`).
+pub fn apply_override(root: &mut toml::Table, spec: &str) -> Result<()> {
+    let (path, raw) = spec.split_once('=').ok_or_else(|| anyhow!("expected KEY=VALUE"))?;
+    let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t.remove("v").unwrap(),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let segs: Vec<&str> = path.trim().split('.').collect();
+    if segs.iter().any(|s| s.is_empty()) {
+        bail!("empty key segment in `{path}`");
+    }
+    let mut node = toml::Value::Table(std::mem::take(root));
+    let r = set_path(&mut node, &segs, value);
+    if let toml::Value::Table(t) = node {
+        *root = t;
+    }
+    r
+}
+
+fn set_path(node: &mut toml::Value, segs: &[&str], value: toml::Value) -> Result<()> {
+    let (seg, rest) = (segs[0], &segs[1..]);
+    let child = match node {
+        toml::Value::Table(t) => {
+            if rest.is_empty() {
+                t.insert(seg.to_string(), value);
+                return Ok(());
+            }
+            t.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        }
+        toml::Value::Array(a) => {
+            let len = a.len();
+            let idx: usize = seg.parse().map_err(|_| anyhow!("expected an array index, found `{seg}`"))?;
+            let item = a.get_mut(idx).ok_or_else(|| anyhow!("the array has {len} entries, no index {idx}"))?;
+            if rest.is_empty() {
+                *item = value;
+                return Ok(());
+            }
+            item
+        }
+        _ => bail!("`{seg}` is inside a value that is not a table"),
+    };
+    set_path(child, rest, value)
+}
+
+fn check_vec(file: &str, key: &str, v: [f64; 3]) -> Result<()> {
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(key_error(file, key, format!("{v:?}"), "must be finite numbers"));
+    }
+    Ok(())
+}
+
+fn positive(file: &str, key: &str, v: f64, unit: &str) -> Result<()> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(key_error(file, key, v, &format!("must be > 0 ({unit})")));
+    }
+    Ok(())
+}
+
+fn non_negative(file: &str, key: &str, v: f64, unit: &str) -> Result<()> {
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(key_error(file, key, v, &format!("must be >= 0 ({unit})")));
+    }
+    Ok(())
+}
+
+fn contact(file: &str, key: &str, c: &schema::ContactSection) -> Result<PairCoeffs> {
+    positive(file, &format!("{key}.k_n"), c.k_n, "Pa")?;
+    non_negative(file, &format!("{key}.k_t"), c.k_t, "Pa")?;
+    non_negative(file, &format!("{key}.gamma_n"), c.gamma_n, "1/(m s)")?;
+    non_negative(file, &format!("{key}.gamma_t"), c.gamma_t, "1/(m s)")?;
+    non_negative(file, &format!("{key}.mu"), c.mu, "dimensionless")?;
+    if c.mu > 0.0 && c.k_t == 0.0 {
+        return Err(key_error(file, &format!("{key}.k_t"), c.k_t, "must be > 0 (Pa) when mu > 0"));
+    }
+    Ok(PairCoeffs { k_n: c.k_n, k_t: c.k_t, gamma_n: c.gamma_n, gamma_t: c.gamma_t, mu: c.mu })
+}
+
+fn unit(file: &str, key: &str, v: [f64; 3]) -> Result<[f64; 3]> {
+    check_vec(file, key, v)?;
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if n < 1e-12 {
+        return Err(key_error(file, key, format!("{v:?}"), "must be a non-zero vector"));
+    }
+    Ok(v.map(|x| x / n))
+}
+
+fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
+    let run = &f.run;
+    positive(file, "run.dt_s", run.dt_s, "s")?;
+    if run.steps == 0 {
+        return Err(key_error(file, "run.steps", 0, "must be >= 1"));
+    }
+    if run.sample_every == 0 {
+        return Err(key_error(file, "run.sample_every", 0, "must be >= 1 (steps)"));
+    }
+    if run.steps > u32::MAX as u64 {
+        return Err(key_error(file, "run.steps", run.steps, &format!("must be <= {} per run", u32::MAX)));
+    }
+    check_vec(file, "run.gravity_m_s2", run.gravity_m_s2)?;
+    if !(run.max_overlap_ratio > 0.0 && run.max_overlap_ratio < 1.0) {
+        return Err(key_error(file, "run.max_overlap_ratio", run.max_overlap_ratio, "must be in (0, 1)"));
+    }
+    let positions = match run.positions.as_str() {
+        "compensated" => Positions::Compensated,
+        "plain" => Positions::Plain,
+        other => return Err(key_error(file, "run.positions", format!("{other:?}"), "must be \"compensated\" or \"plain\"")),
+    };
+    check_vec(file, "domain.lo_m", f.domain.lo_m)?;
+    check_vec(file, "domain.hi_m", f.domain.hi_m)?;
+    for k in 0..3 {
+        if f.domain.hi_m[k] <= f.domain.lo_m[k] {
+            return Err(key_error(file, "domain.hi_m", format!("{:?}", f.domain.hi_m), "must exceed domain.lo_m on every axis"));
+        }
+    }
+
+    // materials and the pair table
+    if f.materials.is_empty() {
+        return Err(key_error(file, "materials", "{}", "at least one material is needed"));
+    }
+    let names: Vec<String> = f.materials.keys().cloned().collect();
+    let t = names.len();
+    let mut pairs = vec![None; t * t];
+    for (a, name) in names.iter().enumerate() {
+        pairs[a * t + a] = Some(contact(file, &format!("materials.{name}"), &f.materials[name])?);
+    }
+    for (key, c) in &f.pairs {
+        let (x, y) = key.split_once(':').ok_or_else(|| key_error(file, &format!("pairs.\"{key}\""), "", "pair keys are \"a:b\" with two material names"))?;
+        let ia = names.iter().position(|n| n == x.trim());
+        let ib = names.iter().position(|n| n == y.trim());
+        let (ia, ib) = match (ia, ib) {
+            (Some(a), Some(b)) if a != b => (a, b),
+            _ => return Err(key_error(file, &format!("pairs.\"{key}\""), "", &format!("must name two different materials of {names:?}"))),
+        };
+        let pc = contact(file, &format!("pairs.\"{key}\""), c)?;
+        pairs[ia * t + ib] = Some(pc);
+        pairs[ib * t + ia] = Some(pc);
+    }
+    let material_index = |key: &str, m: &str| -> Result<usize> {
+        names.iter().position(|n| n == m).ok_or_else(|| key_error(file, key, format!("{m:?}"), &format!("must be one of the materials {names:?}")))
+    };
+
+    // walls
+    let mut walls = Vec::new();
+    for (k, w) in f.walls.iter().enumerate() {
+        let key = format!("walls[{k}]");
+        let kind = match w.kind.as_str() {
+            "plane" => WallKind::Plane,
+            other => return Err(key_error(file, &format!("{key}.kind"), format!("{other:?}"), "must be \"plane\"")),
+        };
+        check_vec(file, &format!("{key}.point_m"), w.point_m)?;
+        let normal = unit(file, &format!("{key}.normal"), w.normal)?;
+        let material = material_index(&format!("{key}.material"), &w.material)?;
+        let motion = match &w.motion {
+            None => None,
+            Some(m) => {
+                non_negative(file, &format!("{key}.motion.amplitude_m"), m.amplitude_m, "m")?;
+                non_negative(file, &format!("{key}.motion.frequency_hz"), m.frequency_hz, "Hz")?;
+                if !m.phase_rad.is_finite() {
+                    return Err(key_error(file, &format!("{key}.motion.phase_rad"), m.phase_rad, "must be finite (rad)"));
+                }
+                let axis = unit(file, &format!("{key}.motion.axis"), m.axis)?;
+                Some(Motion { amplitude_m: m.amplitude_m, frequency_hz: m.frequency_hz, phase_rad: m.phase_rad, axis })
+            }
+        };
+        walls.push(Wall { kind, point_m: w.point_m, normal, material, motion });
+    }
+
+    // particles
+    let p = &f.particles;
+    let given = [p.file.is_some(), p.list.is_some(), p.random.is_some()].iter().filter(|x| **x).count();
+    if given != 1 {
+        return Err(key_error(file, "particles", format!("{given} sources"), "give exactly one of particles.file, particles.list, particles.random"));
+    }
+    let mut particles = Vec::new();
+    if let Some(list) = &p.list {
+        for (k, row) in list.iter().enumerate() {
+            let key = format!("particles.list[{k}]");
+            let material = material_index(&format!("{key}.material"), &row.material)?;
+            particles.push(Particle {
+                id: row.id.unwrap_or(k as u64 + 1),
+                material,
+                x_m: row.x_m,
+                v_m_s: row.v_m_s,
+                w_rad_s: row.w_rad_s,
+                radius_m: row.radius_m,
+                mass_kg: row.mass_kg,
+            });
+        }
+    } else if let Some(path) = &p.file {
+        let full = base_dir.join(path);
+        particles = insert::read_csv(&full, &names).map_err(|e| anyhow!("{file}: key `particles.file` = {path:?}: {e:#}"))?;
+    } else if let Some(r) = &p.random {
+        let material = material_index("particles.random.material", &r.material)?;
+        particles = insert::random_box(r, material, run.seed, file)?;
+    }
+    if particles.is_empty() {
+        return Err(key_error(file, "particles", "0 particles", "at least one particle is needed"));
+    }
+    let mut ids = std::collections::HashSet::new();
+    for (k, q) in particles.iter().enumerate() {
+        let key = format!("particles[{k}] (id {})", q.id);
+        positive(file, &format!("{key}.radius_m"), q.radius_m, "m")?;
+        positive(file, &format!("{key}.mass_kg"), q.mass_kg, "kg")?;
+        check_vec(file, &format!("{key}.x_m"), q.x_m)?;
+        check_vec(file, &format!("{key}.v_m_s"), q.v_m_s)?;
+        check_vec(file, &format!("{key}.w_rad_s"), q.w_rad_s)?;
+        for a in 0..3 {
+            if q.x_m[a] < f.domain.lo_m[a] || q.x_m[a] > f.domain.hi_m[a] {
+                return Err(key_error(file, &format!("{key}.x_m"), format!("{:?}", q.x_m), "must lie inside [domain.lo_m, domain.hi_m]"));
+            }
+        }
+        if !ids.insert(q.id) {
+            return Err(key_error(file, &format!("{key}.id"), q.id, "ids must be unique"));
+        }
+    }
+
+    // every pair of materials that can touch needs coefficients
+    let mut used = vec![false; t];
+    for q in &particles {
+        used[q.material] = true;
+    }
+    for a in 0..t {
+        for b in 0..t {
+            let touches = (used[a] && used[b]) || (used[a] && walls.iter().any(|w| w.material == b));
+            if touches && pairs[a * t + b].is_none() {
+                return Err(key_error(file, &format!("pairs.\"{}:{}\"", names[a], names[b]), "missing", "give the contact parameters of every pair of materials that touch"));
+            }
+        }
+    }
+    let pairs: Vec<PairCoeffs> = pairs.into_iter().map(|p| p.unwrap_or(PairCoeffs { k_n: 0.0, k_t: 0.0, gamma_n: 0.0, gamma_t: 0.0, mu: 0.0 })).collect();
+
+    let r_max = particles.iter().map(|p| p.radius_m).fold(0.0, f64::max);
+    let r_min = particles.iter().map(|p| p.radius_m).fold(f64::INFINITY, f64::min);
+    let skin_m = run.skin_m.unwrap_or(0.2 * r_max);
+    positive(file, "run.skin_m", skin_m, "m")?;
+
+    let any_friction = pairs.iter().any(|p| p.mu > 0.0 && p.k_t > 0.0);
+    let friction = f.effects.tangential_history.unwrap_or(any_friction);
+    let rotation = f.effects.rotation.unwrap_or(friction);
+    let gravity = run.gravity_m_s2.iter().any(|g| *g != 0.0);
+
+    // capacities from packing bounds (0.74 of the volume in reach, plus a margin)
+    let cut = 2.0 * r_max + skin_m;
+    let pack = |vol: f64| (0.74 * vol / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3))).ceil() as u32;
+    let est_nbr = (pack(4.0 / 3.0 * std::f64::consts::PI * (cut + r_min).powi(3)) + 8).clamp(16, 512);
+    let est_cell = (pack(cut.powi(3)) + 4).clamp(8, 256);
+    let max_neighbors = run.max_neighbors.unwrap_or(est_nbr);
+    let cell_capacity = run.cell_capacity.unwrap_or(est_cell);
+    if !(1..=1024).contains(&max_neighbors) {
+        return Err(key_error(file, "run.max_neighbors", max_neighbors, "must be in 1..=1024"));
+    }
+    if !(1..=1024).contains(&cell_capacity) {
+        return Err(key_error(file, "run.cell_capacity", cell_capacity, "must be in 1..=1024"));
+    }
+
+    let scene = Scene {
+        name: f.name.clone().unwrap_or_else(|| "unnamed".into()),
+        source: file.to_string(),
+        dt_s: run.dt_s,
+        steps: run.steps,
+        sample_every: run.sample_every,
+        seed: run.seed,
+        skin_m,
+        gravity_m_s2: run.gravity_m_s2,
+        max_overlap_ratio: run.max_overlap_ratio,
+        positions,
+        max_neighbors,
+        cell_capacity,
+        rebuild_every_step: run.rebuild_every_step,
+        domain_lo_m: f.domain.lo_m,
+        domain_hi_m: f.domain.hi_m,
+        effects: Effects { rotation, friction, gravity },
+        materials: names,
+        pairs,
+        walls,
+        particles,
+    };
+    let report = stability::check(&scene, run.impact_speed_m_s);
+    if !report.ok {
+        if run.allow_large_dt {
+            eprintln!("warning: {file}: {}", report.message);
+        } else {
+            return Err(anyhow!("{file}: key `run.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e}; set run.allow_large_dt = true to run anyway)",
+                run.dt_s, report.message, report.dt_max_s));
+        }
+    }
+    Ok(scene)
+}

@@ -1,0 +1,182 @@
+//! The TOML schema of a scenario file. Every table denies unknown keys; units are in the names.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: Option<String>,
+    pub run: RunSection,
+    pub domain: DomainSection,
+    #[serde(default)]
+    pub effects: EffectsSection,
+    /// Contact parameters for pairs of like materials, keyed by material name.
+    pub materials: BTreeMap<String, ContactSection>,
+    /// Unlike pairs, keyed "a:b" (either order). Every unlike pair that can touch must be given.
+    #[serde(default)]
+    pub pairs: BTreeMap<String, ContactSection>,
+    #[serde(default)]
+    pub walls: Vec<WallSection>,
+    pub particles: ParticlesSection,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    pub dt_s: f64,
+    pub steps: u64,
+    #[serde(default = "default_sample_every")]
+    pub sample_every: u64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Verlet skin (m); default 0.1 of the largest diameter.
+    #[serde(default)]
+    pub skin_m: Option<f64>,
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: [f64; 3],
+    /// Largest overlap allowed, as a fraction of the smaller radius, before the run stops.
+    #[serde(default = "default_max_overlap")]
+    pub max_overlap_ratio: f64,
+    /// "compensated" (hi + lo f32 pair, default) or "plain" (one f32).
+    #[serde(default = "default_positions")]
+    pub positions: String,
+    #[serde(default)]
+    pub max_neighbors: Option<u32>,
+    #[serde(default)]
+    pub cell_capacity: Option<u32>,
+    /// Fastest impact speed the stability check should assume (m/s); estimated if absent.
+    #[serde(default)]
+    pub impact_speed_m_s: Option<f64>,
+    /// Warn instead of refusing a dt the stability check finds too large.
+    #[serde(default)]
+    pub allow_large_dt: bool,
+    /// Rebuild the neighbour list every step (a check of history carrying; slow).
+    #[serde(default)]
+    pub rebuild_every_step: bool,
+}
+
+fn default_sample_every() -> u64 { 100 }
+fn default_seed() -> u64 { 1 }
+fn default_gravity() -> [f64; 3] { [0.0, 0.0, -9.81] }
+fn default_max_overlap() -> f64 { 0.05 }
+fn default_positions() -> String { "compensated".into() }
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSection {
+    pub lo_m: [f64; 3],
+    pub hi_m: [f64; 3],
+}
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSection {
+    /// Default: on when any pair has friction.
+    #[serde(default)]
+    pub rotation: Option<bool>,
+    /// Tangential spring with history; default: on when any pair has mu > 0 and k_t > 0.
+    #[serde(default)]
+    pub tangential_history: Option<bool>,
+}
+
+/// Hertz/Mindlin parameters of LAMMPS gran/hertz/history (PHYSICS.md §1).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    /// Pa
+    pub k_n: f64,
+    /// Pa
+    #[serde(default)]
+    pub k_t: f64,
+    /// 1/(m s)
+    #[serde(default)]
+    pub gamma_n: f64,
+    /// 1/(m s)
+    #[serde(default)]
+    pub gamma_t: f64,
+    #[serde(default)]
+    pub mu: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSection {
+    /// "plane"
+    pub kind: String,
+    pub point_m: [f64; 3],
+    /// Unit normal pointing into the grains' side (normalised on load).
+    pub normal: [f64; 3],
+    pub material: String,
+    #[serde(default)]
+    pub motion: Option<MotionSection>,
+}
+
+/// Prescribed motion x(t) = x0 + axis * amplitude_m * sin(2 pi frequency_hz t + phase_rad).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSection {
+    pub amplitude_m: f64,
+    pub frequency_hz: f64,
+    #[serde(default)]
+    pub phase_rad: f64,
+    #[serde(default = "default_axis")]
+    pub axis: [f64; 3],
+}
+
+fn default_axis() -> [f64; 3] { [0.0, 0.0, 1.0] }
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSection {
+    /// CSV with header id,type,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass (SI); path relative to the scenario.
+    #[serde(default)]
+    pub file: Option<String>,
+    #[serde(default)]
+    pub list: Option<Vec<ParticleRow>>,
+    #[serde(default)]
+    pub random: Option<RandomSection>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleRow {
+    #[serde(default)]
+    pub id: Option<u64>,
+    pub material: String,
+    pub x_m: [f64; 3],
+    #[serde(default)]
+    pub v_m_s: [f64; 3],
+    #[serde(default)]
+    pub w_rad_s: [f64; 3],
+    pub radius_m: f64,
+    pub mass_kg: f64,
+}
+
+/// Seeded random insertion of non-overlapping spheres in a box.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomSection {
+    pub count: u64,
+    pub material: String,
+    pub radius_m: f64,
+    /// Radii uniform in [radius_m, radius_max_m] if given.
+    #[serde(default)]
+    pub radius_max_m: Option<f64>,
+    #[serde(default)]
+    pub mass_kg: Option<f64>,
+    #[serde(default)]
+    pub density_kg_m3: Option<f64>,
+    pub box_lo_m: [f64; 3],
+    pub box_hi_m: [f64; 3],
+    /// Initial speed, random directions (m/s).
+    #[serde(default)]
+    pub speed_m_s: f64,
+    /// Smallest gap between inserted surfaces (m).
+    #[serde(default)]
+    pub min_gap_m: f64,
+}

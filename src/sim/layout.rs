@@ -1,0 +1,92 @@
+//! Host mirrors of the structs in shaders/common.wgsl (same field order, bytemuck::Pod).
+
+use bytemuck::{Pod, Zeroable};
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
+pub struct SimParams {
+    pub grid_lo: [f32; 4],
+    pub domain_lo: [f32; 4],
+    pub domain_hi: [f32; 4],
+    pub grid_dims: [u32; 4],
+    pub cell_size_m: f32,
+    pub skin_m: f32,
+    pub dt_s: f32,
+    pub max_overlap_ratio: f32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
+pub struct PairParams {
+    pub k_n: f32,
+    pub k_t: f32,
+    pub gamma_n: f32,
+    pub gamma_t: f32,
+    pub mu: f32,
+    pub _pad: [f32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
+pub struct ReplicaParams {
+    pub gravity: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
+pub struct Wall {
+    pub point: [f32; 4],
+    pub normal: [f32; 4],
+    pub axis: [f32; 4],
+    pub kind: u32,
+    pub material: u32,
+    pub phase0: u32,
+    pub phase_inc: u32,
+    pub amplitude_m: f32,
+    pub omega_rad_s: f32,
+    pub _pad: [f32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
+pub struct Immediates {
+    pub step: u32,
+    pub sample: u32,
+    pub force_rebuild: u32,
+    pub update_history: u32,
+}
+
+// status word indices and flags (shaders/common.wgsl)
+pub const ST_FLAGS: usize = 0;
+pub const ST_FIRST_BAD: usize = 1;
+pub const ST_N_REBUILDS: usize = 3;
+pub const ST_MAX_NBR_SEEN: usize = 4;
+pub const ST_MAX_CELL_SEEN: usize = 5;
+pub const ST_BAD_STEP: usize = 6;
+pub const STATUS_WORDS: usize = 8;
+pub const FLAG_DOMAIN: u32 = 1;
+pub const FLAG_OVERLAP: u32 = 2;
+pub const FLAG_NBR_OVERFLOW: u32 = 4;
+pub const FLAG_CELL_OVERFLOW: u32 = 8;
+
+/// The drive phase as a fraction of a cycle in units of 2^-32, advanced by an exact integer
+/// increment per step; the GPU and the f64 reference share it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DrivePhase {
+    pub phase0: u32,
+    pub phase_inc: u32,
+}
+
+impl DrivePhase {
+    pub fn new(frequency_hz: f64, phase_rad: f64, dt_s: f64) -> Self {
+        let two32 = 4294967296.0_f64;
+        let c0 = (phase_rad / (2.0 * std::f64::consts::PI)).rem_euclid(1.0);
+        let inc = (frequency_hz * dt_s).rem_euclid(1.0);
+        DrivePhase { phase0: ((c0 * two32).round() as u64 % (1 << 32)) as u32, phase_inc: ((inc * two32).round() as u64 % (1 << 32)) as u32 }
+    }
+    /// Phase (rad) at time level `step`.
+    pub fn phase_at(&self, step: u64) -> f64 {
+        let c = self.phase0.wrapping_add((step as u32).wrapping_mul(self.phase_inc));
+        2.0 * std::f64::consts::PI * (c as f64 / 4294967296.0)
+    }
+}

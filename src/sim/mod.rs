@@ -1,0 +1,454 @@
+//! The simulation on the GPU: buffers for R replicas of N grains, the step as a list of
+//! labelled passes, chunked submission, sampled observables and run-health checks.
+//!
+//! One step (positions at level n -> n+1), as recorded by [`Simulation::encode_step`]:
+//!   integrate.first_half -> neighbor.grid_bin (returns at once unless a rebuild is due)
+//!   -> [indirect, zero-sized unless rebuilding] neighbor.build -> neighbor.commit
+//!   -> contact.pair_forces (grain-grain, then the walls of walls.wgsl for the same grain)
+//!   -> integrate.second_half -> observe.reduce (only on sample steps)
+//! Dispatches, not arithmetic, dominate small scenes on a CPU adapter (~40 us each on
+//! lavapipe), hence the fusions.
+//! The host never reads the state inside this loop; it reads the status words and the sampled
+//! records once per submission.
+
+pub mod layout;
+
+use anyhow::{anyhow, bail, Result};
+use bytemuck::cast_slice;
+
+use crate::gpu::kernels::{self, b, Kernel, Specialisation, WG};
+use crate::gpu::Gpu;
+use crate::observe::{self, Sample};
+use crate::scenario::{Positions, Scene};
+use layout::*;
+
+/// Steps recorded per submission (bounded to keep command buffers small and errors prompt).
+pub const STEPS_PER_SUBMIT: u64 = 512;
+/// Sample records the series buffer holds per submission.
+pub const SAMPLES_PER_SUBMIT: u64 = 512;
+
+/// State of one grain read back from the GPU (positions as the f64 value of hi + lo).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GrainState {
+    pub x_m: [f64; 3],
+    pub v_m_s: [f64; 3],
+    pub w_rad_s: [f64; 3],
+    pub f_n: [f64; 3],
+    pub tau_n_m: [f64; 3],
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct Counters {
+    pub rebuilds: u32,
+    pub max_neighbors_seen: u32,
+    pub max_cell_seen: u32,
+}
+
+struct Grid {
+    lo: [f64; 3],
+    dims: [u32; 3],
+    cell_m: f64,
+    cell_cap: u32,
+}
+
+fn plan_grid(s: &Scene) -> Grid {
+    let mut cell = 2.0 * s.r_max() + s.skin_m;
+    let ext: Vec<f64> = (0..3).map(|a| s.domain_hi_m[a] - s.domain_lo_m[a]).collect();
+    let mut cap = s.cell_capacity;
+    // keep the grid within 2^22 cells per replica: coarser cells for sparse, huge domains
+    loop {
+        let n: f64 = ext.iter().map(|e| (e / cell).ceil().max(1.0)).product();
+        if n <= (1u64 << 22) as f64 {
+            break;
+        }
+        cell *= 1.25;
+        cap = ((cap as f64) * 1.25f64.powi(3)).ceil() as u32;
+    }
+    let dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as u32).max(1));
+    Grid { lo: s.domain_lo_m, dims, cell_m: cell, cell_cap: cap.min(1024) }
+}
+
+pub struct Simulation<'g> {
+    gpu: &'g Gpu,
+    pub spec: Specialisation,
+    pub n: usize,
+    pub replicas: usize,
+    pub n_walls: usize,
+    pub dt_s: f64,
+    /// Time level of the current state: t = step * dt.
+    pub step: u64,
+    ids: Vec<Vec<u64>>,
+    bufs: Vec<wgpu::Buffer>,
+    kernels: Vec<(Kernel, wgpu::BindGroup)>,
+    force_rebuild: bool,
+    series_len: u64,
+    pub counters: Counters,
+}
+
+fn k_index(name: &str) -> usize {
+    kernels::ALL.iter().position(|k| k.name == name).expect("kernel name")
+}
+
+impl<'g> Simulation<'g> {
+    /// Sets up every scene as one replica; all must share one shape (N, materials, walls,
+    /// effects, dt, domain). Forces of the initial state are computed before returning.
+    pub fn new(gpu: &'g Gpu, scenes: &[Scene]) -> Result<Self> {
+        let s0 = scenes.first().ok_or_else(|| anyhow!("no scene"))?;
+        for (k, s) in scenes.iter().enumerate().skip(1) {
+            let same = s.particles.len() == s0.particles.len()
+                && s.n_types() == s0.n_types()
+                && s.walls.len() == s0.walls.len()
+                && s.effects == s0.effects
+                && s.dt_s == s0.dt_s
+                && s.positions == s0.positions
+                && s.domain_lo_m == s0.domain_lo_m
+                && s.domain_hi_m == s0.domain_hi_m
+                && s.skin_m == s0.skin_m;
+            if !same {
+                bail!("replica {k} ({}) does not have the shape of replica 0 ({}): N, materials, walls, effects, dt, domain and skin must match", s.source, s0.source);
+            }
+        }
+        let n = s0.particles.len();
+        let r = scenes.len();
+        let t = s0.n_types();
+        let nw = s0.walls.len();
+        let grid = plan_grid(s0);
+        let max_nbr = scenes.iter().map(|s| s.max_neighbors).max().unwrap();
+        let spec = Specialisation {
+            rotation: s0.effects.rotation,
+            friction: s0.effects.friction,
+            gravity: s0.effects.gravity,
+            compensated: s0.positions == Positions::Compensated,
+            n_per_replica: n as u32,
+            n_replicas: r as u32,
+            n_types: t as u32,
+            n_walls: nw as u32,
+            max_nbr,
+            cell_cap: grid.cell_cap,
+        };
+        let total = n * r;
+        if total.div_ceil(WG as usize) > gpu.limits.max_compute_workgroups_per_dimension as usize {
+            bail!("{total} grains in all replicas exceed one dispatch ({} workgroups of {WG})", gpu.limits.max_compute_workgroups_per_dimension);
+        }
+
+        // per-grain arrays
+        let mut pos_hi = Vec::with_capacity(total);
+        let mut pos_lo = Vec::with_capacity(total);
+        let mut vel = Vec::with_capacity(total);
+        let mut omega = Vec::with_capacity(total);
+        let mut props = Vec::with_capacity(total);
+        let mut ids = Vec::new();
+        for s in scenes {
+            ids.push(s.particles.iter().map(|p| p.id).collect());
+            for p in &s.particles {
+                let hi = p.x_m.map(|x| x as f32);
+                let lo = if spec.compensated { [0, 1, 2].map(|a| (p.x_m[a] - hi[a] as f64) as f32) } else { [0.0; 3] };
+                pos_hi.push([hi[0], hi[1], hi[2], p.radius_m as f32]);
+                pos_lo.push([lo[0], lo[1], lo[2], 0.0]);
+                vel.push(p.v_m_s.map(|x| x as f32).iter().copied().chain([0.0]).collect::<Vec<f32>>());
+                let w = if spec.rotation { p.w_rad_s } else { [0.0; 3] };
+                omega.push(w.map(|x| x as f32).iter().copied().chain([0.0]).collect::<Vec<f32>>());
+                let inv_i = if spec.rotation { 1.0 / (0.4 * p.mass_kg * p.radius_m * p.radius_m) } else { 0.0 };
+                props.push([p.mass_kg as f32, p.mass_kg as f32, inv_i as f32, f32::from_bits(p.material as u32)]);
+            }
+        }
+        let vel: Vec<f32> = vel.concat();
+        let omega: Vec<f32> = omega.concat();
+
+        let mut pairs = Vec::with_capacity(r * t * t);
+        let mut reps = Vec::with_capacity(r);
+        let mut walls = Vec::with_capacity(r * nw);
+        for s in scenes {
+            for pc in &s.pairs {
+                pairs.push(PairParams { k_n: pc.k_n as f32, k_t: pc.k_t as f32, gamma_n: pc.gamma_n as f32, gamma_t: pc.gamma_t as f32, mu: pc.mu as f32, _pad: [0.0; 3] });
+            }
+            let g = s.gravity_m_s2.map(|x| x as f32);
+            reps.push(ReplicaParams { gravity: [g[0], g[1], g[2], 0.0] });
+            for w in &s.walls {
+                let (amp, omega_w, ph, axis) = match &w.motion {
+                    Some(m) => (m.amplitude_m, 2.0 * std::f64::consts::PI * m.frequency_hz, DrivePhase::new(m.frequency_hz, m.phase_rad, s.dt_s), m.axis),
+                    None => (0.0, 0.0, DrivePhase { phase0: 0, phase_inc: 0 }, [0.0, 0.0, 1.0]),
+                };
+                let v4 = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32, 0.0];
+                walls.push(Wall {
+                    point: v4(w.point_m), normal: v4(w.normal), axis: v4(axis), kind: 0, material: w.material as u32,
+                    phase0: ph.phase0, phase_inc: ph.phase_inc, amplitude_m: amp as f32, omega_rad_s: omega_w as f32, _pad: [0.0; 2],
+                });
+            }
+        }
+
+        let f4 = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32, 0.0];
+        let cells = grid.dims.iter().product::<u32>();
+        let params = SimParams {
+            grid_lo: f4(grid.lo),
+            domain_lo: f4(s0.domain_lo_m),
+            domain_hi: f4(s0.domain_hi_m),
+            grid_dims: [grid.dims[0], grid.dims[1], grid.dims[2], cells],
+            cell_size_m: grid.cell_m as f32,
+            skin_m: s0.skin_m as f32,
+            dt_s: s0.dt_s as f32,
+            max_overlap_ratio: s0.max_overlap_ratio as f32,
+        };
+        let total_u = total as u64;
+        let v4b = 16u64;
+        let nbr_slots = total_u * max_nbr as u64;
+        let wall_slots = total_u * nw as u64;
+        let cell_slots = cells as u64 * r as u64;
+        let stride = observe::stride(nw) as u64;
+        let series_len = SAMPLES_PER_SUBMIT * r as u64 * stride;
+        let mut status = vec![0u32; STATUS_WORDS];
+        status[ST_FIRST_BAD] = u32::MAX;
+        status[ST_BAD_STEP] = u32::MAX;
+
+        let mut bufs: Vec<Option<wgpu::Buffer>> = (0..b::COUNT).map(|_| None).collect();
+        let uniform = {
+            use wgpu::util::DeviceExt;
+            gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("sim"), contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            })
+        };
+        bufs[b::SIM as usize] = Some(uniform);
+        let mut put = |i: u32, buf: wgpu::Buffer| bufs[i as usize] = Some(buf);
+        put(b::POS_HI, gpu.storage("pos_hi", cast_slice(&pos_hi)));
+        put(b::POS_LO, gpu.storage("pos_lo", cast_slice(&pos_lo)));
+        put(b::VEL, gpu.storage("vel", cast_slice(&vel)));
+        put(b::OMEGA, gpu.storage("omega", cast_slice(&omega)));
+        put(b::PROPS, gpu.storage("props", cast_slice(&props)));
+        put(b::FORCE, gpu.storage_zeroed("force", total_u * v4b));
+        put(b::TORQUE, gpu.storage_zeroed("torque", total_u * v4b));
+        put(b::X_BUILD, gpu.storage_zeroed("x_build", total_u * v4b));
+        put(b::PAIR_OBS, gpu.storage_zeroed("pair_obs", total_u * v4b));
+        put(b::WALL_OBS, gpu.storage_zeroed("wall_obs", wall_slots * v4b));
+        put(b::NBR, gpu.storage_zeroed("nbr", nbr_slots * 4));
+        put(b::NBR_COUNT, gpu.storage_zeroed("nbr_count", total_u * 4));
+        put(b::HIST, gpu.storage_zeroed("hist", nbr_slots * v4b));
+        put(b::NBR_TMP, gpu.storage_zeroed("nbr_tmp", nbr_slots * 4));
+        put(b::NBR_COUNT_TMP, gpu.storage_zeroed("nbr_count_tmp", total_u * 4));
+        put(b::HIST_TMP, gpu.storage_zeroed("hist_tmp", nbr_slots * v4b));
+        put(b::WALL_HIST, gpu.storage_zeroed("wall_hist", wall_slots * v4b));
+        put(b::CELL_COUNT, gpu.storage_zeroed("cell_count", cell_slots * 4));
+        put(b::CELL_ITEMS, gpu.storage_zeroed("cell_items", cell_slots * grid.cell_cap as u64 * 4));
+        put(b::PAIRS, gpu.storage("pairs", cast_slice(&pairs)));
+        put(b::WALLS, gpu.storage("walls", cast_slice(&walls)));
+        put(b::REPLICAS, gpu.storage("replicas", cast_slice(&reps)));
+        put(b::STATUS, gpu.storage("status", cast_slice(&status)));
+        put(b::INDIRECT, gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("indirect"), size: 32,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        }));
+        put(b::SERIES, gpu.storage_zeroed("series", series_len * 4));
+        let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.unwrap()).collect();
+        for (i, bf) in bufs.iter().enumerate() {
+            if bf.size() > gpu.limits.max_storage_buffer_binding_size as u64 {
+                bail!("buffer {} needs {} bytes, over this adapter's binding limit of {} bytes: use fewer grains or replicas per run",
+                    format!("binding {i}"), bf.size(), gpu.limits.max_storage_buffer_binding_size);
+            }
+        }
+
+        let mut ks = Vec::new();
+        for def in kernels::ALL {
+            let k = kernels::build(gpu, def, &spec)?;
+            let entries: Vec<wgpu::BindGroupEntry> =
+                def.bindings.iter().map(|&bi| wgpu::BindGroupEntry { binding: bi, resource: bufs[bi as usize].as_entire_binding() }).collect();
+            let bg = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(def.name), layout: &k.layout, entries: &entries });
+            ks.push((k, bg));
+        }
+        gpu.check("pipeline setup")?;
+
+        let mut sim = Simulation {
+            gpu, spec, n, replicas: r, n_walls: nw, dt_s: s0.dt_s, step: 0, ids, bufs, kernels: ks,
+            force_rebuild: s0.rebuild_every_step, series_len, counters: Counters::default(),
+        };
+        sim.prime()?;
+        Ok(sim)
+    }
+
+    /// Labels of the passes one ordinary step records, in order (no sample).
+    pub fn step_plan(&self) -> Vec<&'static str> {
+        vec!["integrate.first_half", "neighbor.grid_bin", "neighbor.build", "neighbor.commit", "contact.pair_forces", "integrate.second_half"]
+    }
+
+    pub fn ids(&self, replica: usize) -> &[u64] {
+        &self.ids[replica]
+    }
+
+    fn dispatch(&self, pass: &mut wgpu::ComputePass, name: &str, imm: &Immediates, groups: u32) {
+        let (k, bg) = &self.kernels[k_index(name)];
+        pass.set_pipeline(&k.pipeline);
+        pass.set_bind_group(0, bg, &[]);
+        pass.set_immediates(0, bytemuck::bytes_of(imm));
+        pass.dispatch_workgroups(groups, 1, 1);
+    }
+
+    fn dispatch_indirect(&self, pass: &mut wgpu::ComputePass, name: &str, imm: &Immediates, offset: u64) {
+        let (k, bg) = &self.kernels[k_index(name)];
+        pass.set_pipeline(&k.pipeline);
+        pass.set_bind_group(0, bg, &[]);
+        pass.set_immediates(0, bytemuck::bytes_of(imm));
+        pass.dispatch_workgroups_indirect(&self.bufs[b::INDIRECT as usize], offset);
+    }
+
+    fn grain_groups(&self) -> u32 {
+        ((self.n * self.replicas) as u32).div_ceil(WG)
+    }
+
+    fn encode_rebuild_and_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
+        self.dispatch(pass, "neighbor.grid_bin", imm, self.grain_groups());
+        self.dispatch_indirect(pass, "neighbor.build", imm, 0);
+        self.dispatch_indirect(pass, "neighbor.commit", imm, 12);
+        self.dispatch(pass, "contact.pair_forces", imm, self.grain_groups());
+    }
+
+    /// Records the step from time level `step` to `step + 1`.
+    fn encode_step(&self, pass: &mut wgpu::ComputePass, step: u64, sample: Option<u32>) {
+        let imm = Immediates { step: (step + 1) as u32, sample: sample.unwrap_or(0), force_rebuild: self.force_rebuild as u32, update_history: 1 };
+        self.dispatch(pass, "integrate.first_half", &imm, self.grain_groups());
+        self.encode_rebuild_and_forces(pass, &imm);
+        self.dispatch(pass, "integrate.second_half", &imm, self.grain_groups());
+        if sample.is_some() {
+            self.dispatch(pass, "observe.reduce", &imm, self.replicas as u32);
+        }
+    }
+
+    /// Forces of the current state without advancing it or its history (LAMMPS setup).
+    fn prime(&mut self) -> Result<()> {
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("prime"), timestamp_writes: None });
+            let imm = Immediates { step: self.step as u32, sample: 0, force_rebuild: 1, update_history: 0 };
+            self.encode_rebuild_and_forces(&mut pass, &imm);
+        }
+        self.gpu.queue.submit(Some(enc.finish()));
+        self.check_status(&[])?;
+        Ok(())
+    }
+
+    /// Samples the current state (time level `self.step`) without advancing.
+    pub fn sample_now(&mut self) -> Result<Vec<Sample>> {
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("sample"), timestamp_writes: None });
+            let imm = Immediates { step: self.step as u32, sample: 0, force_rebuild: 0, update_history: 0 };
+            self.dispatch(&mut pass, "observe.reduce", &imm, self.replicas as u32);
+        }
+        self.gpu.queue.submit(Some(enc.finish()));
+        let mut out = self.check_status(&[self.step])?;
+        Ok(out.iter_mut().map(|v| v.pop().unwrap()).collect())
+    }
+
+    /// Advances `steps` steps, sampling after every step whose new time level is a multiple of
+    /// `sample_every`. Returns the samples of each replica.
+    pub fn advance(&mut self, steps: u64, sample_every: u64) -> Result<Vec<Vec<Sample>>> {
+        let mut out: Vec<Vec<Sample>> = vec![Vec::new(); self.replicas];
+        let end = self.step + steps;
+        if end > u32::MAX as u64 {
+            bail!("a run is limited to {} steps", u32::MAX);
+        }
+        while self.step < end {
+            let chunk_end = (self.step + STEPS_PER_SUBMIT).min(end);
+            let mut sampled = Vec::new();
+            let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+                let mut s = self.step;
+                while s < chunk_end {
+                    let lvl = s + 1;
+                    let sample = if lvl % sample_every == 0 && (sampled.len() as u64) < SAMPLES_PER_SUBMIT {
+                        sampled.push(lvl);
+                        Some(sampled.len() as u32 - 1)
+                    } else {
+                        None
+                    };
+                    self.encode_step(&mut pass, s, sample);
+                    s += 1;
+                }
+            }
+            self.gpu.queue.submit(Some(enc.finish()));
+            let prev = self.step;
+            self.step = chunk_end;
+            let got = self.check_status(&sampled).map_err(|e| e.context(format!("in steps {prev}..{chunk_end}")))?;
+            for (r, v) in got.into_iter().enumerate() {
+                out[r].extend(v);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Reads the status words (and the sampled records of `levels`); turns any raised flag into
+    /// an error that says what happened, where and when.
+    fn check_status(&mut self, levels: &[u64]) -> Result<Vec<Vec<Sample>>> {
+        let stride = observe::stride(self.n_walls) as u64;
+        let rec = levels.len() as u64 * self.replicas as u64 * stride;
+        debug_assert!(rec <= self.series_len);
+        let data = self.gpu.read(&[(&self.bufs[b::STATUS as usize], 0, (STATUS_WORDS * 4) as u64), (&self.bufs[b::SERIES as usize], 0, rec * 4)])?;
+        let st: Vec<u32> = bytemuck::pod_collect_to_vec(&data[0]);
+        let st = &st[..];
+        self.counters.rebuilds = st[ST_N_REBUILDS];
+        self.counters.max_neighbors_seen = st[ST_MAX_NBR_SEEN];
+        self.counters.max_cell_seen = st[ST_MAX_CELL_SEEN];
+        if st[ST_FLAGS] != 0 {
+            return Err(self.diagnose(st));
+        }
+        let vals: Vec<f32> = bytemuck::pod_collect_to_vec(&data[1]);
+        let mut out = vec![Vec::with_capacity(levels.len()); self.replicas];
+        for (k, &lvl) in levels.iter().enumerate() {
+            for (r, o) in out.iter_mut().enumerate() {
+                let off = ((k * self.replicas + r) as u64 * stride) as usize;
+                o.push(Sample { step: lvl, t_s: lvl as f64 * self.dt_s, values: vals[off..off + stride as usize].iter().map(|&x| x as f64).collect() });
+            }
+        }
+        Ok(out)
+    }
+
+    fn diagnose(&self, st: &[u32]) -> anyhow::Error {
+        let flags = st[ST_FLAGS];
+        let g = st[ST_FIRST_BAD] as usize;
+        let (r, i) = (g / self.n.max(1), g % self.n.max(1));
+        let id = self.ids.get(r).and_then(|v| v.get(i)).copied().unwrap_or(0);
+        let at = format!("grain id {id} (replica {r}) at step {}", st[ST_BAD_STEP]);
+        let state = self.read_state().ok().and_then(|s| s.get(r).and_then(|v| v.get(i)).copied());
+        let where_ = state.map(|s| format!(" (now x = {:?} m, v = {:?} m/s)", s.x_m, s.v_m_s)).unwrap_or_default();
+        let mut why = Vec::new();
+        if flags & FLAG_DOMAIN != 0 {
+            let nan = state.map(|s| s.x_m.iter().chain(&s.v_m_s).any(|x| !x.is_finite())).unwrap_or(false);
+            why.push(if nan { "a position or velocity became NaN/inf (unstable: reduce run.dt_s)".to_string() }
+                     else { "a grain left the domain (container breached or unstable run; check walls, domain and run.dt_s)".to_string() });
+        }
+        if flags & FLAG_OVERLAP != 0 {
+            why.push(format!("an overlap exceeded run.max_overlap_ratio of the smaller radius (too soft, too fast, or dt too large)"));
+        }
+        if flags & FLAG_NBR_OVERFLOW != 0 {
+            why.push(format!("a neighbour list needed {} entries, over its capacity {} (raise run.max_neighbors)", st[ST_MAX_NBR_SEEN], self.spec.max_nbr));
+        }
+        if flags & FLAG_CELL_OVERFLOW != 0 {
+            why.push(format!("a grid cell held {} grains, over its capacity {} (raise run.cell_capacity)", st[ST_MAX_CELL_SEEN], self.spec.cell_cap));
+        }
+        anyhow!("run stopped: {}; first seen on {at}{where_}", why.join("; "))
+    }
+
+    /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
+    pub fn read_state(&self) -> Result<Vec<Vec<GrainState>>> {
+        let bytes = (self.n * self.replicas * 16) as u64;
+        let idx = [b::POS_HI, b::POS_LO, b::VEL, b::OMEGA, b::FORCE, b::TORQUE];
+        let ranges: Vec<(&wgpu::Buffer, u64, u64)> = idx.iter().map(|&i| (&self.bufs[i as usize], 0, bytes)).collect();
+        let d = self.gpu.read(&ranges)?;
+        let f: Vec<Vec<f32>> = d.iter().map(|x| bytemuck::pod_collect_to_vec(x)).collect();
+        let mut out = vec![Vec::with_capacity(self.n); self.replicas];
+        for g in 0..self.n * self.replicas {
+            let v3 = |a: &[f32]| [a[4 * g] as f64, a[4 * g + 1] as f64, a[4 * g + 2] as f64];
+            let hi = v3(&f[0]);
+            let lo = v3(&f[1]);
+            out[g / self.n].push(GrainState {
+                x_m: [hi[0] + lo[0], hi[1] + lo[1], hi[2] + lo[2]],
+                v_m_s: v3(&f[2]),
+                w_rad_s: v3(&f[3]),
+                f_n: v3(&f[4]),
+                tau_n_m: v3(&f[5]),
+            });
+        }
+        Ok(out)
+    }
+}
+
