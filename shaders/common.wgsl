@@ -8,7 +8,7 @@
 override ROTATION: bool = true;      // integrate angular velocity, apply torques
 override FRICTION: bool = true;      // tangential spring with history + Coulomb limit
 override GRAVITY: bool = true;       // body force g
-override COMPENSATED: bool = true;   // positions as an unevaluated f32 sum hi + lo (see integrate.wgsl)
+override COMPENSATED: bool = true;   // positions as integer units + f32 remainder (see integrate.wgsl)
 
 // ---- sizes fixed for a run ----
 override N_PER_REPLICA: u32 = 1u;
@@ -28,6 +28,8 @@ struct SimParams {
     skin_m: f32,
     dt_s: f32,
     max_overlap_ratio: f32,    // xi / min(R_i, R_j) above this stops the run
+    unit_m: f32,               // length of one integer position unit (a power of two, m)
+    _p0: f32, _p1: f32, _p2: f32,
 }
 
 // Contact parameters of one ordered pair of material types (symmetric table).
@@ -48,7 +50,8 @@ struct ReplicaParams {
 // axis * amplitude_m * sin(phase), phase = 2 pi * (phase0 + step * phase_inc) / 2^32 (exact
 // integer phase, so long runs keep their phase to 1e-9 of a cycle).
 struct Wall {
-    point: vec4<f32>,          // m
+    point_int: vec4<i32>,      // rest point, integer units (as positions)
+    point: vec4<f32>,          // rest point, remainder (m)
     normal: vec4<f32>,         // unit, pointing into the region the grains occupy
     axis: vec4<f32>,           // unit direction of the prescribed motion
     kind: u32,
@@ -82,8 +85,9 @@ const FLAG_NBR_OVERFLOW: u32 = 4u;
 const FLAG_CELL_OVERFLOW: u32 = 8u;
 
 @group(0) @binding(0) var<uniform> sim: SimParams;
-@group(0) @binding(1) var<storage, read_write> pos_hi: array<vec4<f32>>;   // xyz (m), w = radius (m)
-@group(0) @binding(2) var<storage, read_write> pos_lo: array<vec4<f32>>;   // xyz low parts (m)
+// position = pos_int * sim.unit_m + pos_frac.xyz (see integrate.wgsl)
+@group(0) @binding(1) var<storage, read_write> pos_frac: array<vec4<f32>>; // xyz remainder (m), w = radius (m)
+@group(0) @binding(2) var<storage, read_write> pos_int: array<vec4<i32>>;  // xyz integer units
 @group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;      // m/s
 @group(0) @binding(4) var<storage, read_write> omega: array<vec4<f32>>;    // rad/s
 // x: mass (kg), y: mass used in m_eff (kg; a body's mass for a clump member), z: 1/I (1/(kg m^2)), w: type
@@ -114,25 +118,24 @@ var<immediate> imm: Immediates;
 
 fn n_total() -> u32 { return N_PER_REPLICA * N_REPLICAS; }
 
-// Position of grain g as hi + lo; the sum is rounded to f32 only where absolute precision
-// no longer matters (cell binning, output).
+// Position of grain g, rounded to f32 (cell binning, observables: where absolute precision
+// no longer matters).
 fn position(g: u32) -> vec3<f32> {
-    if (COMPENSATED) { return pos_hi[g].xyz + pos_lo[g].xyz; }
-    return pos_hi[g].xyz;
+    return vec3<f32>(pos_int[g].xyz) * sim.unit_m + pos_frac[g].xyz;
 }
 
-// Separation x_a - x_b, keeping the low parts: hi_a - hi_b is exact for nearby grains
-// (Sterbenz), so the difference keeps the full precision of the representation.
+// Separation x_a - x_b: the integer difference is exact, so the result keeps the precision of
+// the separation itself, not of the absolute coordinates.
 fn separation(a: u32, b: u32) -> vec3<f32> {
-    if (COMPENSATED) { return (pos_hi[a].xyz - pos_hi[b].xyz) + (pos_lo[a].xyz - pos_lo[b].xyz); }
-    return pos_hi[a].xyz - pos_hi[b].xyz;
+    return vec3<f32>(pos_int[a].xyz - pos_int[b].xyz) * sim.unit_m + (pos_frac[a].xyz - pos_frac[b].xyz);
 }
 
-// x_g - point, keeping the low part (point: an f32 coordinate such as a wall's rest point).
-fn offset_from(g: u32, point: vec3<f32>) -> vec3<f32> {
-    if (COMPENSATED) { return (pos_hi[g].xyz - point) + pos_lo[g].xyz; }
-    return pos_hi[g].xyz - point;
+// x_g - p for a point given like a position (integer units + remainder), e.g. a wall's rest point.
+fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(pos_int[g].xyz - p_int) * sim.unit_m + (pos_frac[g].xyz - p_frac);
 }
+
+fn radius(g: u32) -> f32 { return pos_frac[g].w; }
 
 fn flag(bits: u32, g: u32) {
     atomicOr(&status[ST_FLAGS], bits);

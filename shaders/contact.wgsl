@@ -30,8 +30,8 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         let ga = select(gj, g, i_is_a);
         let gb = select(g, gj, i_is_a);
         let d = separation(ga, gb);
-        let ra = pos_hi[ga].w;
-        let rb = pos_hi[gb].w;
+        let ra = radius(ga);
+        let rb = radius(gb);
         let rsum = ra + rb;
         let rsq = dot(d, d);
         if (rsq >= rsum * rsum) {

@@ -2,17 +2,12 @@
 //
 // Precision of positions: a step moves a grain by ~1e-8 m, a few f32 ulps of a coordinate
 // in a 0.1 m container, so x += v dt in plain f32 would round every step by several percent.
-// With COMPENSATED, a position is the unevaluated sum hi + lo of two f32 (|lo| <= ulp(hi)/2),
-// and the update is an error-free TwoSum (Knuth): no rounding is lost, ~48 significant bits.
-// TwoSum needs strict IEEE evaluation; WGSL/SPIR-V forbid reassociation, and the test
-// `position_precision` measures the result on the adapter in use.
-
-fn two_sum(a: vec3<f32>, b: vec3<f32>) -> array<vec3<f32>, 2> {
-    let s = a + b;
-    let bb = s - a;
-    let err = (a - (s - bb)) + (b - bb);
-    return array<vec3<f32>, 2>(s, err);
-}
+// With COMPENSATED, a position is an i32 count of units (unit_m, a power of two ~1e-10 m chosen
+// from the domain) plus an f32 remainder of at most half a unit. The step adds dx to the
+// remainder (rounding at ~1e-15 m) and moves whole units into the integer: the renormalisation
+// is exact, and integer arithmetic cannot be re-associated by a driver's optimiser (float
+// compensated sums like TwoSum can be, and Mesa's NIR does fold them away: measured).
+// Without COMPENSATED the integer part stays 0 and the remainder is a plain f32 position.
 
 fn acceleration(g: u32, r: u32) -> vec3<f32> {
     var a = force[g].xyz / props[g].x;
@@ -28,18 +23,14 @@ fn first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
     let half_dt = 0.5 * sim.dt_s;
     let v = vel[g].xyz + half_dt * acceleration(g, r);
     vel[g] = vec4<f32>(v, 0.0);
-    let dx = sim.dt_s * v;
-    var x: vec3<f32>;
+    var fr = pos_frac[g].xyz + sim.dt_s * v;
     if (COMPENSATED) {
-        // hi + (lo + dx): lo + dx is tiny and exact enough; renormalise so hi carries the bulk.
-        let t = two_sum(pos_hi[g].xyz, pos_lo[g].xyz + dx);
-        pos_hi[g] = vec4<f32>(t[0], pos_hi[g].w);
-        pos_lo[g] = vec4<f32>(t[1], 0.0);
-        x = t[0] + t[1];
-    } else {
-        x = pos_hi[g].xyz + dx;
-        pos_hi[g] = vec4<f32>(x, pos_hi[g].w);
+        let q = round(fr / sim.unit_m);   // whole units; unit_m is a power of two: exact
+        pos_int[g] = vec4<i32>(pos_int[g].xyz + vec3<i32>(q), 0);
+        fr = fr - q * sim.unit_m;          // exact: |result| <= unit/2 is a multiple of ulp(fr)
     }
+    pos_frac[g] = vec4<f32>(fr, pos_frac[g].w);
+    let x = position(g);
     if (ROTATION) {
         omega[g] = vec4<f32>(omega[g].xyz + half_dt * torque[g].xyz * props[g].z, 0.0);
     }

@@ -55,7 +55,7 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r = g / N_PER_REPLICA;
     let base = r * N_PER_REPLICA;
     let i = g - base;
-    let ri = pos_hi[g].w;
+    let ri = radius(g);
     let c0 = cell_coord(position(g));
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
@@ -71,7 +71,7 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let j = cell_items[ci * CELL_CAP + k];
                     if (j == i) { continue; }
                     let gj = base + j;
-                    let cut = ri + pos_hi[gj].w + sim.skin_m;
+                    let cut = ri + radius(gj) + sim.skin_m;
                     let d = separation(g, gj);
                     if (dot(d, d) < cut * cut) {
                         if (count < MAX_NBR) {

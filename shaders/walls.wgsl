@@ -19,7 +19,7 @@ fn wall_state(w: Wall, step: u32) -> WallState {
 // Adds the forces and torques of every wall of the grain's replica to *f and *tau.
 fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>) {
     let update = imm.update_history != 0u;
-    let ri = pos_hi[g].w;
+    let ri = radius(g);
     let mi = props[g].y;
     let ti = grain_type(g);
     for (var w = 0u; w < N_WALLS; w++) {
@@ -29,7 +29,7 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
         let n = wall.normal.xyz;
         // distance to the plane from the rest point, the low part and the small displacement kept
         // apart so a wall far from the origin does not round the overlap
-        let h = dot(offset_from(g, wall.point.xyz) - ws.disp, n);
+        let h = dot(offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, n);
         let xi = ri - h;
         if (xi <= 0.0) {
             wall_hist[slot] = vec4<f32>(0.0);

@@ -20,8 +20,8 @@ pub const OBSERVE: &str = include_str!("../../shaders/observe.wgsl");
 /// Binding numbers of shaders/common.wgsl.
 pub mod b {
     pub const SIM: u32 = 0;
-    pub const POS_HI: u32 = 1;
-    pub const POS_LO: u32 = 2;
+    pub const POS_FRAC: u32 = 1;
+    pub const POS_INT: u32 = 2;
     pub const VEL: u32 = 3;
     pub const OMEGA: u32 = 4;
     pub const PROPS: u32 = 5;
@@ -60,7 +60,7 @@ use b::*;
 
 pub const FIRST_HALF: KernelDef = KernelDef {
     name: "integrate.first_half", modules: &[INTEGRATE], entry: "first_half",
-    bindings: &[SIM, POS_HI, POS_LO, VEL, OMEGA, PROPS, FORCE, TORQUE, X_BUILD, REPLICAS, STATUS],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, X_BUILD, REPLICAS, STATUS],
 };
 pub const SECOND_HALF: KernelDef = KernelDef {
     name: "integrate.second_half", modules: &[INTEGRATE], entry: "second_half",
@@ -68,11 +68,11 @@ pub const SECOND_HALF: KernelDef = KernelDef {
 };
 pub const GRID_BIN: KernelDef = KernelDef {
     name: "neighbor.grid_bin", modules: &[NEIGHBOR], entry: "grid_bin",
-    bindings: &[SIM, POS_HI, POS_LO, X_BUILD, CELL_COUNT, CELL_ITEMS, STATUS, INDIRECT],
+    bindings: &[SIM, POS_FRAC, POS_INT, X_BUILD, CELL_COUNT, CELL_ITEMS, STATUS, INDIRECT],
 };
 pub const BUILD: KernelDef = KernelDef {
     name: "neighbor.build", modules: &[NEIGHBOR], entry: "build",
-    bindings: &[SIM, POS_HI, POS_LO, NBR, NBR_COUNT, HIST, NBR_TMP, NBR_COUNT_TMP, HIST_TMP, CELL_COUNT, CELL_ITEMS, STATUS],
+    bindings: &[SIM, POS_FRAC, POS_INT, NBR, NBR_COUNT, HIST, NBR_TMP, NBR_COUNT_TMP, HIST_TMP, CELL_COUNT, CELL_ITEMS, STATUS],
 };
 pub const COMMIT: KernelDef = KernelDef {
     name: "neighbor.commit", modules: &[NEIGHBOR], entry: "commit",
@@ -80,11 +80,11 @@ pub const COMMIT: KernelDef = KernelDef {
 };
 pub const PAIR_FORCES: KernelDef = KernelDef {
     name: "contact.pair_forces", modules: &[NORMAL_HERTZ, TANGENTIAL_HISTORY, WALLS_SRC, CONTACT], entry: "pair_forces",
-    bindings: &[SIM, POS_HI, POS_LO, VEL, OMEGA, PROPS, FORCE, TORQUE, PAIR_OBS, WALL_OBS, NBR, NBR_COUNT, HIST, WALL_HIST, PAIRS, WALLS, STATUS],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, PAIR_OBS, WALL_OBS, NBR, NBR_COUNT, HIST, WALL_HIST, PAIRS, WALLS, STATUS],
 };
 pub const REDUCE: KernelDef = KernelDef {
     name: "observe.reduce", modules: &[OBSERVE], entry: "reduce",
-    bindings: &[POS_HI, POS_LO, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES],
 };
 
 pub const ALL: &[&KernelDef] = &[

@@ -116,8 +116,8 @@ impl Gpu {
     }
 
     pub fn storage(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
-        // wgpu rejects zero-sized bindings: pad empty buffers to one word
-        let pad = [0u8; 16];
+        // wgpu rejects bindings smaller than one element: pad empty buffers (256 B > any struct)
+        let pad = [0u8; 256];
         let data = if contents.is_empty() { &pad[..] } else { contents };
         self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(label),
@@ -129,7 +129,7 @@ impl Gpu {
     pub fn storage_zeroed(&self, label: &str, bytes: u64) -> wgpu::Buffer {
         self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
-            size: bytes.max(16).next_multiple_of(4),
+            size: bytes.max(256).next_multiple_of(4),
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         })

@@ -13,6 +13,8 @@ pub struct SimParams {
     pub skin_m: f32,
     pub dt_s: f32,
     pub max_overlap_ratio: f32,
+    pub unit_m: f32,
+    pub _pad: [f32; 3],
 }
 
 #[repr(C)]
@@ -35,6 +37,7 @@ pub struct ReplicaParams {
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable, Debug)]
 pub struct Wall {
+    pub point_int: [i32; 4],
     pub point: [f32; 4],
     pub normal: [f32; 4],
     pub axis: [f32; 4],
@@ -89,4 +92,20 @@ impl DrivePhase {
         let c = self.phase0.wrapping_add((step as u32).wrapping_mul(self.phase_inc));
         2.0 * std::f64::consts::PI * (c as f64 / 4294967296.0)
     }
+}
+
+/// Fixed-point position: integer units of `unit_m` plus an f32 remainder (shaders/integrate.wgsl).
+/// `unit_m` is the power of two that keeps the largest coordinate of the domain below 2^30 units.
+pub fn position_unit(domain_lo: [f64; 3], domain_hi: [f64; 3]) -> f64 {
+    let m = domain_lo.iter().chain(&domain_hi).map(|x| x.abs()).fold(1e-6, f64::max);
+    2f64.powi((m / (1u64 << 30) as f64).log2().ceil() as i32)
+}
+
+/// Splits x into (units, remainder); `compensated = false` keeps everything in the remainder.
+pub fn split_position(x: [f64; 3], unit_m: f64, compensated: bool) -> ([i32; 3], [f32; 3]) {
+    if !compensated {
+        return ([0; 3], x.map(|v| v as f32));
+    }
+    let q = x.map(|v| (v / unit_m).round());
+    ([q[0] as i32, q[1] as i32, q[2] as i32], [0, 1, 2].map(|a| (x[a] - q[a] * unit_m) as f32))
 }

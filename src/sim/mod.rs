@@ -75,6 +75,8 @@ pub struct Simulation<'g> {
     pub replicas: usize,
     pub n_walls: usize,
     pub dt_s: f64,
+    /// Length of one integer position unit (m).
+    pub unit_m: f64,
     /// Time level of the current state: t = step * dt.
     pub step: u64,
     ids: Vec<Vec<u64>>,
@@ -132,8 +134,9 @@ impl<'g> Simulation<'g> {
         }
 
         // per-grain arrays
-        let mut pos_hi = Vec::with_capacity(total);
-        let mut pos_lo = Vec::with_capacity(total);
+        let unit_m = position_unit(s0.domain_lo_m, s0.domain_hi_m);
+        let mut pos_frac = Vec::with_capacity(total);
+        let mut pos_int = Vec::with_capacity(total);
         let mut vel = Vec::with_capacity(total);
         let mut omega = Vec::with_capacity(total);
         let mut props = Vec::with_capacity(total);
@@ -141,10 +144,9 @@ impl<'g> Simulation<'g> {
         for s in scenes {
             ids.push(s.particles.iter().map(|p| p.id).collect());
             for p in &s.particles {
-                let hi = p.x_m.map(|x| x as f32);
-                let lo = if spec.compensated { [0, 1, 2].map(|a| (p.x_m[a] - hi[a] as f64) as f32) } else { [0.0; 3] };
-                pos_hi.push([hi[0], hi[1], hi[2], p.radius_m as f32]);
-                pos_lo.push([lo[0], lo[1], lo[2], 0.0]);
+                let (qi, fr) = split_position(p.x_m, unit_m, spec.compensated);
+                pos_frac.push([fr[0], fr[1], fr[2], p.radius_m as f32]);
+                pos_int.push([qi[0], qi[1], qi[2], 0]);
                 vel.push(p.v_m_s.map(|x| x as f32).iter().copied().chain([0.0]).collect::<Vec<f32>>());
                 let w = if spec.rotation { p.w_rad_s } else { [0.0; 3] };
                 omega.push(w.map(|x| x as f32).iter().copied().chain([0.0]).collect::<Vec<f32>>());
@@ -170,8 +172,10 @@ impl<'g> Simulation<'g> {
                     None => (0.0, 0.0, DrivePhase { phase0: 0, phase_inc: 0 }, [0.0, 0.0, 1.0]),
                 };
                 let v4 = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32, 0.0];
+                let (pi, pf) = split_position(w.point_m, unit_m, spec.compensated);
                 walls.push(Wall {
-                    point: v4(w.point_m), normal: v4(w.normal), axis: v4(axis), kind: 0, material: w.material as u32,
+                    point_int: [pi[0], pi[1], pi[2], 0],
+                    point: [pf[0], pf[1], pf[2], 0.0], normal: v4(w.normal), axis: v4(axis), kind: 0, material: w.material as u32,
                     phase0: ph.phase0, phase_inc: ph.phase_inc, amplitude_m: amp as f32, omega_rad_s: omega_w as f32, _pad: [0.0; 2],
                 });
             }
@@ -188,6 +192,8 @@ impl<'g> Simulation<'g> {
             skin_m: s0.skin_m as f32,
             dt_s: s0.dt_s as f32,
             max_overlap_ratio: s0.max_overlap_ratio as f32,
+            unit_m: unit_m as f32,
+            _pad: [0.0; 3],
         };
         let total_u = total as u64;
         let v4b = 16u64;
@@ -210,8 +216,8 @@ impl<'g> Simulation<'g> {
         };
         bufs[b::SIM as usize] = Some(uniform);
         let mut put = |i: u32, buf: wgpu::Buffer| bufs[i as usize] = Some(buf);
-        put(b::POS_HI, gpu.storage("pos_hi", cast_slice(&pos_hi)));
-        put(b::POS_LO, gpu.storage("pos_lo", cast_slice(&pos_lo)));
+        put(b::POS_FRAC, gpu.storage("pos_frac", cast_slice(&pos_frac)));
+        put(b::POS_INT, gpu.storage("pos_int", cast_slice(&pos_int)));
         put(b::VEL, gpu.storage("vel", cast_slice(&vel)));
         put(b::OMEGA, gpu.storage("omega", cast_slice(&omega)));
         put(b::PROPS, gpu.storage("props", cast_slice(&props)));
@@ -258,7 +264,7 @@ impl<'g> Simulation<'g> {
         gpu.check("pipeline setup")?;
 
         let mut sim = Simulation {
-            gpu, spec, n, replicas: r, n_walls: nw, dt_s: s0.dt_s, step: 0, ids, bufs, kernels: ks,
+            gpu, spec, n, replicas: r, n_walls: nw, dt_s: s0.dt_s, unit_m, step: 0, ids, bufs, kernels: ks,
             force_rebuild: s0.rebuild_every_step, series_len, counters: Counters::default(),
         };
         sim.prime()?;
@@ -431,17 +437,18 @@ impl<'g> Simulation<'g> {
     /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
     pub fn read_state(&self) -> Result<Vec<Vec<GrainState>>> {
         let bytes = (self.n * self.replicas * 16) as u64;
-        let idx = [b::POS_HI, b::POS_LO, b::VEL, b::OMEGA, b::FORCE, b::TORQUE];
+        let idx = [b::POS_FRAC, b::POS_INT, b::VEL, b::OMEGA, b::FORCE, b::TORQUE];
         let ranges: Vec<(&wgpu::Buffer, u64, u64)> = idx.iter().map(|&i| (&self.bufs[i as usize], 0, bytes)).collect();
         let d = self.gpu.read(&ranges)?;
         let f: Vec<Vec<f32>> = d.iter().map(|x| bytemuck::pod_collect_to_vec(x)).collect();
         let mut out = vec![Vec::with_capacity(self.n); self.replicas];
         for g in 0..self.n * self.replicas {
             let v3 = |a: &[f32]| [a[4 * g] as f64, a[4 * g + 1] as f64, a[4 * g + 2] as f64];
-            let hi = v3(&f[0]);
-            let lo = v3(&f[1]);
+            let fr = v3(&f[0]);
+            let qi: [i32; 3] = [0, 1, 2].map(|a| f[1][4 * g + a].to_bits() as i32);
+            let x = [0, 1, 2].map(|a| qi[a] as f64 * self.unit_m + fr[a]);
             out[g / self.n].push(GrainState {
-                x_m: [hi[0] + lo[0], hi[1] + lo[1], hi[2] + lo[2]],
+                x_m: x,
                 v_m_s: v3(&f[2]),
                 w_rad_s: v3(&f[3]),
                 f_n: v3(&f[4]),
