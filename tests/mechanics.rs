@@ -1,0 +1,247 @@
+//! Friction, statics, conservation laws, GPU vs f64 reference trajectories, rebuild invariance.
+
+mod common;
+use common::*;
+
+use vibrodem::observe::field;
+use vibrodem::reference::Reference;
+use vibrodem::sim::Simulation;
+
+const G: f64 = 9.81;
+
+#[test]
+fn sliding_sphere_starts_rolling_at_2v0_over_7_mu_g() {
+    // A grain launched sliding (w = 0) on a floor, resting at its equilibrium overlap.
+    // Coulomb sliding decelerates it at mu g and spins it up until v = R w:
+    // t_roll = 2 v0 / (7 mu g), v_roll = 5/7 v0 (solid sphere). Both within 1%.
+    let (v0, mu, dt) = (0.1, 0.5, 1e-6);
+    let xi_eq = (GRAIN_MASS * G / (K_N * GRAIN_R.sqrt())).powf(2.0 / 3.0);
+    let mut t = run_header(dt, 1, [0.0, 0.0, -G], [-0.05, -0.01, -0.01], [0.05, 0.01, 0.01]);
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, mu);
+    t += &wall([0.0; 3], [0.0, 0.0, 1.0], "grain");
+    t += &particle([0.0, 0.0, GRAIN_R - xi_eq], [v0, 0.0, 0.0], [0.0; 3]);
+    let s = scene(&t);
+    let gpu = gpu();
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    let t_roll = 2.0 * v0 / (7.0 * mu * G);
+    let steps = (2.0 * t_roll / dt) as u64;
+    let series = sim.advance(steps, 10).unwrap();
+    let inertia = 0.4 * GRAIN_MASS * GRAIN_R * GRAIN_R;
+    // slip = v_x - R w_y falls linearly while sliding: fit it over 10%..90% of v0, find its zero
+    let pts: Vec<(f64, f64, f64)> = series[0].iter().map(|smp| {
+        let vx = smp.get(field::PX) / GRAIN_MASS;
+        let wy = smp.get(field::SPIN_X + 1) / inertia;
+        (smp.t_s, vx - GRAIN_R * wy, vx)
+    }).collect();
+    let fit: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.1 > 0.1 * v0 && p.1 < 0.9 * v0).collect();
+    let n = fit.len() as f64;
+    let (st, ss) = (fit.iter().map(|p| p.0).sum::<f64>() / n, fit.iter().map(|p| p.1).sum::<f64>() / n);
+    let slope = fit.iter().map(|p| (p.0 - st) * (p.1 - ss)).sum::<f64>() / fit.iter().map(|p| (p.0 - st).powi(2)).sum::<f64>();
+    let t_zero = st - ss / slope;
+    let late: Vec<f64> = pts.iter().filter(|p| p.0 > 1.3 * t_roll).map(|p| p.2).collect();
+    let v_roll = late.iter().sum::<f64>() / late.len() as f64;
+    eprintln!("t_roll = {t_zero:.6e} s (theory {t_roll:.6e}, {:+.3}%), v_roll = {v_roll:.6} m/s (theory {:.6}, {:+.3}%), slip slope {slope:.4} (theory {:.4})",
+        100.0 * (t_zero / t_roll - 1.0), 5.0 / 7.0 * v0, 100.0 * (v_roll / (5.0 / 7.0 * v0) - 1.0), -3.5 * mu * G);
+    assert!((t_zero / t_roll - 1.0).abs() < 0.01);
+    assert!((v_roll / (5.0 / 7.0 * v0) - 1.0).abs() < 0.01);
+}
+
+/// A poured bed of grains in a box with frictionless side walls.
+fn bed_scene(n: usize, steps: u64) -> String {
+    let lo = [-0.01, -0.01, 0.0];
+    let hi = [0.01, 0.01, 0.06];
+    let mut t = run_header(5e-6, steps, [0.0, 0.0, -G], [-0.011, -0.011, -0.001], [0.011, 0.011, 0.061]);
+    t += "sample_every = 500\nseed = 3\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &material("side", 6e7, 0.0, 2.9e7, 0.0, 0.0);
+    t += &material("floor", 6e7, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += "[pairs.\"grain:side\"]\nk_n = 6e7\ngamma_n = 2.9e7\n";
+    t += "[pairs.\"grain:floor\"]\nk_n = 6e7\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n";
+    t += &box_walls(lo, hi, "floor", "side");
+    t += &format!("[particles.random]\ncount = {n}\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = [-0.01, -0.01, 0.0]\nbox_hi_m = [0.01, 0.01, 0.03]\nmin_gap_m = 1e-4\n");
+    t
+}
+
+#[test]
+fn settled_bed_floor_carries_its_weight() {
+    // 100 grains poured on a static floor between frictionless side walls: once settled,
+    // the floor carries the whole weight (side walls cannot hold any): within 0.5%.
+    let n = 100;
+    let s = scene(&bed_scene(n, 1));
+    let gpu = gpu();
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    sim.advance(50_000, 500).unwrap(); // 0.25 s: poured and settled
+    let window = sim.advance(10_000, 100).unwrap();
+    let w = &window[0];
+    let fz = w.iter().map(|s| -s.get(field::wall_force(0) + 2)).sum::<f64>() / w.len() as f64;
+    let side: f64 = (1..5).map(|k| w.iter().map(|s| s.get(field::wall_force(k) + 2).abs()).sum::<f64>()).sum::<f64>() / w.len() as f64;
+    let weight = n as f64 * GRAIN_MASS * G;
+    let k = w.last().unwrap().get(field::K);
+    eprintln!("floor force {fz:.6} N, weight {weight:.6} N ({:+.4}%), side walls |Fz| {side:.2e} N, K = {k:.3e} J",
+        100.0 * (fz / weight - 1.0));
+    assert!((fz / weight - 1.0).abs() < 0.005);
+}
+
+/// Elastic or dissipative gas of `n` grains in a closed box, no gravity.
+fn gas_scene(n: usize, dissipative: bool, walls: bool) -> String {
+    let lo = [-0.01, -0.01, -0.01];
+    let hi = [0.01, 0.01, 0.01];
+    let mut t = run_header(2e-6, 1, [0.0; 3], [-0.05; 3], [0.05; 3]);
+    t += "seed = 11\nimpact_speed_m_s = 1.0\n";
+    if dissipative {
+        t += &material("grain", K_N, 1.3e8, 2.9e6, 2.3e4, 0.5);
+    } else {
+        t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+    }
+    if walls {
+        t += &box_walls(lo, hi, "grain", "grain");
+        t += &wall([0.0, 0.0, hi[2]], [0.0, 0.0, -1.0], "grain");
+    }
+    t += &format!("[particles.random]\ncount = {n}\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = {lo:?}\nbox_hi_m = {hi:?}\nspeed_m_s = 0.3\n");
+    t
+}
+
+#[test]
+fn elastic_gas_conserves_energy_and_momentum() {
+    let gpu = gpu();
+    // energy: closed box, 1e5 steps (0.2 s, ~100 grain-grain and wall collisions per grain... fewer)
+    let s = scene(&gas_scene(64, false, true));
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    let e0 = sim.sample_now().unwrap()[0].energy();
+    let series = sim.advance(100_000, 1000).unwrap();
+    let drift = series[0].iter().map(|x| (x.energy() - e0).abs()).fold(0.0, f64::max) / e0;
+    let hits = sim.counters.rebuilds;
+    eprintln!("elastic gas in a box: E0 = {e0:.6e} J, largest |E - E0|/E0 over 1e5 steps = {drift:.3e} ({hits} list rebuilds)");
+    assert!(drift < 2e-3, "energy not conserved: {drift:e}");
+    // momentum: the same gas without walls (no external force): conserved to f32 rounding
+    let s = scene(&gas_scene(64, false, false));
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    let p_scale: f64 = s.particles.iter().map(|p| p.mass_kg * (p.v_m_s.iter().map(|v| v * v).sum::<f64>()).sqrt()).sum();
+    let p0 = sim.sample_now().unwrap()[0].clone();
+    let series = sim.advance(20_000, 1000).unwrap();
+    let last = series[0].last().unwrap();
+    let contacts_seen = series[0].iter().map(|x| x.get(field::CONTACTS)).fold(0.0, f64::max);
+    let dp = (0..3).map(|a| (last.get(field::PX + a) - p0.get(field::PX + a)).abs()).fold(0.0, f64::max) / p_scale;
+    eprintln!("free gas: |dP| / sum m|v| = {dp:.3e} after 2e4 steps (max {contacts_seen} contacts at a sample)");
+    assert!(dp < 1e-5, "momentum not conserved: {dp:e}");
+}
+
+#[test]
+fn dissipative_gas_only_loses_energy() {
+    let gpu = gpu();
+    let s = scene(&gas_scene(64, true, true));
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    let e0 = sim.sample_now().unwrap()[0].energy();
+    let series = sim.advance(50_000, 500).unwrap();
+    let mut prev = e0;
+    let mut worst_rise: f64 = 0.0;
+    for x in &series[0] {
+        worst_rise = worst_rise.max(x.energy() - prev);
+        prev = x.energy();
+    }
+    eprintln!("dissipative gas: E {e0:.4e} -> {prev:.4e} J, largest rise between samples {:.2e} of E0", worst_rise / e0);
+    // rises smaller than the Verlet energy error of a contact in flight (1e-3 E0) are allowed
+    assert!(worst_rise < 1e-3 * e0);
+    assert!(prev < 0.9 * e0, "too little dissipation");
+}
+
+/// 50 grains with friction, rotation and damping, poured in a box placed far from the origin
+/// (coordinates ~0.05 m), where a step moves a grain by a few f32 ulps.
+fn cluster_scene(positions: &str) -> vibrodem::scenario::Scene {
+    let lo = [0.04, 0.04, 0.04];
+    let hi = [0.06, 0.06, 0.08];
+    let mut t = run_header(2.7e-6, 1, [0.0, 0.0, -G], [0.035, 0.035, 0.035], [0.065, 0.065, 0.085]);
+    t += &format!("seed = 5\npositions = \"{positions}\"\n");
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &box_walls(lo, hi, "grain", "grain");
+    t += &format!("[particles.random]\ncount = 50\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = {lo:?}\nbox_hi_m = [0.06, 0.06, 0.065]\nspeed_m_s = 0.05\n");
+    scene(&t)
+}
+
+fn max_dev(gpu_state: &[vibrodem::sim::GrainState], r: &Reference) -> (f64, f64) {
+    let mut dx: f64 = 0.0;
+    let mut dv: f64 = 0.0;
+    for (k, g) in gpu_state.iter().enumerate() {
+        for a in 0..3 {
+            dx = dx.max((g.x_m[a] - r.x[k][a]).abs());
+            dv = dv.max((g.v_m_s[a] - r.v[k][a]).abs());
+        }
+    }
+    (dx, dv)
+}
+
+#[test]
+fn cluster_trajectories_match_f64_reference() {
+    // GPU vs f64 reference over 1e4 steps of a frictional, rotating cluster poured into a box,
+    // for both position representations. Bound: fixed-point positions within 5e-6 m (0.25% of
+    // a radius) of the f64 trajectories; plain f32 positions must be worse. What remains is f32
+    // velocity rounding (a free-falling grain gains g dt per step at ~1e-4 relative rounding,
+    // measured) amplified by collisions, not position precision.
+    let gpu = gpu();
+    let steps = 10_000;
+    let mut devs = Vec::new();
+    for mode in ["compensated", "plain"] {
+        let s = cluster_scene(mode);
+        let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+        let series = sim.advance(steps, 1000).unwrap();
+        let mut r = Reference::new(&s);
+        r.run(steps);
+        let (dx, dv) = max_dev(&sim.read_state().unwrap()[0], &r);
+        let c = series[0].iter().map(|x| x.get(field::CONTACTS) + x.get(field::WALL_CONTACTS)).fold(0.0, f64::max);
+        eprintln!("{mode}: after {steps} steps max |x_gpu - x_ref| = {dx:.3e} m, max |v_gpu - v_ref| = {dv:.3e} m/s (up to {c} contacts)");
+        devs.push(dx);
+    }
+    assert!(devs[0] < 5e-6, "compensated positions drift from the reference: {:e} m", devs[0]);
+    assert!(devs[1] > devs[0], "plain f32 positions should be further from the reference");
+}
+
+#[test]
+fn position_precision_of_a_free_flight() {
+    // A grain coasting at 3.7 mm/s at x = 0.05 m: each step (1e-8 m) is 2.7 f32 ulps of x.
+    // Exact: x0 + n v dt. Compensated positions keep it to 1e-10 m; plain f32 rounds every step.
+    let gpu = gpu();
+    let steps = 10_000u64;
+    let (x0, v, dt) = (0.05, 0.0037, 2.7e-6);
+    let mut errs = Vec::new();
+    for mode in ["compensated", "plain"] {
+        let mut t = run_header(dt, 1, [0.0; 3], [0.0; 3], [0.1; 3]);
+        t += &format!("positions = \"{mode}\"\n");
+        t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+        t += &particle([x0, x0, x0], [v, 0.0, 0.0], [0.0; 3]);
+        let s = scene(&t);
+        let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+        sim.advance(steps, steps).unwrap();
+        let x = sim.read_state().unwrap()[0][0].x_m[0];
+        let exact = x0 + steps as f64 * (v as f32 as f64) * (dt as f32 as f64);
+        let err = (x - exact).abs();
+        eprintln!("{mode}: x after {steps} steps {x:.12} m, exact {exact:.12} m, error {err:.3e} m ({:.3e} of the distance flown)", err / (v * dt * steps as f64));
+        errs.push(err);
+    }
+    assert!(errs[0] < 1e-10, "compensated error {:e}", errs[0]);
+    assert!(errs[1] > 100.0 * errs[0], "plain f32 should be far worse here");
+}
+
+#[test]
+fn forced_rebuilds_change_no_force() {
+    // A bed settling under gravity keeps long-lived contacts with tangential history. Rebuilding
+    // the neighbour list every step (history carried by partner id) must give bitwise the
+    // forces of a run whose list, with a skin wide enough, is never rebuilt.
+    let gpu = gpu();
+    let base = bed_scene(40, 1);
+    let wide = ["run.skin_m=0.05", "run.max_neighbors=64", "run.cell_capacity=64"];
+    let never = scene_with(&base, &wide);
+    let every = scene_with(&base, &[&wide[..], &["run.rebuild_every_step=true"]].concat());
+    let mut a = Simulation::new(gpu, std::slice::from_ref(&never)).unwrap();
+    let mut b = Simulation::new(gpu, std::slice::from_ref(&every)).unwrap();
+    // pour, then compare over a window with contacts
+    let sa = a.advance(20_000, 1000).unwrap();
+    let sb = b.advance(20_000, 1000).unwrap();
+    let contacts = sa[0].last().unwrap().get(field::CONTACTS);
+    eprintln!("rebuilds: never-run {} (1 = the initial build), every-step run {}; {contacts} contacts at the end", a.counters.rebuilds, b.counters.rebuilds);
+    assert_eq!(a.counters.rebuilds, 1, "the wide-skin run rebuilt its list");
+    assert!(b.counters.rebuilds >= 20_000);
+    assert!(contacts > 10.0, "the test needs persistent contacts");
+    assert_eq!(sa, sb, "sampled observables differ");
+    let (xa, xb) = (a.read_state().unwrap(), b.read_state().unwrap());
+    assert_eq!(xa, xb, "states (positions, velocities, forces, torques) differ");
+}

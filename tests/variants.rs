@@ -1,0 +1,61 @@
+//! Every composed kernel variant compiles, and a scene turns on only the effects it calls for.
+
+mod common;
+use common::*;
+
+use vibrodem::gpu::kernels::{self, Specialisation};
+use vibrodem::sim::Simulation;
+
+#[test]
+fn every_effect_combination_compiles() {
+    let gpu = gpu();
+    let mut n = 0;
+    for bits in 0..32u32 {
+        let spec = Specialisation {
+            rotation: bits & 1 != 0,
+            friction: bits & 2 != 0,
+            gravity: bits & 4 != 0,
+            compensated: bits & 8 != 0,
+            n_per_replica: 7,
+            n_replicas: 3,
+            n_types: 2,
+            n_walls: if bits & 16 != 0 { 4 } else { 0 },
+            max_nbr: 24,
+            cell_cap: 8,
+        };
+        for def in kernels::ALL {
+            kernels::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
+            n += 1;
+        }
+    }
+    eprintln!("{n} pipelines compiled");
+    assert_eq!(n, 32 * kernels::ALL.len());
+}
+
+#[test]
+fn scenes_turn_on_only_the_effects_they_use() {
+    let gpu = gpu();
+    // frictionless, no gravity, no walls: no tangential history, no rotation, no gravity, no walls
+    let mut t = run_header(1e-6, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
+    t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+    t += &particle([0.0; 3], [0.0; 3], [0.0; 3]);
+    let s = scene(&t);
+    let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    assert!(!sim.spec.friction && !sim.spec.rotation && !sim.spec.gravity);
+    assert_eq!(sim.spec.n_walls, 0, "the wall loop is compiled out (N_WALLS = 0)");
+    // friction turns on history and rotation; walls and gravity as given
+    let mut t = run_header(1e-6, 1, [0.0, 0.0, -9.81], [-0.01; 3], [0.01; 3]);
+    t += &material("grain", K_N, 1.3e8, 0.0, 0.0, 0.5);
+    t += &wall([0.0, 0.0, -0.005], [0.0, 0.0, 1.0], "grain");
+    t += &particle([0.0; 3], [0.0; 3], [0.0; 3]);
+    let s = scene(&t);
+    let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    assert!(sim.spec.friction && sim.spec.rotation && sim.spec.gravity);
+    assert_eq!(sim.spec.n_walls, 1);
+    // rotation can be switched off explicitly while friction stays on
+    let s = scene_with(&t, &["effects.rotation=false"]);
+    let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    assert!(sim.spec.friction && !sim.spec.rotation);
+    // a step is this list of passes, whatever the scene
+    assert_eq!(sim.step_plan().len(), 6);
+}
