@@ -46,15 +46,16 @@ struct ReplicaParams {
     gravity: vec4<f32>,        // m/s^2
 }
 
-// A wall of one replica. kind 0: plane with point/normal, the whole wall moving rigidly by
+// A wall of one replica, moving rigidly by
 // axis * amplitude_m * sin(phase), phase = 2 pi * (phase0 + step * phase_inc) / 2^32 (exact
 // integer phase, so long runs keep their phase to 1e-9 of a cycle).
 struct Wall {
     point_int: vec4<i32>,      // rest point, integer units (as positions)
     point: vec4<f32>,          // rest point, remainder (m)
-    normal: vec4<f32>,         // unit, pointing into the region the grains occupy
+    normal: vec4<f32>,         // plane: unit normal into the grains' side; cylinder, cone: unit axis
     axis: vec4<f32>,           // unit direction of the prescribed motion
-    kind: u32,
+    shape: vec4<f32>,          // cylinder: (radius_m, ..); cone: (sin b, cos b, +1 apex up / -1 down, ..), b = slope
+    kind: u32,                 // WALL_PLANE, WALL_CYLINDER, WALL_CONE
     material: u32,
     phase0: u32,
     phase_inc: u32,
@@ -62,6 +63,10 @@ struct Wall {
     omega_rad_s: f32,          // 2 pi f
     _p0: f32, _p1: f32,
 }
+
+const WALL_PLANE: u32 = 0u;
+const WALL_CYLINDER: u32 = 1u;   // inside of a cylinder
+const WALL_CONE: u32 = 2u;       // the upper side of a cone (a conical floor)
 
 struct Immediates {
     step: u32,                 // time level of the positions being acted on: t = step * dt

@@ -1,6 +1,9 @@
 // Grain-wall contacts (LAMMPS fix wall/gran hertz/history, PHYSICS.md §1): the contact law of a
-// grain against a sphere of infinite radius and mass, R_eff = R_i, m_eff = m_i; the wall's
-// velocity enters the relative velocity; one history vector per grain per wall.
+// grain against a sphere of infinite mass, m_eff = m_i; R_eff = R_i for a plane and a cone,
+// R_i R_c / (R_c + R_i) with R_c = -2 R_w inside a cylinder of radius R_w (as LAMMPS does);
+// the wall's velocity enters the relative velocity; one history vector per grain per wall.
+// Distances are exact: the cone is measured in the grain's meridian plane, to its surface line
+// or to the apex where the foot of the perpendicular falls beyond it.
 // Called by contact.pair_forces for its grain; with N_WALLS = 0 the loop is compiled out.
 
 // disp: displacement from the rest position w.point (m); vel: wall velocity (m/s).
@@ -16,6 +19,35 @@ fn wall_state(w: Wall, step: u32) -> WallState {
     return WallState(disp * w.axis.xyz, speed * w.axis.xyz);
 }
 
+// Gap h between the grain centre and the wall surface (the overlap is R - h), the unit normal
+// from the wall towards the grain, and R_eff. `rel` = centre - wall rest point - displacement.
+struct WallGap { h: f32, n: vec3<f32>, r_eff: f32 }
+
+fn wall_gap(wall: Wall, rel: vec3<f32>, ri: f32) -> WallGap {
+    let a = wall.normal.xyz;
+    if (wall.kind == WALL_PLANE) { return WallGap(dot(rel, a), a, ri); }
+    let z = dot(rel, a);
+    let rho_v = rel - z * a;
+    let rho = length(rho_v);
+    var rho_hat = vec3<f32>(0.0);
+    if (rho > 0.0) { rho_hat = rho_v / rho; }
+    if (wall.kind == WALL_CYLINDER) {
+        let rw = wall.shape.x;
+        let rc = -2.0 * rw;
+        return WallGap(rw - rho, -rho_hat, ri * rc / (rc + ri));
+    }
+    // cone: surface line through the apex at slope b (up: falling outwards, down: rising)
+    let sb = wall.shape.x;
+    let cb = wall.shape.y;
+    let o = wall.shape.z;
+    let t = rho * cb - o * z * sb;           // foot of the perpendicular along the surface line
+    if (t < 0.0) {
+        let d = length(rel);
+        return WallGap(d, rel / max(d, 1e-30), ri);
+    }
+    return WallGap(o * rho * sb + z * cb, normalize(o * sb * rho_hat + cb * a), ri);
+}
+
 // Adds the forces and torques of every wall of the grain's replica to *f and *tau.
 fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>) {
     let update = imm.update_history != 0u;
@@ -26,18 +58,18 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
         let wall = walls[r * N_WALLS + w];
         let slot = g * N_WALLS + w;
         let ws = wall_state(wall, imm.step);
-        let n = wall.normal.xyz;
-        // distance to the plane from the rest point, the low part and the small displacement kept
-        // apart so a wall far from the origin does not round the overlap
-        let h = dot(offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, n);
-        let xi = ri - h;
+        // offset from the rest point with the integer part exact and the small displacement kept
+        // apart, so a wall far from the origin does not round the overlap
+        let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, ri);
+        let n = gap.n;
+        let xi = ri - gap.h;
         if (xi <= 0.0) {
             wall_hist[slot] = vec4<f32>(0.0);
             wall_obs[slot] = vec4<f32>(0.0);
             continue;
         }
         let pp = pair_params(r, ti, wall.material);
-        let p = sqrt(ri * xi);
+        let p = sqrt(gap.r_eff * xi);
         let vr = vel[g].xyz - ws.vel;
         let vn = dot(vr, n);
         let fn_mag = hertz_normal(pp, xi, p, mi, vn);

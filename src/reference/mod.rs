@@ -175,16 +175,16 @@ impl Reference {
         for k in 0..s.walls.len() {
             let (disp, wv) = self.wall_state(k, level);
             let wall = &s.walls[k];
-            let nrm = v3(wall.normal);
             for i in 0..n {
-                let h = (self.x[i] - v3(wall.point_m) - disp).dot(nrm);
+                let (h, nrm, r_eff) = wall.gap((self.x[i] - v3(wall.point_m) - disp).to_array(), self.rad[i]);
+                let nrm = v3(nrm);
                 let xi = self.rad[i] - h;
                 if xi <= 0.0 {
                     self.wall_hist.remove(&(i, k));
                     continue;
                 }
                 let pc = s.pair(s.particles[i].material, wall.material);
-                let p = (self.rad[i] * xi).sqrt();
+                let p = (r_eff * xi).sqrt();
                 let vr = self.v[i] - wv;
                 let vn = vr.dot(nrm);
                 let fnm = hertz_normal(&pc, xi, p, self.m[i], vn);

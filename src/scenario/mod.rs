@@ -34,18 +34,57 @@ pub struct Motion {
 #[derive(Debug, Clone, PartialEq)]
 pub enum WallKind {
     Plane,
+    /// The inside of a cylinder of this radius (m).
+    Cylinder { radius_m: f64 },
+    /// The upper side of a cone with its apex at `point_m`; `slope_rad` from the plane normal
+    /// to the axis (90 deg minus the half-angle); apex up: the floor is highest at the axis.
+    Cone { slope_rad: f64, apex_up: bool },
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wall {
     pub kind: WallKind,
     pub point_m: [f64; 3],
+    /// Plane: unit normal into the grains' side; cylinder, cone: unit axis (up).
     pub normal: [f64; 3],
     pub material: usize,
     pub motion: Option<Motion>,
 }
 
 impl Wall {
+    /// Gap between a grain centre and the surface (overlap = R - h), unit normal towards the
+    /// grain, and R_eff, for `rel` = centre - rest point - displacement (as shaders/walls.wgsl).
+    pub fn gap(&self, rel: [f64; 3], ri: f64) -> (f64, [f64; 3], f64) {
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let a = self.normal;
+        if self.kind == WallKind::Plane {
+            return (dot(rel, a), a, ri);
+        }
+        let z = dot(rel, a);
+        let rho_v = [0, 1, 2].map(|k| rel[k] - z * a[k]);
+        let rho = dot(rho_v, rho_v).sqrt();
+        let rho_hat = if rho > 0.0 { rho_v.map(|x| x / rho) } else { [0.0; 3] };
+        match self.kind {
+            WallKind::Cylinder { radius_m } => {
+                let rc = -2.0 * radius_m;
+                (radius_m - rho, rho_hat.map(|x| -x), ri * rc / (rc + ri))
+            }
+            WallKind::Cone { slope_rad, apex_up } => {
+                let (sb, cb) = slope_rad.sin_cos();
+                let o = if apex_up { 1.0 } else { -1.0 };
+                let t = rho * cb - o * z * sb;
+                if t < 0.0 {
+                    let d = dot(rel, rel).sqrt();
+                    return (d, rel.map(|x| x / d.max(1e-300)), ri);
+                }
+                let n = [0, 1, 2].map(|k| o * sb * rho_hat[k] + cb * a[k]);
+                let nl = dot(n, n).sqrt();
+                (o * rho * sb + z * cb, n.map(|x| x / nl), ri)
+            }
+            WallKind::Plane => unreachable!(),
+        }
+    }
+
     /// Displacement (m) and velocity (m/s) of the wall at time t (s).
     pub fn state_at(&self, t_s: f64) -> ([f64; 3], [f64; 3]) {
         match &self.motion {
@@ -300,12 +339,44 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
     let mut walls = Vec::new();
     for (k, w) in f.walls.iter().enumerate() {
         let key = format!("walls[{k}]");
-        let kind = match w.kind.as_str() {
-            "plane" => WallKind::Plane,
-            other => return Err(key_error(file, &format!("{key}.kind"), format!("{other:?}"), "must be \"plane\"")),
-        };
         check_vec(file, &format!("{key}.point_m"), w.point_m)?;
-        let normal = unit(file, &format!("{key}.normal"), w.normal)?;
+        let only = |name: &str, given: bool| -> Result<()> {
+            if given { Err(key_error(file, &format!("{key}.{name}"), "given", &format!("does not apply to a {} wall", w.kind))) } else { Ok(()) }
+        };
+        let axis_of = || unit(file, &format!("{key}.axis"), w.axis.unwrap_or([0.0, 0.0, 1.0]));
+        let (kind, normal) = match w.kind.as_str() {
+            "plane" => {
+                only("axis", w.axis.is_some())?;
+                only("radius_m", w.radius_m.is_some())?;
+                only("half_angle_deg", w.half_angle_deg.is_some())?;
+                only("apex_up", w.apex_up.is_some())?;
+                let n = w.normal.ok_or_else(|| key_error(file, &format!("{key}.normal"), "missing", "a plane needs its normal"))?;
+                (WallKind::Plane, unit(file, &format!("{key}.normal"), n)?)
+            }
+            "cylinder" => {
+                only("normal", w.normal.is_some())?;
+                only("half_angle_deg", w.half_angle_deg.is_some())?;
+                only("apex_up", w.apex_up.is_some())?;
+                let r = w.radius_m.ok_or_else(|| key_error(file, &format!("{key}.radius_m"), "missing", "a cylinder needs radius_m > 0 (m)"))?;
+                positive(file, &format!("{key}.radius_m"), r, "m")?;
+                (WallKind::Cylinder { radius_m: r }, axis_of()?)
+            }
+            "cone" => {
+                only("normal", w.normal.is_some())?;
+                only("radius_m", w.radius_m.is_some())?;
+                let ha = w.half_angle_deg.ok_or_else(|| key_error(file, &format!("{key}.half_angle_deg"), "missing", "a cone needs half_angle_deg in (0, 90]"))?;
+                if !(ha > 0.0 && ha <= 90.0) {
+                    return Err(key_error(file, &format!("{key}.half_angle_deg"), ha, "must be in (0, 90] (deg)"));
+                }
+                let axis = axis_of()?;
+                if ha == 90.0 {
+                    (WallKind::Plane, axis) // a flat floor: the plane through the apex
+                } else {
+                    (WallKind::Cone { slope_rad: (90.0 - ha).to_radians(), apex_up: w.apex_up.unwrap_or(true) }, axis)
+                }
+            }
+            other => return Err(key_error(file, &format!("{key}.kind"), format!("{other:?}"), "must be \"plane\", \"cylinder\" or \"cone\"")),
+        };
         let material = material_index(&format!("{key}.material"), &w.material)?;
         let motion = match &w.motion {
             None => None,

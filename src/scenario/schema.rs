@@ -106,11 +106,25 @@ pub struct ContactSection {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WallSection {
-    /// "plane"
+    /// "plane", "cylinder" (its inside) or "cone" (its upper side: a conical floor)
     pub kind: String,
+    /// plane: a point on it; cylinder: a point on the axis; cone: the apex (m)
     pub point_m: [f64; 3],
-    /// Unit normal pointing into the grains' side (normalised on load).
-    pub normal: [f64; 3],
+    /// plane: normal pointing into the grains' side (normalised on load)
+    #[serde(default)]
+    pub normal: Option<[f64; 3]>,
+    /// cylinder, cone: direction of the axis, pointing up (default [0, 0, 1])
+    #[serde(default)]
+    pub axis: Option<[f64; 3]>,
+    /// cylinder: inner radius (m)
+    #[serde(default)]
+    pub radius_m: Option<f64>,
+    /// cone: angle between the axis and the surface (deg), in (0, 90]; 90 is a flat floor
+    #[serde(default)]
+    pub half_angle_deg: Option<f64>,
+    /// cone: true (default) for a floor highest at the apex, false for a funnel lowest there
+    #[serde(default)]
+    pub apex_up: Option<bool>,
     pub material: String,
     #[serde(default)]
     pub motion: Option<MotionSection>,

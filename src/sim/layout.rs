@@ -41,6 +41,7 @@ pub struct Wall {
     pub point: [f32; 4],
     pub normal: [f32; 4],
     pub axis: [f32; 4],
+    pub shape: [f32; 4],
     pub kind: u32,
     pub material: u32,
     pub phase0: u32,

@@ -19,7 +19,7 @@ use bytemuck::cast_slice;
 use crate::gpu::kernels::{self, b, Kernel, Specialisation, WG};
 use crate::gpu::Gpu;
 use crate::observe::{self, Sample};
-use crate::scenario::{Positions, Scene};
+use crate::scenario::{Positions, Scene, WallKind};
 use layout::*;
 
 /// Steps recorded per submission (bounded to keep command buffers small and errors prompt).
@@ -175,7 +175,12 @@ impl<'g> Simulation<'g> {
                 let (pi, pf) = split_position(w.point_m, unit_m, spec.compensated);
                 walls.push(Wall {
                     point_int: [pi[0], pi[1], pi[2], 0],
-                    point: [pf[0], pf[1], pf[2], 0.0], normal: v4(w.normal), axis: v4(axis), kind: 0, material: w.material as u32,
+                    point: [pf[0], pf[1], pf[2], 0.0],
+                    shape: match w.kind {
+                        WallKind::Plane => [0.0; 4],
+                        WallKind::Cylinder { radius_m } => [radius_m as f32, 0.0, 0.0, 0.0],
+                        WallKind::Cone { slope_rad, apex_up } => [slope_rad.sin() as f32, slope_rad.cos() as f32, if apex_up { 1.0 } else { -1.0 }, 0.0],
+                    }, normal: v4(w.normal), axis: v4(axis), kind: match w.kind { WallKind::Plane => 0, WallKind::Cylinder { .. } => 1, WallKind::Cone { .. } => 2 }, material: w.material as u32,
                     phase0: ph.phase0, phase_inc: ph.phase_inc, amplitude_m: amp as f32, omega_rad_s: omega_w as f32, _pad: [0.0; 2],
                 });
             }
