@@ -15,6 +15,7 @@ override N_PER_REPLICA: u32 = 1u;
 override N_REPLICAS: u32 = 1u;
 override N_TYPES: u32 = 1u;
 override N_WALLS: u32 = 0u;          // walls per replica
+override N_BODIES: u32 = 0u;         // rigid bodies (clumps) per replica
 override MAX_NBR: u32 = 32u;         // neighbour-list capacity per grain
 override CELL_CAP: u32 = 16u;        // grains per grid cell
 override WG: u32 = 64u;
@@ -68,6 +69,33 @@ const WALL_PLANE: u32 = 0u;
 const WALL_CYLINDER: u32 = 1u;   // inside of a cylinder
 const WALL_CONE: u32 = 2u;       // the upper side of a cone (a conical floor)
 
+// A rigid body of glued spheres (rigid.wgsl). Its members are grains [first, first + count) of
+// each replica; their positions and velocities follow the body.
+struct Body {
+    pos_int: vec4<i32>,        // reference point, fixed point like grain positions
+    pos_frac: vec4<f32>,
+    force: vec4<f32>,          // xyz: total force of the members' contacts (N), w: their torque about +z (N m)
+    mass_kg: f32,
+    inertia_kg_m2: f32,
+    drive_torque_n_m: f32,
+    vz_int: i32,               // v_z = vz_int * VZ_UNIT + vz_frac (m/s): accumulated without rounding loss
+    vz_frac: f32,
+    omega_int: i32,            // omega_z = omega_int * OMEGA_UNIT + omega_frac (rad/s)
+    omega_frac: f32,
+    angle_turns: u32,          // rotation about +z in units of 2^-32 turn (exact, wrapping)
+    angle_frac_turns: f32,     // remainder (turns)
+    dof: u32,                  // DOF_Z or DOF_RZ
+    first: u32,
+    count: u32,
+    _p0: u32, _p1: u32, _p2: u32, _p3: u32, _p4: u32, _p5: u32, _p6: u32, _p7: u32,
+}
+// Units of the bodies' fixed-point velocities (powers of two: exact renormalisation).
+const VZ_UNIT: f32 = 5.9604644775390625e-8;      // 2^-24 m/s
+const OMEGA_UNIT: f32 = 1.52587890625e-5;        // 2^-16 rad/s
+const DOF_Z: u32 = 1u;
+const DOF_RZ: u32 = 2u;
+const NO_BODY: u32 = 0xffffffffu;
+
 struct Immediates {
     step: u32,                 // time level of the positions being acted on: t = step * dt
     sample: u32,               // slot in the series buffer for the observe kernel
@@ -119,7 +147,16 @@ const FLAG_CELL_OVERFLOW: u32 = 8u;
 @group(0) @binding(24) var<storage, read_write> indirect: array<u32>;       // [0..3]: grain dispatch, [3..6]: cell dispatch
 @group(0) @binding(25) var<storage, read_write> series: array<f32>;
 
+@group(0) @binding(26) var<storage, read_write> body_of: array<u32>;       // per grain: body index in its replica, or NO_BODY
+@group(0) @binding(27) var<storage, read_write> local: array<vec4<f32>>;   // per member: offset from the body's point at angle 0 (m)
+@group(0) @binding(28) var<storage, read_write> bodies: array<Body>;        // [r*N_BODIES + b]
+
 var<immediate> imm: Immediates;
+
+fn is_member(g: u32) -> bool {
+    if (N_BODIES == 0u) { return false; }
+    return body_of[g] != NO_BODY;
+}
 
 fn n_total() -> u32 { return N_PER_REPLICA * N_REPLICAS; }
 

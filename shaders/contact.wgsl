@@ -74,7 +74,7 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         energy = energy + 0.5 * hertz_energy(pp, xi, p);
         if (xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
-    if (N_WALLS > 0u) { wall_contacts(g, r, &f, &tau); }
+    if (N_WALLS > 0u && !is_member(g)) { wall_contacts(g, r, &f, &tau); }   // walls act on free grains
     force[g] = vec4<f32>(f, 0.0);
     torque[g] = vec4<f32>(tau, 0.0);
     pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, 0.0);

@@ -21,19 +21,23 @@ fn first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (g >= n_total()) { return; }
     let r = g / N_PER_REPLICA;
     let half_dt = 0.5 * sim.dt_s;
-    let v = vel[g].xyz + half_dt * acceleration(g, r);
-    vel[g] = vec4<f32>(v, 0.0);
-    var fr = pos_frac[g].xyz + sim.dt_s * v;
-    if (COMPENSATED) {
-        let q = round(fr / sim.unit_m);   // whole units; unit_m is a power of two: exact
-        pos_int[g] = vec4<i32>(pos_int[g].xyz + vec3<i32>(q), 0);
-        fr = fr - q * sim.unit_m;          // exact: |result| <= unit/2 is a multiple of ulp(fr)
+    if (is_member(g)) {
+        place_member(g, r);
+    } else {
+        let v = vel[g].xyz + half_dt * acceleration(g, r);
+        vel[g] = vec4<f32>(v, 0.0);
+        var fr = pos_frac[g].xyz + sim.dt_s * v;
+        if (COMPENSATED) {
+            let q = round(fr / sim.unit_m);   // whole units; unit_m is a power of two: exact
+            pos_int[g] = vec4<i32>(pos_int[g].xyz + vec3<i32>(q), 0);
+            fr = fr - q * sim.unit_m;          // exact: |result| <= unit/2 is a multiple of ulp(fr)
+        }
+        pos_frac[g] = vec4<f32>(fr, pos_frac[g].w);
+        if (ROTATION) {
+            omega[g] = vec4<f32>(omega[g].xyz + half_dt * torque[g].xyz * props[g].z, 0.0);
+        }
     }
-    pos_frac[g] = vec4<f32>(fr, pos_frac[g].w);
     let x = position(g);
-    if (ROTATION) {
-        omega[g] = vec4<f32>(omega[g].xyz + half_dt * torque[g].xyz * props[g].z, 0.0);
-    }
     // NaN fails every comparison, so a non-finite position is caught here as well.
     let inside = all(x >= sim.domain_lo.xyz) && all(x <= sim.domain_hi.xyz);
     if (!inside) { flag(FLAG_DOMAIN, g); }
@@ -48,6 +52,10 @@ fn second_half(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (g >= n_total()) { return; }
     let r = g / N_PER_REPLICA;
     let half_dt = 0.5 * sim.dt_s;
+    if (is_member(g)) {
+        member_velocity(g, r);
+        return;
+    }
     vel[g] = vec4<f32>(vel[g].xyz + half_dt * acceleration(g, r), 0.0);
     if (ROTATION) {
         omega[g] = vec4<f32>(omega[g].xyz + half_dt * torque[g].xyz * props[g].z, 0.0);

@@ -56,6 +56,8 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
     let base = r * N_PER_REPLICA;
     let i = g - base;
     let ri = radius(g);
+    var my_body = NO_BODY;
+    if (N_BODIES > 0u) { my_body = body_of[g]; }
     let c0 = cell_coord(position(g));
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
@@ -71,6 +73,7 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let j = cell_items[ci * CELL_CAP + k];
                     if (j == i) { continue; }
                     let gj = base + j;
+                    if (my_body != NO_BODY && body_of[gj] == my_body) { continue; }   // glued: no contact
                     let cut = ri + radius(gj) + sim.skin_m;
                     let d = separation(g, gj);
                     if (dot(d, d) < cut * cut) {

@@ -1,13 +1,14 @@
 // Sampled observables: one workgroup per replica reduces its grains in a fixed order (strided
 // per-thread sums, then a fixed tree), so a sample is bitwise reproducible run after run.
-// Record layout (must match src/observe/fields.rs): FIELDS_BASE scalars, then per wall the
-// force the grains exert on it (N, xyz).
+// Record layout (must match src/observe/mod.rs): FIELDS_BASE scalars, then per wall the
+// force the grains exert on it (N, xyz), then per body its z (m), v_z (m/s), omega_z (rad/s)
+// and the z force of its contacts (N). Energies, momenta and spins are of the free grains.
 
 const RED: u32 = 256u;
 const FIELDS_BASE: u32 = 13u;
 var<workgroup> red: array<f32, 256>;
 
-fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS; }
+fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS + 4u * N_BODIES; }
 
 // Reduce one value per thread to red[0]; every thread must call it (barriers inside).
 fn reduce_sum(lid: u32, v: f32) -> f32 {
@@ -48,6 +49,10 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         let w = omega[g].xyz;
         let inv_i = props[g].z;
         let po = pair_obs[g];
+        acc[8] += po.x;
+        acc[9] = max(acc[9], po.y);
+        acc[10] += po.z;
+        if (is_member(g)) { continue; }
         acc[0] += 0.5 * m * dot(v, v);
         if (inv_i > 0.0) { acc[1] += 0.5 * dot(w, w) / inv_i; }
         acc[2] += m * v.x;
@@ -58,9 +63,6 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
             acc[6] += w.y / inv_i;
             acc[7] += w.z / inv_i;
         }
-        acc[8] += po.x;
-        acc[9] = max(acc[9], po.y);
-        acc[10] += po.z;
         if (GRAVITY) { acc[11] -= m * dot(grav, position(g)); }
         for (var k = 0u; k < N_WALLS; k++) {
             let wo = wall_obs[g * N_WALLS + k];
@@ -73,6 +75,16 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         var v: f32;
         if (k == 9u) { v = reduce_max(lid, acc[k]); } else { v = reduce_sum(lid, acc[k]); }
         if (lid == 0u) { series[out + k] = v; }
+    }
+    if (lid == 0u) {
+        for (var b = 0u; b < N_BODIES; b++) {
+            let bd = bodies[r * N_BODIES + b];
+            let o = out + FIELDS_BASE + 3u * N_WALLS + 4u * b;
+            series[o] = f32(bd.pos_int.z) * sim.unit_m + bd.pos_frac.z;
+            series[o + 1u] = body_vz(bd);
+            series[o + 2u] = body_omega(bd);
+            series[o + 3u] = bd.force.z;
+        }
     }
     for (var w = 0u; w < N_WALLS; w++) {
         var fw = vec3<f32>(0.0);

@@ -55,9 +55,13 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
     let mut sim = Simulation::new(gpu, std::slice::from_ref(scene))?;
     let setup_s = t_setup.elapsed().as_secs_f64();
 
-    let ids: Vec<u64> = scene.particles.iter().map(|p| p.id).collect();
-    let types: Vec<usize> = scene.particles.iter().map(|p| p.material).collect();
-    let radii: Vec<f64> = scene.particles.iter().map(|p| p.radius_m).collect();
+    let ids: Vec<u64> = sim.ids(0).to_vec();
+    let mut types: Vec<usize> = scene.particles.iter().map(|p| p.material).collect();
+    let mut radii: Vec<f64> = scene.particles.iter().map(|p| p.radius_m).collect();
+    for b in &scene.bodies {
+        types.extend(b.members.iter().map(|_| b.material));
+        radii.extend(b.members.iter().map(|m| m.1));
+    }
     let mut dump = String::new();
     let mut dump_file = None;
     if opt.dump_every.is_some() {
@@ -105,14 +109,16 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
     bar.finish_and_clear();
     drop(dump_file);
 
-    let fields = observe::field_names(scene.walls.len());
+    let names: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();
+    let fields = observe::field_names(scene.walls.len(), &names);
     let last = series.last().cloned();
-    let n = scene.particles.len();
+    let n = scene.particles.len() + scene.n_members();
     let summary = json!({
         "scenario": scene.source,
         "name": scene.name,
         "adapter": gpu.describe(),
-        "grains": n,
+        "grains": scene.particles.len(),
+        "body_members": scene.n_members(),
         "steps": steps,
         "dt_s": scene.dt_s,
         "simulated_time_s": steps as f64 * scene.dt_s,

@@ -10,7 +10,7 @@ use vibrodem::sim::Simulation;
 fn every_effect_combination_compiles() {
     let gpu = gpu();
     let mut n = 0;
-    for bits in 0..32u32 {
+    for bits in 0..64u32 {
         let spec = Specialisation {
             rotation: bits & 1 != 0,
             friction: bits & 2 != 0,
@@ -20,6 +20,7 @@ fn every_effect_combination_compiles() {
             n_replicas: 3,
             n_types: 2,
             n_walls: if bits & 16 != 0 { 4 } else { 0 },
+            n_bodies: if bits & 32 != 0 { 2 } else { 0 },
             max_nbr: 24,
             cell_cap: 8,
         };
@@ -29,7 +30,7 @@ fn every_effect_combination_compiles() {
         }
     }
     eprintln!("{n} pipelines compiled");
-    assert_eq!(n, 32 * kernels::ALL.len());
+    assert_eq!(n, 64 * kernels::ALL.len());
 }
 
 #[test]

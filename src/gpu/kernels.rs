@@ -16,6 +16,7 @@ pub const NEIGHBOR: &str = include_str!("../../shaders/neighbor.wgsl");
 pub const CONTACT: &str = include_str!("../../shaders/contact.wgsl");
 pub const WALLS_SRC: &str = include_str!("../../shaders/walls.wgsl");
 pub const OBSERVE: &str = include_str!("../../shaders/observe.wgsl");
+pub const RIGID: &str = include_str!("../../shaders/rigid.wgsl");
 
 /// Binding numbers of shaders/common.wgsl.
 pub mod b {
@@ -45,7 +46,10 @@ pub mod b {
     pub const STATUS: u32 = 23;
     pub const INDIRECT: u32 = 24;
     pub const SERIES: u32 = 25;
-    pub const COUNT: usize = 26;
+    pub const BODY_OF: u32 = 26;
+    pub const LOCAL: u32 = 27;
+    pub const BODIES: u32 = 28;
+    pub const COUNT: usize = 29;
 }
 
 /// One compute entry point: its source modules and the bindings it reads or writes.
@@ -59,12 +63,12 @@ pub struct KernelDef {
 use b::*;
 
 pub const FIRST_HALF: KernelDef = KernelDef {
-    name: "integrate.first_half", modules: &[INTEGRATE], entry: "first_half",
-    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, X_BUILD, REPLICAS, STATUS],
+    name: "integrate.first_half", modules: &[RIGID, INTEGRATE], entry: "first_half",
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, X_BUILD, REPLICAS, STATUS, BODY_OF, LOCAL, BODIES],
 };
 pub const SECOND_HALF: KernelDef = KernelDef {
-    name: "integrate.second_half", modules: &[INTEGRATE], entry: "second_half",
-    bindings: &[SIM, VEL, OMEGA, PROPS, FORCE, TORQUE, REPLICAS],
+    name: "integrate.second_half", modules: &[RIGID, INTEGRATE], entry: "second_half",
+    bindings: &[SIM, VEL, OMEGA, PROPS, FORCE, TORQUE, REPLICAS, BODY_OF, LOCAL, BODIES],
 };
 pub const GRID_BIN: KernelDef = KernelDef {
     name: "neighbor.grid_bin", modules: &[NEIGHBOR], entry: "grid_bin",
@@ -72,7 +76,7 @@ pub const GRID_BIN: KernelDef = KernelDef {
 };
 pub const BUILD: KernelDef = KernelDef {
     name: "neighbor.build", modules: &[NEIGHBOR], entry: "build",
-    bindings: &[SIM, POS_FRAC, POS_INT, NBR, NBR_COUNT, HIST, NBR_TMP, NBR_COUNT_TMP, HIST_TMP, CELL_COUNT, CELL_ITEMS, STATUS],
+    bindings: &[SIM, POS_FRAC, POS_INT, NBR, NBR_COUNT, HIST, NBR_TMP, NBR_COUNT_TMP, HIST_TMP, CELL_COUNT, CELL_ITEMS, STATUS, BODY_OF],
 };
 pub const COMMIT: KernelDef = KernelDef {
     name: "neighbor.commit", modules: &[NEIGHBOR], entry: "commit",
@@ -80,15 +84,23 @@ pub const COMMIT: KernelDef = KernelDef {
 };
 pub const PAIR_FORCES: KernelDef = KernelDef {
     name: "contact.pair_forces", modules: &[NORMAL_HERTZ, TANGENTIAL_HISTORY, WALLS_SRC, CONTACT], entry: "pair_forces",
-    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, PAIR_OBS, WALL_OBS, NBR, NBR_COUNT, HIST, WALL_HIST, PAIRS, WALLS, STATUS],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, PAIR_OBS, WALL_OBS, NBR, NBR_COUNT, HIST, WALL_HIST, PAIRS, WALLS, STATUS, BODY_OF],
 };
 pub const REDUCE: KernelDef = KernelDef {
-    name: "observe.reduce", modules: &[OBSERVE], entry: "reduce",
-    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES],
+    name: "observe.reduce", modules: &[RIGID, OBSERVE], entry: "reduce",
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES, BODY_OF, BODIES],
+};
+pub const BODY_FIRST_HALF: KernelDef = KernelDef {
+    name: "rigid.body_first_half", modules: &[RIGID], entry: "body_first_half",
+    bindings: &[SIM, REPLICAS, BODIES],
+};
+pub const BODY_REDUCE: KernelDef = KernelDef {
+    name: "rigid.body_reduce", modules: &[RIGID], entry: "body_reduce",
+    bindings: &[SIM, POS_FRAC, POS_INT, FORCE, TORQUE, REPLICAS, BODIES],
 };
 
 pub const ALL: &[&KernelDef] = &[
-    &FIRST_HALF, &SECOND_HALF, &GRID_BIN, &BUILD, &COMMIT, &PAIR_FORCES, &REDUCE,
+    &FIRST_HALF, &SECOND_HALF, &GRID_BIN, &BUILD, &COMMIT, &PAIR_FORCES, &REDUCE, &BODY_FIRST_HALF, &BODY_REDUCE,
 ];
 
 /// Values of the override constants of shaders/common.wgsl for one run.
@@ -102,6 +114,7 @@ pub struct Specialisation {
     pub n_replicas: u32,
     pub n_types: u32,
     pub n_walls: u32,
+    pub n_bodies: u32,
     pub max_nbr: u32,
     pub cell_cap: u32,
 }
@@ -120,6 +133,7 @@ impl Specialisation {
             ("N_REPLICAS", self.n_replicas as f64),
             ("N_TYPES", self.n_types as f64),
             ("N_WALLS", self.n_walls as f64),
+            ("N_BODIES", self.n_bodies as f64),
             ("MAX_NBR", self.max_nbr as f64),
             ("CELL_CAP", self.cell_cap as f64),
             ("WG", WG as f64),

@@ -31,17 +31,29 @@ pub mod field {
     pub fn wall_force(w: usize) -> usize {
         super::BASE_FIELDS.len() + 3 * w
     }
+    /// Field `k` (0: z, 1: v_z, 2: omega_z, 3: contact force z) of body `b`.
+    pub fn body(n_walls: usize, b: usize, k: usize) -> usize {
+        super::BASE_FIELDS.len() + 3 * n_walls + 4 * b + k
+    }
 }
 
-pub fn stride(n_walls: usize) -> usize {
-    BASE_FIELDS.len() + 3 * n_walls
+pub fn stride(n_walls: usize, n_bodies: usize) -> usize {
+    BASE_FIELDS.len() + 3 * n_walls + 4 * n_bodies
 }
 
-pub fn field_names(n_walls: usize) -> Vec<String> {
+/// Per-body fields, after the walls' (z of the reference point, v_z, omega_z, contact force z).
+pub const BODY_FIELDS: [&str; 4] = ["z_m", "vz_m_s", "omega_z_rad_s", "fz_N"];
+
+pub fn field_names(n_walls: usize, bodies: &[String]) -> Vec<String> {
     let mut v: Vec<String> = BASE_FIELDS.iter().map(|s| s.to_string()).collect();
     for w in 0..n_walls {
         for c in ["x", "y", "z"] {
             v.push(format!("wall{w}_f{c}_N"));
+        }
+    }
+    for b in bodies {
+        for f in BODY_FIELDS {
+            v.push(format!("{b}_{f}"));
         }
     }
     v

@@ -73,7 +73,9 @@ pub fn tangential(pc: &PairCoeffs, p: f64, m_eff: f64, fn_abs: f64, vt: DVec3, n
 }
 
 impl Reference {
+    /// Panics for a scene with rigid bodies: the twin covers grains and walls only.
     pub fn new(scene: &Scene) -> Self {
+        assert!(scene.bodies.is_empty(), "the f64 reference does not model rigid bodies");
         let s = scene.clone();
         let ps = &s.particles;
         let rot = s.effects.rotation;
@@ -243,7 +245,7 @@ impl Reference {
 
     /// The observables of the current state, in the GPU's record layout.
     pub fn sample(&self) -> Sample {
-        let mut v = vec![0.0f64; observe::stride(self.scene.walls.len())];
+        let mut v = vec![0.0f64; observe::stride(self.scene.walls.len(), 0)];
         let g = if self.scene.effects.gravity { v3(self.scene.gravity_m_s2) } else { DVec3::ZERO };
         for i in 0..self.x.len() {
             let (m, vi, wi) = (self.m[i], self.v[i], self.w[i]);

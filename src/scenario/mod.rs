@@ -112,6 +112,64 @@ pub struct Particle {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dof {
+    /// Translation along z only.
+    TranslateZ,
+    /// Rotation about the vertical axis through the reference point only.
+    RotateZ,
+}
+
+/// A clump: member spheres at fixed offsets from the reference point, moving as one body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    pub name: String,
+    pub center_m: [f64; 3],
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+    pub torque_n_m: f64,
+    pub dof: Dof,
+    pub material: usize,
+    /// Member offsets from center_m at angle 0 (m) and radii (m).
+    pub members: Vec<([f64; 3], f64)>,
+}
+
+impl Body {
+    /// Offsets of a hexagonal layer of spheres of radius r filling a disc of radius `disc` (m).
+    pub fn disc_members(disc: f64, r: f64) -> Vec<([f64; 3], f64)> {
+        let d = 2.0 * r;
+        let dy = d * 3f64.sqrt() / 2.0;
+        let lim = disc - r;
+        let n = (lim / dy).ceil() as i64 + 1;
+        let mut v = Vec::new();
+        for j in -n..=n {
+            let shift = if j.rem_euclid(2) == 1 { d / 2.0 } else { 0.0 };
+            let m = (lim / d).ceil() as i64 + 1;
+            for i in -m..=m {
+                let (x, y) = (i as f64 * d + shift, j as f64 * dy);
+                if (x * x + y * y).sqrt() <= lim + 1e-12 {
+                    v.push(([x, y, 0.0], r));
+                }
+            }
+        }
+        v
+    }
+
+    /// A blade along x of `rows` (vertical) x `cols` spheres overlapping by half a radius.
+    pub fn vane_members(rows: u32, cols: u32, r: f64) -> Vec<([f64; 3], f64)> {
+        let s = 1.5 * r;
+        let mut v = Vec::new();
+        for j in 0..rows {
+            for i in 0..cols {
+                let x = (i as f64 - (cols as f64 - 1.0) / 2.0) * s;
+                let z = (j as f64 - (rows as f64 - 1.0) / 2.0) * s;
+                v.push(([x, 0.0, z], r));
+            }
+        }
+        v
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Positions {
     Compensated,
     Plain,
@@ -148,10 +206,16 @@ pub struct Scene {
     /// Symmetric T x T table, row-major.
     pub pairs: Vec<PairCoeffs>,
     pub walls: Vec<Wall>,
+    /// Free grains (the bodies' member spheres are not among them).
     pub particles: Vec<Particle>,
+    pub bodies: Vec<Body>,
 }
 
 impl Scene {
+    /// Member spheres of all bodies.
+    pub fn n_members(&self) -> usize {
+        self.bodies.iter().map(|b| b.members.len()).sum()
+    }
     pub fn n_types(&self) -> usize {
         self.materials.len()
     }
@@ -159,7 +223,8 @@ impl Scene {
         self.pairs[a * self.n_types() + b]
     }
     pub fn r_max(&self) -> f64 {
-        self.particles.iter().map(|p| p.radius_m).fold(0.0, f64::max)
+        let m = self.bodies.iter().flat_map(|b| b.members.iter().map(|m| m.1));
+        self.particles.iter().map(|p| p.radius_m).chain(m).fold(0.0, f64::max)
     }
     pub fn r_min(&self) -> f64 {
         self.particles.iter().map(|p| p.radius_m).fold(f64::INFINITY, f64::min)
@@ -421,8 +486,8 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         let material = material_index("particles.random.material", &r.material)?;
         particles = insert::random_box(r, material, run.seed, file)?;
     }
-    if particles.is_empty() {
-        return Err(key_error(file, "particles", "0 particles", "at least one particle is needed"));
+    if particles.is_empty() && f.bodies.is_empty() {
+        return Err(key_error(file, "particles", "0 particles", "at least one particle or body is needed"));
     }
     let mut ids = std::collections::HashSet::new();
     for (k, q) in particles.iter().enumerate() {
@@ -442,14 +507,68 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         }
     }
 
+    // bodies
+    let mut bodies = Vec::new();
+    for (k, b) in f.bodies.iter().enumerate() {
+        let key = format!("bodies[{k}]");
+        check_vec(file, &format!("{key}.center_m"), b.center_m)?;
+        positive(file, &format!("{key}.sphere_radius_m"), b.sphere_radius_m, "m")?;
+        positive(file, &format!("{key}.mass_kg"), b.mass_kg, "kg")?;
+        let material = material_index(&format!("{key}.material"), &b.material)?;
+        let members = match b.kind.as_str() {
+            "disc" => {
+                let d = b.disc_radius_m.ok_or_else(|| key_error(file, &format!("{key}.disc_radius_m"), "missing", "a disc needs disc_radius_m > sphere_radius_m (m)"))?;
+                if !(d > b.sphere_radius_m) {
+                    return Err(key_error(file, &format!("{key}.disc_radius_m"), d, "must exceed sphere_radius_m (m)"));
+                }
+                Body::disc_members(d, b.sphere_radius_m)
+            }
+            "vane" => {
+                let (rows, cols) = (b.rows.unwrap_or(4), b.columns.unwrap_or(10));
+                if rows == 0 || cols == 0 || rows * cols > 100_000 {
+                    return Err(key_error(file, &format!("{key}.rows/columns"), format!("{rows} x {cols}"), "must be >= 1 and at most 100000 spheres"));
+                }
+                Body::vane_members(rows, cols, b.sphere_radius_m)
+            }
+            other => return Err(key_error(file, &format!("{key}.kind"), format!("{other:?}"), "must be \"disc\" or \"vane\"")),
+        };
+        let dof = match b.dof.as_str() {
+            "z" => Dof::TranslateZ,
+            "rot_z" => Dof::RotateZ,
+            other => return Err(key_error(file, &format!("{key}.dof"), format!("{other:?}"), "must be \"z\" or \"rot_z\"")),
+        };
+        let inertia = match dof {
+            Dof::RotateZ => {
+                let i = b.inertia_kg_m2.ok_or_else(|| key_error(file, &format!("{key}.inertia_kg_m2"), "missing", "a rotating body needs inertia_kg_m2 > 0"))?;
+                positive(file, &format!("{key}.inertia_kg_m2"), i, "kg m^2")?;
+                i
+            }
+            Dof::TranslateZ => 0.0,
+        };
+        if !b.torque_n_m.is_finite() || (dof == Dof::TranslateZ && b.torque_n_m != 0.0) {
+            return Err(key_error(file, &format!("{key}.torque_n_m"), b.torque_n_m, "must be finite, and 0 unless dof = \"rot_z\""));
+        }
+        for (off, _) in &members {
+            let x = [0, 1, 2].map(|a| b.center_m[a] + off[a]);
+            if (0..3).any(|a| x[a] < f.domain.lo_m[a] || x[a] > f.domain.hi_m[a]) {
+                return Err(key_error(file, &format!("{key}.center_m"), format!("{:?}", b.center_m), "every member sphere must lie inside the domain"));
+            }
+        }
+        bodies.push(Body { name: b.name.clone(), center_m: b.center_m, mass_kg: b.mass_kg, inertia_kg_m2: inertia, torque_n_m: b.torque_n_m, dof, material, members });
+    }
+
     // every pair of materials that can touch needs coefficients
     let mut used = vec![false; t];
     for q in &particles {
         used[q.material] = true;
     }
+    let grain_used = used.clone();
+    for b in &bodies {
+        used[b.material] = true;
+    }
     for a in 0..t {
         for b in 0..t {
-            let touches = (used[a] && used[b]) || (used[a] && walls.iter().any(|w| w.material == b));
+            let touches = (grain_used[a] && used[b]) || (grain_used[a] && walls.iter().any(|w| w.material == b));
             if touches && pairs[a * t + b].is_none() {
                 return Err(key_error(file, &format!("pairs.\"{}:{}\"", names[a], names[b]), "missing", "give the contact parameters of every pair of materials that touch"));
             }
@@ -457,8 +576,9 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
     }
     let pairs: Vec<PairCoeffs> = pairs.into_iter().map(|p| p.unwrap_or(PairCoeffs { k_n: 0.0, k_t: 0.0, gamma_n: 0.0, gamma_t: 0.0, mu: 0.0 })).collect();
 
-    let r_max = particles.iter().map(|p| p.radius_m).fold(0.0, f64::max);
-    let r_min = particles.iter().map(|p| p.radius_m).fold(f64::INFINITY, f64::min);
+    let member_r = bodies.iter().flat_map(|b| b.members.iter().map(|m| m.1));
+    let r_max = particles.iter().map(|p| p.radius_m).chain(member_r.clone()).fold(0.0, f64::max);
+    let r_min = particles.iter().map(|p| p.radius_m).chain(member_r).fold(f64::INFINITY, f64::min);
     let skin_m = run.skin_m.unwrap_or(0.2 * r_max);
     positive(file, "run.skin_m", skin_m, "m")?;
 
@@ -502,6 +622,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         pairs,
         walls,
         particles,
+        bodies,
     };
     let report = stability::check(&scene, run.impact_speed_m_s);
     if !report.ok {

@@ -22,6 +22,8 @@ pub struct ScenarioFile {
     pub pairs: BTreeMap<String, ContactSection>,
     #[serde(default)]
     pub walls: Vec<WallSection>,
+    #[serde(default)]
+    pub bodies: Vec<BodySection>,
     pub particles: ParticlesSection,
 }
 
@@ -193,4 +195,37 @@ pub struct RandomSection {
     /// Smallest gap between inserted surfaces (m).
     #[serde(default)]
     pub min_gap_m: f64,
+}
+
+/// A rigid body of glued spheres (a clump), integrated as one body on the GPU.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySection {
+    pub name: String,
+    /// "disc": one hexagonal layer of spheres filling a disc (a lid);
+    /// "vane": a flat blade of rows x columns spheres overlapping by half a radius, along x
+    pub kind: String,
+    /// Reference point: the disc's or the blade's centre (m)
+    pub center_m: [f64; 3],
+    pub sphere_radius_m: f64,
+    /// disc: radius reached by the outermost spheres' surfaces (m)
+    #[serde(default)]
+    pub disc_radius_m: Option<f64>,
+    /// vane: spheres along the vertical (default 4) and along the blade (default 10)
+    #[serde(default)]
+    pub rows: Option<u32>,
+    #[serde(default)]
+    pub columns: Option<u32>,
+    /// The body's mass (kg); also the mass a member's contacts see (m_eff).
+    pub mass_kg: f64,
+    /// "z": translation along z only (a lid); "rot_z": rotation about the vertical axis through
+    /// center_m only (a vane)
+    pub dof: String,
+    /// rot_z: moment of inertia about the axis (kg m^2)
+    #[serde(default)]
+    pub inertia_kg_m2: Option<f64>,
+    /// rot_z: constant driving torque about +z (N m)
+    #[serde(default)]
+    pub torque_n_m: f64,
+    pub material: String,
 }

@@ -76,6 +76,16 @@ pub fn check(s: &Scene, impact_speed: Option<f64>) -> Report {
             }
         }
     }
+    for b in &s.bodies {
+        let rm = b.members.iter().map(|m| m.1).fold(f64::INFINITY, f64::min);
+        for a in 0..s.n_types() {
+            if used[a] {
+                let pc = s.pair(a, b.material);
+                let (ra, ma) = (r_min_t[a], m_min_t[a]);
+                consider(format!("{}-{}", s.materials[a], b.name), ma * b.mass_kg / (ma + b.mass_kg), ra * rm / (ra + rm), pc.k_n, pc.gamma_n);
+            }
+        }
+    }
     for w in &s.walls {
         for a in 0..s.n_types() {
             if used[a] {

@@ -53,6 +53,30 @@ pub struct Wall {
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable, Debug)]
+pub struct Body {
+    pub pos_int: [i32; 4],
+    pub pos_frac: [f32; 4],
+    pub force: [f32; 4],
+    pub mass_kg: f32,
+    pub inertia_kg_m2: f32,
+    pub drive_torque_n_m: f32,
+    pub vz_int: i32,
+    pub vz_frac: f32,
+    pub omega_int: i32,
+    pub omega_frac: f32,
+    pub angle_turns: u32,
+    pub angle_frac_turns: f32,
+    pub dof: u32,
+    pub first: u32,
+    pub count: u32,
+    pub _pad: [u32; 8],
+}
+pub const DOF_Z: u32 = 1;
+pub const DOF_RZ: u32 = 2;
+pub const NO_BODY: u32 = 0xffff_ffff;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
 pub struct Immediates {
     pub step: u32,
     pub sample: u32,
@@ -110,3 +134,4 @@ pub fn split_position(x: [f64; 3], unit_m: f64, compensated: bool) -> ([i32; 3],
     let q = x.map(|v| (v / unit_m).round());
     ([q[0] as i32, q[1] as i32, q[2] as i32], [0, 1, 2].map(|a| (x[a] - q[a] * unit_m) as f32))
 }
+const _: () = assert!(std::mem::size_of::<Body>() == 128);

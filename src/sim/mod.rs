@@ -19,7 +19,7 @@ use bytemuck::cast_slice;
 use crate::gpu::kernels::{self, b, Kernel, Specialisation, WG};
 use crate::gpu::Gpu;
 use crate::observe::{self, Sample};
-use crate::scenario::{Positions, Scene, WallKind};
+use crate::scenario::{Dof, Positions, Scene, WallKind};
 use layout::*;
 
 /// Steps recorded per submission (bounded to keep command buffers small and errors prompt).
@@ -74,6 +74,9 @@ pub struct Simulation<'g> {
     pub n: usize,
     pub replicas: usize,
     pub n_walls: usize,
+    /// Free grains per replica (members of bodies follow them in the layout).
+    pub n_grains: usize,
+    pub n_bodies: usize,
     pub dt_s: f64,
     /// Length of one integer position unit (m).
     pub unit_m: f64,
@@ -98,6 +101,8 @@ impl<'g> Simulation<'g> {
         let s0 = scenes.first().ok_or_else(|| anyhow!("no scene"))?;
         for (k, s) in scenes.iter().enumerate().skip(1) {
             let same = s.particles.len() == s0.particles.len()
+                && s.bodies.len() == s0.bodies.len()
+                && s.bodies.iter().zip(&s0.bodies).all(|(a, b)| a.members.len() == b.members.len() && a.dof == b.dof)
                 && s.n_types() == s0.n_types()
                 && s.walls.len() == s0.walls.len()
                 && s.effects == s0.effects
@@ -110,7 +115,9 @@ impl<'g> Simulation<'g> {
                 bail!("replica {k} ({}) does not have the shape of replica 0 ({}): N, materials, walls, effects, dt, domain and skin must match", s.source, s0.source);
             }
         }
-        let n = s0.particles.len();
+        let n_grains = s0.particles.len();
+        let n = n_grains + s0.n_members();
+        let nb = s0.bodies.len();
         let r = scenes.len();
         let t = s0.n_types();
         let nw = s0.walls.len();
@@ -125,6 +132,7 @@ impl<'g> Simulation<'g> {
             n_replicas: r as u32,
             n_types: t as u32,
             n_walls: nw as u32,
+            n_bodies: nb as u32,
             max_nbr,
             cell_cap: grid.cell_cap,
         };
@@ -141,9 +149,15 @@ impl<'g> Simulation<'g> {
         let mut omega = Vec::with_capacity(total);
         let mut props = Vec::with_capacity(total);
         let mut ids = Vec::new();
+        let mut body_of: Vec<u32> = Vec::with_capacity(total);
+        let mut local: Vec<[f32; 4]> = Vec::with_capacity(total);
+        let mut bodies_gpu: Vec<Body> = Vec::with_capacity(r * nb);
         for s in scenes {
-            ids.push(s.particles.iter().map(|p| p.id).collect());
+            let mut rid: Vec<u64> = s.particles.iter().map(|p| p.id).collect();
+            let id0 = rid.iter().copied().max().unwrap_or(0);
             for p in &s.particles {
+                body_of.push(NO_BODY);
+                local.push([0.0; 4]);
                 let (qi, fr) = split_position(p.x_m, unit_m, spec.compensated);
                 pos_frac.push([fr[0], fr[1], fr[2], p.radius_m as f32]);
                 pos_int.push([qi[0], qi[1], qi[2], 0]);
@@ -153,6 +167,35 @@ impl<'g> Simulation<'g> {
                 let inv_i = if spec.rotation { 1.0 / (0.4 * p.mass_kg * p.radius_m * p.radius_m) } else { 0.0 };
                 props.push([p.mass_kg as f32, p.mass_kg as f32, inv_i as f32, f32::from_bits(p.material as u32)]);
             }
+            // members follow the grains: ids continue after the largest grain id
+            let mut first = n_grains as u32;
+            for (bi, b) in s.bodies.iter().enumerate() {
+                let (ci, cf) = split_position(b.center_m, unit_m, spec.compensated);
+                bodies_gpu.push(Body {
+                    pos_int: [ci[0], ci[1], ci[2], 0], pos_frac: [cf[0], cf[1], cf[2], 0.0], force: [0.0; 4],
+                    mass_kg: b.mass_kg as f32, inertia_kg_m2: b.inertia_kg_m2 as f32, drive_torque_n_m: b.torque_n_m as f32,
+                    vz_int: 0, vz_frac: 0.0, omega_int: 0, omega_frac: 0.0, angle_turns: 0, angle_frac_turns: 0.0,
+                    dof: match b.dof { Dof::TranslateZ => DOF_Z, Dof::RotateZ => DOF_RZ },
+                    first, count: b.members.len() as u32, _pad: [0; 8],
+                });
+                first += b.members.len() as u32;
+                for (off, rad) in &b.members {
+                    let off32 = off.map(|x| x as f32);
+                    // the member starts exactly where place_member will put it: centre + f32 offset
+                    let x = [0, 1, 2].map(|a| b.center_m[a] + off32[a] as f64);
+                    let (qi, fr) = split_position(x, unit_m, spec.compensated);
+                    pos_frac.push([fr[0], fr[1], fr[2], *rad as f32]);
+                    pos_int.push([qi[0], qi[1], qi[2], 0]);
+                    vel.push(vec![0.0; 4]);
+                    omega.push(vec![0.0; 4]);
+                    let share = b.mass_kg / b.members.len() as f64;
+                    props.push([share as f32, b.mass_kg as f32, 0.0, f32::from_bits(b.material as u32)]);
+                    body_of.push(bi as u32);
+                    local.push([off32[0], off32[1], off32[2], 0.0]);
+                    rid.push(id0 + (rid.len() - n_grains) as u64 + 1);
+                }
+            }
+            ids.push(rid);
         }
         let vel: Vec<f32> = vel.concat();
         let omega: Vec<f32> = omega.concat();
@@ -205,7 +248,7 @@ impl<'g> Simulation<'g> {
         let nbr_slots = total_u * max_nbr as u64;
         let wall_slots = total_u * nw as u64;
         let cell_slots = cells as u64 * r as u64;
-        let stride = observe::stride(nw) as u64;
+        let stride = observe::stride(nw, nb) as u64;
         let series_len = SAMPLES_PER_SUBMIT * r as u64 * stride;
         let mut status = vec![0u32; STATUS_WORDS];
         status[ST_FIRST_BAD] = u32::MAX;
@@ -250,6 +293,9 @@ impl<'g> Simulation<'g> {
             mapped_at_creation: false,
         }));
         put(b::SERIES, gpu.storage_zeroed("series", series_len * 4));
+        put(b::BODY_OF, gpu.storage("body_of", cast_slice(&body_of)));
+        put(b::LOCAL, gpu.storage("local", cast_slice(&local)));
+        put(b::BODIES, gpu.storage("bodies", cast_slice(&bodies_gpu)));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.unwrap()).collect();
         for (i, bf) in bufs.iter().enumerate() {
             if bf.size() > gpu.limits.max_storage_buffer_binding_size as u64 {
@@ -269,7 +315,7 @@ impl<'g> Simulation<'g> {
         gpu.check("pipeline setup")?;
 
         let mut sim = Simulation {
-            gpu, spec, n, replicas: r, n_walls: nw, dt_s: s0.dt_s, unit_m, step: 0, ids, bufs, kernels: ks,
+            gpu, spec, n, replicas: r, n_walls: nw, n_grains, n_bodies: nb, dt_s: s0.dt_s, unit_m, step: 0, ids, bufs, kernels: ks,
             force_rebuild: s0.rebuild_every_step, series_len, counters: Counters::default(),
         };
         sim.prime()?;
@@ -278,7 +324,16 @@ impl<'g> Simulation<'g> {
 
     /// Labels of the passes one ordinary step records, in order (no sample).
     pub fn step_plan(&self) -> Vec<&'static str> {
-        vec!["integrate.first_half", "neighbor.grid_bin", "neighbor.build", "neighbor.commit", "contact.pair_forces", "integrate.second_half"]
+        let mut v = Vec::new();
+        if self.n_bodies > 0 {
+            v.push("rigid.body_first_half");
+        }
+        v.extend(["integrate.first_half", "neighbor.grid_bin", "neighbor.build", "neighbor.commit", "contact.pair_forces"]);
+        if self.n_bodies > 0 {
+            v.push("rigid.body_reduce");
+        }
+        v.push("integrate.second_half");
+        v
     }
 
     pub fn ids(&self, replica: usize) -> &[u64] {
@@ -310,11 +365,17 @@ impl<'g> Simulation<'g> {
         self.dispatch_indirect(pass, "neighbor.build", imm, 0);
         self.dispatch_indirect(pass, "neighbor.commit", imm, 12);
         self.dispatch(pass, "contact.pair_forces", imm, self.grain_groups());
+        if self.n_bodies > 0 {
+            self.dispatch(pass, "rigid.body_reduce", imm, (self.replicas * self.n_bodies) as u32);
+        }
     }
 
     /// Records the step from time level `step` to `step + 1`.
     fn encode_step(&self, pass: &mut wgpu::ComputePass, step: u64, sample: Option<u32>) {
         let imm = Immediates { step: (step + 1) as u32, sample: sample.unwrap_or(0), force_rebuild: self.force_rebuild as u32, update_history: 1 };
+        if self.n_bodies > 0 {
+            self.dispatch(pass, "rigid.body_first_half", &imm, ((self.replicas * self.n_bodies) as u32).div_ceil(WG));
+        }
         self.dispatch(pass, "integrate.first_half", &imm, self.grain_groups());
         self.encode_rebuild_and_forces(pass, &imm);
         self.dispatch(pass, "integrate.second_half", &imm, self.grain_groups());
@@ -390,7 +451,7 @@ impl<'g> Simulation<'g> {
     /// Reads the status words (and the sampled records of `levels`); turns any raised flag into
     /// an error that says what happened, where and when.
     fn check_status(&mut self, levels: &[u64]) -> Result<Vec<Vec<Sample>>> {
-        let stride = observe::stride(self.n_walls) as u64;
+        let stride = observe::stride(self.n_walls, self.n_bodies) as u64;
         let rec = levels.len() as u64 * self.replicas as u64 * stride;
         debug_assert!(rec <= self.series_len);
         let data = self.gpu.read(&[(&self.bufs[b::STATUS as usize], 0, (STATUS_WORDS * 4) as u64), (&self.bufs[b::SERIES as usize], 0, rec * 4)])?;

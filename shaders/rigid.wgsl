@@ -1,0 +1,128 @@
+// Rigid bodies made of glued spheres (clumps): a lid free to move along z, a vane turning about
+// the vertical axis under a constant torque. Each step:
+//   body_first_half (one invocation per body): half kick with last step's total force, move.
+//   integrate.first_half places every member at body point + R(angle) offset, with the body's
+//     velocity at that point; members take part in contacts like grains (m_eff uses the body mass).
+//   body_reduce (one workgroup per body, fixed-order tree): total force and torque of the members'
+//     contacts, then the second half kick; integrate.second_half gives members the new velocity.
+// The angle, v_z and omega_z are kept as integer counts of a unit plus an f32 remainder, so a body
+// accumulates small kicks without rounding loss (measured: plain f32 omega lost 0.2% in 1e5 steps);
+// a member's position is recomputed from it every step, so the clump cannot deform.
+
+const TURN_UNIT: f32 = 2.3283064365386963e-10;   // 2^-32
+
+fn body_index(r: u32, g: u32) -> u32 { return r * N_BODIES + body_of[g]; }
+
+fn body_vz(b: Body) -> f32 { return f32(b.vz_int) * VZ_UNIT + b.vz_frac; }
+fn body_omega(b: Body) -> f32 { return f32(b.omega_int) * OMEGA_UNIT + b.omega_frac; }
+
+// Adds dv to a fixed-point value (integer units + f32 remainder), moving whole units across.
+fn kick_vz(b: ptr<function, Body>, dv: f32) {
+    let fr = (*b).vz_frac + dv;
+    let q = round(fr / VZ_UNIT);
+    (*b).vz_int = (*b).vz_int + i32(q);
+    (*b).vz_frac = fr - q * VZ_UNIT;
+}
+fn kick_omega(b: ptr<function, Body>, dw: f32) {
+    let fr = (*b).omega_frac + dw;
+    let q = round(fr / OMEGA_UNIT);
+    (*b).omega_int = (*b).omega_int + i32(q);
+    (*b).omega_frac = fr - q * OMEGA_UNIT;
+}
+
+fn body_angle_rad(b: Body) -> f32 {
+    return 6.283185307179586 * (f32(b.angle_turns) * TURN_UNIT + b.angle_frac_turns);
+}
+
+// Offset of member g from its body's point, rotated by the body's angle.
+fn member_offset(g: u32, b: Body) -> vec3<f32> {
+    let o = local[g].xyz;
+    if (b.dof != DOF_RZ) { return o; }
+    let a = body_angle_rad(b);
+    let c = cos(a);
+    let s = sin(a);
+    return vec3<f32>(c * o.x - s * o.y, s * o.x + c * o.y, o.z);
+}
+
+fn place_member(g: u32, r: u32) {
+    let b = bodies[body_index(r, g)];
+    let off = member_offset(g, b);
+    // split the offset like a position: whole units exact, remainder below half a unit
+    let q = round(off / sim.unit_m);
+    pos_int[g] = vec4<i32>(b.pos_int.xyz + vec3<i32>(q), 0);
+    pos_frac[g] = vec4<f32>(b.pos_frac.xyz + (off - q * sim.unit_m), pos_frac[g].w);
+    member_velocity(g, r);
+}
+
+fn member_velocity(g: u32, r: u32) {
+    let b = bodies[body_index(r, g)];
+    let w = vec3<f32>(0.0, 0.0, body_omega(b));
+    vel[g] = vec4<f32>(vec3<f32>(0.0, 0.0, body_vz(b)) + cross(w, member_offset(g, b)), 0.0);
+    omega[g] = vec4<f32>(w, 0.0);
+}
+
+@compute @workgroup_size(WG)
+fn body_first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let k = gid.x;
+    if (k >= N_REPLICAS * N_BODIES) { return; }
+    let r = k / N_BODIES;
+    var b = bodies[k];
+    let half_dt = 0.5 * sim.dt_s;
+    if (b.dof == DOF_Z) {
+        var az = b.force.z / b.mass_kg;
+        if (GRAVITY) { az = az + replicas[r].gravity.z; }
+        kick_vz(&b, half_dt * az);
+        let fz = b.pos_frac.z + sim.dt_s * body_vz(b);
+        let q = round(fz / sim.unit_m);
+        b.pos_int.z = b.pos_int.z + i32(q);
+        b.pos_frac.z = fz - q * sim.unit_m;
+    }
+    if (b.dof == DOF_RZ) {
+        kick_omega(&b, half_dt * (b.force.w + b.drive_torque_n_m) / b.inertia_kg_m2);
+        let fr = b.angle_frac_turns + sim.dt_s * body_omega(b) * 0.15915494309189535;
+        let q = round(fr / TURN_UNIT);
+        b.angle_turns = b.angle_turns + bitcast<u32>(i32(q));
+        b.angle_frac_turns = fr - q * TURN_UNIT;
+    }
+    bodies[k] = b;
+}
+
+const RED_B: u32 = 256u;
+var<workgroup> red_b: array<vec4<f32>, 256>;
+
+@compute @workgroup_size(256)
+fn body_reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+    let lid = lid3.x;
+    let k = wid.x;
+    let r = k / N_BODIES;
+    let b = bodies[k];
+    var acc = vec4<f32>(0.0);
+    for (var m = lid; m < b.count; m += RED_B) {
+        let g = r * N_PER_REPLICA + b.first + m;
+        let f = force[g].xyz;
+        let arm = vec3<f32>(pos_int[g].xyz - b.pos_int.xyz) * sim.unit_m + (pos_frac[g].xyz - b.pos_frac.xyz);
+        acc += vec4<f32>(f, cross(arm, f).z + torque[g].z);
+    }
+    red_b[lid] = acc;
+    workgroupBarrier();
+    for (var s = RED_B / 2u; s > 0u; s = s / 2u) {
+        if (lid < s) { red_b[lid] = red_b[lid] + red_b[lid + s]; }
+        workgroupBarrier();
+    }
+    if (lid == 0u) {
+        var nb = b;
+        nb.force = red_b[0];
+        if (imm.update_history != 0u) {   // not while priming: second half kick
+            let half_dt = 0.5 * sim.dt_s;
+            if (b.dof == DOF_Z) {
+                var az = nb.force.z / b.mass_kg;
+                if (GRAVITY) { az = az + replicas[r].gravity.z; }
+                kick_vz(&nb, half_dt * az);
+            }
+            if (b.dof == DOF_RZ) {
+                kick_omega(&nb, half_dt * (nb.force.w + b.drive_torque_n_m) / b.inertia_kg_m2);
+            }
+        }
+        bodies[k] = nb;
+    }
+}

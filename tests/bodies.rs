@@ -1,0 +1,91 @@
+//! Rigid bodies of glued spheres: the vane and the lid (PHYSICS.md §3).
+
+mod common;
+use common::*;
+
+use vibrodem::observe::field;
+use vibrodem::sim::Simulation;
+
+const G: f64 = 9.81;
+
+fn vane_scene(torque: f64, steps: u64) -> String {
+    let mut t = run_header(2.7e-6, steps, [0.0, 0.0, -G], [-0.03, -0.03, -0.03], [0.03, 0.03, 0.03]);
+    t += "sample_every = 1000\n";
+    t += &material("vane", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &format!("[[bodies]]\nname = \"vane\"\nkind = \"vane\"\ncenter_m = [0.0, 0.0, 0.0]\nsphere_radius_m = 0.00225\nmass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = 3.53e-7\ntorque_n_m = {torque:e}\nmaterial = \"vane\"\n");
+    t += "[particles]\nlist = []\n";
+    t
+}
+
+#[test]
+fn vane_spins_up_as_torque_over_inertia_and_stays_rigid() {
+    // No grains: Omega(t) = T t / I within 0.1%; over 1e5 steps the 40 member spheres keep their
+    // mutual distances to 1e-6 relative (they are placed from the body's exact angle each step).
+    let (torque, inertia) = (6e-6, 3.53e-7);
+    let s = scene(&vane_scene(torque, 1));
+    assert_eq!(s.n_members(), 40);
+    let gpu = gpu();
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    let x0 = sim.read_state().unwrap()[0].clone();
+    let series = sim.advance(100_000, 10_000).unwrap();
+    let mut worst: f64 = 0.0;
+    for smp in &series[0] {
+        let om = smp.get(field::body(0, 0, 2));
+        let expect = torque * smp.t_s / inertia;
+        worst = worst.max((om / expect - 1.0).abs());
+    }
+    let x1 = sim.read_state().unwrap()[0].clone();
+    let mut rig: f64 = 0.0;
+    for i in 0..x0.len() {
+        for j in i + 1..x0.len() {
+            let d = |x: &[vibrodem::sim::GrainState]| (0..3).map(|a| (x[i].x_m[a] - x[j].x_m[a]).powi(2)).sum::<f64>().sqrt();
+            rig = rig.max((d(&x1) / d(&x0) - 1.0).abs());
+        }
+    }
+    let last = series[0].last().unwrap();
+    eprintln!("Omega = {:.6} rad/s at t = {:.3} s (T t / I = {:.6}); worst relative error {worst:.2e}; member distances kept to {rig:.2e}",
+        last.get(field::body(0, 0, 2)), last.t_s, torque * last.t_s / inertia);
+    assert!(worst < 1e-3);
+    assert!(rig < 1e-6);
+}
+
+/// A small cylinder with a flat floor, `n` grains, and a lid of 1 mm spheres resting on them.
+fn lidded_bed(n: usize) -> String {
+    let rc = 0.015;
+    let mut t = run_header(5e-6, 1, [0.0, 0.0, -G], [-0.016, -0.016, -0.001], [0.016, 0.016, 0.06]);
+    t += "sample_every = 500\nseed = 4\nmax_overlap_ratio = 0.15\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &material("wall", 6e7, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &material("lid", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += "[pairs.\"grain:wall\"]\nk_n = 6e7\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n";
+    t += "[pairs.\"grain:lid\"]\nk_n = 6.1e7\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n";
+    t += &wall([0.0; 3], [0.0, 0.0, 1.0], "wall");
+    t += &format!("[[walls]]\nkind = \"cylinder\"\npoint_m = [0.0, 0.0, 0.0]\nradius_m = {rc}\nmaterial = \"wall\"\n");
+    t += &format!("[[bodies]]\nname = \"lid\"\nkind = \"disc\"\ncenter_m = [0.0, 0.0, 0.024]\nsphere_radius_m = 0.001\ndisc_radius_m = {rc}\nmass_kg = 0.02\ndof = \"z\"\nmaterial = \"lid\"\n");
+    t += &format!("[particles.random]\ncount = {n}\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = [-0.0105, -0.0105, 0.0]\nbox_hi_m = [0.0105, 0.0105, 0.022]\nmin_gap_m = 1e-4\n");
+    t
+}
+
+#[test]
+fn lid_and_bed_weigh_on_floor_and_wall() {
+    // Statics: once settled, floor + cylinder vertical forces carry grains + lid within 0.5%.
+    let n = 60;
+    let s = scene(&lidded_bed(n));
+    let gpu = gpu();
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    sim.advance(60_000, 5000).unwrap();
+    let window = sim.advance(10_000, 100).unwrap();
+    let w = &window[0];
+    let mean = |f: usize| w.iter().map(|s| s.get(f)).sum::<f64>() / w.len() as f64;
+    let floor = -mean(field::wall_force(0) + 2);
+    let side = -mean(field::wall_force(1) + 2);
+    let weight = (n as f64 * GRAIN_MASS + 0.02) * G;
+    let lid_z = mean(field::body(2, 0, 0));
+    let top = s.particles.len();
+    let st = sim.read_state().unwrap();
+    let highest = st[0][..top].iter().map(|g| g.x_m[2]).fold(0.0, f64::max);
+    eprintln!("floor {floor:.6} N + wall {side:.6} N = {:.6} N; weight of grains + lid {weight:.6} N ({:+.3}%); lid at z = {lid_z:.5} m, highest grain centre {highest:.5} m; {} lid members",
+        floor + side, 100.0 * ((floor + side) / weight - 1.0), s.n_members());
+    assert!(((floor + side) / weight - 1.0).abs() < 0.005);
+    assert!(lid_z > highest, "the lid must rest on top of the grains");
+}
