@@ -87,7 +87,8 @@ struct Body {
     dof: u32,                  // DOF_Z or DOF_RZ
     first: u32,
     count: u32,
-    _p0: u32, _p1: u32, _p2: u32, _p3: u32, _p4: u32, _p5: u32, _p6: u32, _p7: u32,
+    drive_work_j: f32,         // work of the driving torque since the last sample (J)
+    _p1: u32, _p2: u32, _p3: u32, _p4: u32, _p5: u32, _p6: u32, _p7: u32,
 }
 // Units of the bodies' fixed-point velocities (powers of two: exact renormalisation).
 const VZ_UNIT: f32 = 5.9604644775390625e-8;      // 2^-24 m/s
@@ -150,6 +151,10 @@ const FLAG_CELL_OVERFLOW: u32 = 8u;
 @group(0) @binding(26) var<storage, read_write> body_of: array<u32>;       // per grain: body index in its replica, or NO_BODY
 @group(0) @binding(27) var<storage, read_write> local: array<vec4<f32>>;   // per member: offset from the body's point at angle 0 (m)
 @group(0) @binding(28) var<storage, read_write> bodies: array<Body>;        // [r*N_BODIES + b]
+// per grain, energy since the last sample (J): x injected by moving walls, y normal damping,
+// z tangential force (damping, spring, sliding), w the part of z lost in Coulomb sliding.
+// Pairs are counted by their lower-id grain. observe.reduce sums and clears it.
+@group(0) @binding(29) var<storage, read_write> work: array<vec4<f32>>;
 
 var<immediate> imm: Immediates;
 

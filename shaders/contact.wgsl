@@ -21,6 +21,7 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     var n_upper = 0.0;
     var max_xi = 0.0;
     var energy = 0.0;
+    var wk = vec4<f32>(0.0);
     let list = g * MAX_NBR;
     let count = nbr_count[g];
     for (var k = 0u; k < count; k++) {
@@ -52,13 +53,20 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         let fn_mag = hertz_normal(pp, xi, p, m_eff, vn);
         var fab = fn_mag * n;
         var ft = vec3<f32>(0.0);
+        var pt = 0.0;
+        var slide = false;
         if (FRICTION) {
             var vt = vr - vn * n;
             if (ROTATION) { vt = vt - cross(ra * omega[ga].xyz + rb * omega[gb].xyz, n); }
             var s = hist[list + k].xyz;
-            ft = tangential_history(pp, p, m_eff, abs(fn_mag), vt, n, &s, update);
+            ft = tangential_history(pp, p, m_eff, abs(fn_mag), vt, n, &s, update, &slide);
             hist[list + k] = vec4<f32>(s, 0.0);
             fab = fab + ft;
+            pt = -dot(ft, vt);
+        }
+        if (i_is_a && update) {
+            let pn = p * m_eff * pp.gamma_n * vn * vn;
+            wk += sim.dt_s * vec4<f32>(0.0, pn, pt, select(0.0, pt, slide));
         }
         // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
         let nxft = cross(n, ft);
@@ -74,7 +82,8 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         energy = energy + 0.5 * hertz_energy(pp, xi, p);
         if (xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
-    if (N_WALLS > 0u && !is_member(g)) { wall_contacts(g, r, &f, &tau); }   // walls act on free grains
+    if (N_WALLS > 0u && !is_member(g)) { wall_contacts(g, r, &f, &tau, &wk); }   // walls act on free grains
+    if (update) { work[g] = work[g] + wk; }
     force[g] = vec4<f32>(f, 0.0);
     torque[g] = vec4<f32>(tau, 0.0);
     pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, 0.0);

@@ -3,9 +3,11 @@
 //   s += v_t dt;  |s| taken here;  s -= (s.n) n;  F_t = -p (k_t s + m_eff gamma_t v_t);
 //   if |F_t| > mu |F_n|: s rescaled so that the spring + damper give exactly mu |F_n|
 //   (F_t = 0 when |s| was zero).
-// fn_abs is |F_n| including damping. Returns F_t (N) on the first grain of the pair; updates *s.
+// fn_abs is |F_n| including damping. Returns F_t (N) on the first grain of the pair; updates *s
+// and sets *sliding when the Coulomb limit was reached.
 fn tangential_history(pp: PairParams, p: f32, m_eff: f32, fn_abs: f32, vt: vec3<f32>,
-                      n: vec3<f32>, s: ptr<function, vec3<f32>>, update: bool) -> vec3<f32> {
+                      n: vec3<f32>, s: ptr<function, vec3<f32>>, update: bool,
+                      sliding: ptr<function, bool>) -> vec3<f32> {
     var sh = *s;
     if (update) { sh = sh + vt * sim.dt_s; }
     let shrmag = length(sh);
@@ -14,6 +16,7 @@ fn tangential_history(pp: PairParams, p: f32, m_eff: f32, fn_abs: f32, vt: vec3<
     var ft = -p * (pp.k_t * sh + damp * vt);
     let fs = length(ft);
     let fmax = pp.mu * fn_abs;
+    *sliding = fs > fmax;
     if (fs > fmax) {
         if (shrmag != 0.0) {
             let ratio = fmax / fs;

@@ -5,7 +5,7 @@
 // and the z force of its contacts (N). Energies, momenta and spins are of the free grains.
 
 const RED: u32 = 256u;
-const FIELDS_BASE: u32 = 13u;
+const FIELDS_BASE: u32 = 17u;
 var<workgroup> red: array<f32, 256>;
 
 fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS + 4u * N_BODIES; }
@@ -41,7 +41,7 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
     let r = wid.x;
     let base = r * N_PER_REPLICA;
     let grav = replicas[r].gravity.xyz;
-    var acc: array<f32, 13>;
+    var acc: array<f32, 17>;
     for (var i = lid; i < N_PER_REPLICA; i += RED) {
         let g = base + i;
         let m = props[g].x;
@@ -52,6 +52,12 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         acc[8] += po.x;
         acc[9] = max(acc[9], po.y);
         acc[10] += po.z;
+        let wk = work[g];
+        work[g] = vec4<f32>(0.0);
+        acc[13] += wk.x;
+        acc[14] += wk.y;
+        acc[15] += wk.z;
+        acc[16] += wk.w;
         if (is_member(g)) { continue; }
         acc[0] += 0.5 * m * dot(v, v);
         if (inv_i > 0.0) { acc[1] += 0.5 * dot(w, w) / inv_i; }
@@ -79,6 +85,8 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
     if (lid == 0u) {
         for (var b = 0u; b < N_BODIES; b++) {
             let bd = bodies[r * N_BODIES + b];
+            series[out + 13u] += bd.drive_work_j;      // a driving torque injects energy too
+            bodies[r * N_BODIES + b].drive_work_j = 0.0;
             let o = out + FIELDS_BASE + 3u * N_WALLS + 4u * b;
             series[o] = f32(bd.pos_int.z) * sim.unit_m + bd.pos_frac.z;
             series[o + 1u] = body_vz(bd);

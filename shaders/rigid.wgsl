@@ -65,7 +65,7 @@ fn member_velocity(g: u32, r: u32) {
 fn body_first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
     let k = gid.x;
     if (k >= N_REPLICAS * N_BODIES) { return; }
-    let r = k / N_BODIES;
+    let r = k / max(N_BODIES, 1u);   // N_BODIES = 0: never dispatched, but must compile
     var b = bodies[k];
     let half_dt = 0.5 * sim.dt_s;
     if (b.dof == DOF_Z) {
@@ -94,7 +94,7 @@ var<workgroup> red_b: array<vec4<f32>, 256>;
 fn body_reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let lid = lid3.x;
     let k = wid.x;
-    let r = k / N_BODIES;
+    let r = k / max(N_BODIES, 1u);   // N_BODIES = 0: never dispatched, but must compile
     let b = bodies[k];
     var acc = vec4<f32>(0.0);
     for (var m = lid; m < b.count; m += RED_B) {
@@ -114,6 +114,7 @@ fn body_reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup
         nb.force = red_b[0];
         if (imm.update_history != 0u) {   // not while priming: second half kick
             let half_dt = 0.5 * sim.dt_s;
+            nb.drive_work_j = b.drive_work_j + sim.dt_s * b.drive_torque_n_m * body_omega(b);
             if (b.dof == DOF_Z) {
                 var az = nb.force.z / b.mass_kg;
                 if (GRAVITY) { az = az + replicas[r].gravity.z; }

@@ -49,7 +49,7 @@ fn wall_gap(wall: Wall, rel: vec3<f32>, ri: f32) -> WallGap {
 }
 
 // Adds the forces and torques of every wall of the grain's replica to *f and *tau.
-fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>) {
+fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) {
     let update = imm.update_history != 0u;
     let ri = radius(g);
     let mi = props[g].y;
@@ -74,15 +74,21 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
         let vn = dot(vr, n);
         let fn_mag = hertz_normal(pp, xi, p, mi, vn);
         var fw = fn_mag * n;
+        var pt = 0.0;
+        var slide = false;
         if (FRICTION) {
             var vt = vr - vn * n;
             if (ROTATION) { vt = vt - cross(ri * omega[g].xyz, n); }
             var s = wall_hist[slot].xyz;
-            let ft = tangential_history(pp, p, mi, abs(fn_mag), vt, n, &s, update);
+            let ft = tangential_history(pp, p, mi, abs(fn_mag), vt, n, &s, update, &slide);
             wall_hist[slot] = vec4<f32>(s, 0.0);
             fw = fw + ft;
             *tau = *tau - ri * cross(n, ft);
+            pt = -dot(ft, vt);
         }
+        // power the moving wall puts into the grain, and what the contact dissipates
+        let pn = p * mi * pp.gamma_n * vn * vn;
+        *wk += sim.dt_s * vec4<f32>(dot(fw, ws.vel), pn, pt, select(0.0, pt, slide));
         *f = *f + fw;
         wall_obs[slot] = vec4<f32>(fw, hertz_energy(pp, xi, p));
         if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }

@@ -49,7 +49,8 @@ pub mod b {
     pub const BODY_OF: u32 = 26;
     pub const LOCAL: u32 = 27;
     pub const BODIES: u32 = 28;
-    pub const COUNT: usize = 29;
+    pub const WORK: u32 = 29;
+    pub const COUNT: usize = 30;
 }
 
 /// One compute entry point: its source modules and the bindings it reads or writes.
@@ -84,11 +85,11 @@ pub const COMMIT: KernelDef = KernelDef {
 };
 pub const PAIR_FORCES: KernelDef = KernelDef {
     name: "contact.pair_forces", modules: &[NORMAL_HERTZ, TANGENTIAL_HISTORY, WALLS_SRC, CONTACT], entry: "pair_forces",
-    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, PAIR_OBS, WALL_OBS, NBR, NBR_COUNT, HIST, WALL_HIST, PAIRS, WALLS, STATUS, BODY_OF],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, FORCE, TORQUE, PAIR_OBS, WALL_OBS, NBR, NBR_COUNT, HIST, WALL_HIST, PAIRS, WALLS, STATUS, BODY_OF, WORK],
 };
 pub const REDUCE: KernelDef = KernelDef {
     name: "observe.reduce", modules: &[RIGID, OBSERVE], entry: "reduce",
-    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES, BODY_OF, BODIES],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES, BODY_OF, BODIES, WORK],
 };
 pub const BODY_FIRST_HALF: KernelDef = KernelDef {
     name: "rigid.body_first_half", modules: &[RIGID], entry: "body_first_half",

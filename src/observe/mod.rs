@@ -1,7 +1,7 @@
 //! Observables sampled on the GPU (shaders/observe.wgsl) and their names.
 
 /// Scalars of every sample record, in the order observe.wgsl writes them.
-pub const BASE_FIELDS: [&str; 13] = [
+pub const BASE_FIELDS: [&str; 17] = [
     "K_J",            // translational kinetic energy, sum m v^2 / 2
     "K_rot_J",        // rotational kinetic energy, sum I w^2 / 2
     "px_kg_m_s",
@@ -15,6 +15,12 @@ pub const BASE_FIELDS: [&str; 13] = [
     "U_elastic_J",    // Hertz energy stored in grain-grain and grain-wall contacts
     "U_grav_J",       // -sum m g.x
     "wall_contacts",
+    // energy since the previous sample (J): what moving walls and driving torques put in, and
+    // what contacts take out (normal damping; tangential forces, of which Coulomb sliding)
+    "E_in_J",
+    "E_damp_n_J",
+    "E_tangential_J",
+    "E_sliding_J",
 ];
 
 pub mod field {
@@ -27,6 +33,10 @@ pub mod field {
     pub const U_ELASTIC: usize = 10;
     pub const U_GRAV: usize = 11;
     pub const WALL_CONTACTS: usize = 12;
+    pub const E_IN: usize = 13;
+    pub const E_DAMP_N: usize = 14;
+    pub const E_TANGENTIAL: usize = 15;
+    pub const E_SLIDING: usize = 16;
     /// First of the three components of the force the grains exert on wall `w` (N).
     pub fn wall_force(w: usize) -> usize {
         super::BASE_FIELDS.len() + 3 * w

@@ -69,7 +69,8 @@ pub struct Body {
     pub dof: u32,
     pub first: u32,
     pub count: u32,
-    pub _pad: [u32; 8],
+    pub drive_work_j: f32,
+    pub _pad: [u32; 7],
 }
 pub const DOF_Z: u32 = 1;
 pub const DOF_RZ: u32 = 2;

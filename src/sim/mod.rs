@@ -176,7 +176,7 @@ impl<'g> Simulation<'g> {
                     mass_kg: b.mass_kg as f32, inertia_kg_m2: b.inertia_kg_m2 as f32, drive_torque_n_m: b.torque_n_m as f32,
                     vz_int: 0, vz_frac: 0.0, omega_int: 0, omega_frac: 0.0, angle_turns: 0, angle_frac_turns: 0.0,
                     dof: match b.dof { Dof::TranslateZ => DOF_Z, Dof::RotateZ => DOF_RZ },
-                    first, count: b.members.len() as u32, _pad: [0; 8],
+                    first, count: b.members.len() as u32, drive_work_j: 0.0, _pad: [0; 7],
                 });
                 first += b.members.len() as u32;
                 for (off, rad) in &b.members {
@@ -296,6 +296,7 @@ impl<'g> Simulation<'g> {
         put(b::BODY_OF, gpu.storage("body_of", cast_slice(&body_of)));
         put(b::LOCAL, gpu.storage("local", cast_slice(&local)));
         put(b::BODIES, gpu.storage("bodies", cast_slice(&bodies_gpu)));
+        put(b::WORK, gpu.storage_zeroed("work", total_u * v4b));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.unwrap()).collect();
         for (i, bf) in bufs.iter().enumerate() {
             if bf.size() > gpu.limits.max_storage_buffer_binding_size as u64 {
