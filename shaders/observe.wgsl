@@ -1,14 +1,14 @@
 // Sampled observables: one workgroup per replica reduces its grains in a fixed order (strided
 // per-thread sums, then a fixed tree), so a sample is bitwise reproducible run after run.
 // Record layout (must match src/observe/mod.rs): FIELDS_BASE scalars, then per wall the
-// force the grains exert on it (N, xyz), then per body its z (m), v_z (m/s), omega_z (rad/s)
-// and the z force of its contacts (N). Energies, momenta and spins are of the free grains.
+// force the grains exert on it (N, xyz), then per body its z (m), v_z (m/s), omega_z (rad/s),
+// the z force (N) and the z torque (N m) of its contacts. Energies, momenta and spins are of the free grains.
 
 const RED: u32 = 256u;
 const FIELDS_BASE: u32 = 17u;
 var<workgroup> red: array<f32, 256>;
 
-fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS + 4u * N_BODIES; }
+fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS + 5u * N_BODIES; }
 
 // Reduce one value per thread to red[0]; every thread must call it (barriers inside).
 fn reduce_sum(lid: u32, v: f32) -> f32 {
@@ -87,11 +87,12 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
             let bd = bodies[r * N_BODIES + b];
             series[out + 13u] += bd.drive_work_j;      // a driving torque injects energy too
             bodies[r * N_BODIES + b].drive_work_j = 0.0;
-            let o = out + FIELDS_BASE + 3u * N_WALLS + 4u * b;
+            let o = out + FIELDS_BASE + 3u * N_WALLS + 5u * b;
             series[o] = f32(bd.pos_int.z) * sim.unit_m + bd.pos_frac.z;
             series[o + 1u] = body_vz(bd);
             series[o + 2u] = body_omega(bd);
             series[o + 3u] = bd.force.z;
+            series[o + 4u] = bd.force.w;
         }
     }
     for (var w = 0u; w < N_WALLS; w++) {

@@ -4,7 +4,10 @@
 pub mod gpu;
 pub mod observe;
 pub mod output;
+pub mod prepare;
+pub mod progress;
 pub mod reference;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod state;

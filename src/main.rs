@@ -39,6 +39,18 @@ enum Cmd {
         /// Warn instead of refusing a time step the stability check finds too large
         #[arg(long)]
         allow_large_dt: bool,
+        /// Start from a state saved by `vibrodem prepare` (replaces the scenario's grains)
+        #[arg(long)]
+        state: Option<PathBuf>,
+    },
+    /// Pour and settle the scenario's bed (container at rest, torques off) and save its state
+    Prepare {
+        scenario: PathBuf,
+        /// State file to write
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Validate a scenario and print its stability report, without running it
     Check {
@@ -60,24 +72,38 @@ fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
 fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Run { scenario, out, mut set, steps, dump_every, allow_large_dt } => {
+        Cmd::Run { scenario, out, mut set, steps, dump_every, allow_large_dt, state } => {
             if allow_large_dt {
                 set.push("run.allow_large_dt=true".into());
             }
-            let scene = load(scenario.as_ref(), &set)?;
+            let mut scene = load(scenario.as_ref(), &set)?;
+            if let Some(p) = &state {
+                let st = vibrodem::state::State::load(p)?;
+                st.apply(&mut scene, &p.display().to_string())?;
+                eprintln!("state: {} ({})", p.display(), st.info);
+            }
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             eprintln!("scene: {} ({} grains, dt = {:e} s, {} steps)", scene.name, scene.particles.len(), scene.dt_s, steps.unwrap_or(scene.steps));
             let opt = run::RunOptions { out_dir: out.clone(), steps, dump_every, progress: true };
             let r = run::run_scene(&gpu, &scene, &opt)?;
             let s = &r.summary;
-            println!("{} grains x {} steps in {:.2} s: {:.3e} particle-steps/s on {}", s["grains"], s["steps"],
+            println!("{} grains + {} body spheres x {} steps in {:.2} s: {:.3e} particle-steps/s on {}", s["grains"], s["body_members"], s["steps"],
                 s["wall_time_s"].as_f64().unwrap_or(0.0), s["particle_steps_per_s"].as_f64().unwrap_or(0.0), gpu.info.name);
             if let Some(f) = s.get("final") {
                 println!("final: K = {:.4e} J, K_rot = {:.4e} J, contacts = {}", f["K_J"].as_f64().unwrap_or(0.0), f["K_rot_J"].as_f64().unwrap_or(0.0), f["contacts"]);
             }
             println!("wrote {}/series.csv, {}/summary.json{}", out.display(), out.display(),
                 if dump_every.is_some() { format!(", {}/dump.lammpstrj", out.display()) } else { String::new() });
+        }
+        Cmd::Prepare { scenario, out, set } => {
+            let scene = scenario::load_file(&scenario, &set)?;
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let r = vibrodem::prepare::prepare(&gpu, &scene, &out, true)?;
+            println!("settled {} grains{} in {} steps ({:.1} s); kinetic energy {:.3e} J; bodies at z = {:?} m; wrote {}",
+                r.grains, if scene.bodies.is_empty() { String::new() } else { format!(" and {} bodies", scene.bodies.len()) },
+                r.steps, r.wall_time_s, r.kinetic_j, r.body_z_m, out.display());
         }
         Cmd::Check { scenario, set } => {
             let scene = scenario::load_file(&scenario, &set)?;

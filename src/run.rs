@@ -83,13 +83,7 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
 
     let mut series = sim.sample_now()?;
     write_dump(&sim, &mut dump, &mut dump_file)?;
-    let bar = if opt.progress {
-        let b = indicatif::ProgressBar::new(steps);
-        b.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps, {per_sec}, ETA {eta}").unwrap().progress_chars("=> "));
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let mut bar = crate::progress::Progress::new(opt.progress, Some(steps), "run");
     let chunk = opt.dump_every.unwrap_or(u64::MAX).min((steps / 100).max(2000)).max(1);
     let t_run = Instant::now();
     let mut done = 0;
@@ -103,10 +97,10 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
                 write_dump(&sim, &mut dump, &mut dump_file)?;
             }
         }
-        bar.set_position(done);
+        bar.update(done, "");
     }
     let run_s = t_run.elapsed().as_secs_f64();
-    bar.finish_and_clear();
+    bar.finish();
     drop(dump_file);
 
     let names: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();

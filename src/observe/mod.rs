@@ -41,18 +41,19 @@ pub mod field {
     pub fn wall_force(w: usize) -> usize {
         super::BASE_FIELDS.len() + 3 * w
     }
-    /// Field `k` (0: z, 1: v_z, 2: omega_z, 3: contact force z) of body `b`.
+    /// Field `k` (0: z, 1: v_z, 2: omega_z, 3: contact force z, 4: contact torque z) of body `b`.
     pub fn body(n_walls: usize, b: usize, k: usize) -> usize {
-        super::BASE_FIELDS.len() + 3 * n_walls + 4 * b + k
+        super::BASE_FIELDS.len() + 3 * n_walls + 5 * b + k
     }
 }
 
 pub fn stride(n_walls: usize, n_bodies: usize) -> usize {
-    BASE_FIELDS.len() + 3 * n_walls + 4 * n_bodies
+    BASE_FIELDS.len() + 3 * n_walls + 5 * n_bodies
 }
 
-/// Per-body fields, after the walls' (z of the reference point, v_z, omega_z, contact force z).
-pub const BODY_FIELDS: [&str; 4] = ["z_m", "vz_m_s", "omega_z_rad_s", "fz_N"];
+/// Per-body fields, after the walls': z of the reference point, v_z, omega_z, and the z force
+/// and z torque (about the body's axis) of the members' contacts.
+pub const BODY_FIELDS: [&str; 5] = ["z_m", "vz_m_s", "omega_z_rad_s", "fz_N", "tz_N_m"];
 
 pub fn field_names(n_walls: usize, bodies: &[String]) -> Vec<String> {
     let mut v: Vec<String> = BASE_FIELDS.iter().map(|s| s.to_string()).collect();

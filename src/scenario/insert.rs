@@ -82,7 +82,8 @@ pub fn read_csv(path: &Path, materials: &[String]) -> Result<Vec<Particle>> {
 }
 
 /// Non-overlapping random spheres in a box (rejection sampling on a hash grid).
-pub fn random_box(r: &RandomSection, material: usize, seed: u64, file: &str) -> Result<Vec<Particle>> {
+/// `obstacles` (centre, radius) are spheres already in place (bodies) that grains must not overlap.
+pub fn random_box(r: &RandomSection, material: usize, seed: u64, file: &str, obstacles: &[([f64; 3], f64)]) -> Result<Vec<Particle>> {
     let k = "particles.random";
     if r.count == 0 || r.count > 50_000_000 {
         return Err(key_error(file, &format!("{k}.count"), r.count, "must be in 1..=50000000"));
@@ -116,6 +117,13 @@ pub fn random_box(r: &RandomSection, material: usize, seed: u64, file: &str) -> 
     let mut out: Vec<Particle> = Vec::with_capacity(r.count as usize);
     let key_of = |x: &[f64; 3]| [(x[0] / cell).floor() as i64, (x[1] / cell).floor() as i64, (x[2] / cell).floor() as i64];
     let max_tries = 2000 * r.count.max(100);
+    // obstacles go into their own hash grid (any size: scanned with their own reach)
+    let obs_cell = cell.max(obstacles.iter().map(|o| 2.0 * o.1).fold(0.0, f64::max));
+    let okey = |x: &[f64; 3]| [(x[0] / obs_cell).floor() as i64, (x[1] / obs_cell).floor() as i64, (x[2] / obs_cell).floor() as i64];
+    let mut ogrid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (k, o) in obstacles.iter().enumerate() {
+        ogrid.entry(okey(&o.0)).or_default().push(k);
+    }
     let mut tries = 0u64;
     while (out.len() as u64) < r.count {
         tries += 1;
@@ -126,7 +134,26 @@ pub fn random_box(r: &RandomSection, material: usize, seed: u64, file: &str) -> 
         let rad = if r_hi > r.radius_m { rng.range(r.radius_m, r_hi) } else { r.radius_m };
         let x = [0, 1, 2].map(|a| rng.range(r.box_lo_m[a] + rad, r.box_hi_m[a] - rad));
         let c = key_of(&x);
+        let oc = okey(&x);
         let mut ok = true;
+        'obs: for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    for &k in ogrid.get(&[oc[0] + dx, oc[1] + dy, oc[2] + dz]).map(|v| v.as_slice()).unwrap_or(&[]) {
+                        let (oxy, orad) = obstacles[k];
+                        let d2: f64 = (0..3).map(|a| (oxy[a] - x[a]).powi(2)).sum();
+                        let min = orad + rad + r.min_gap_m;
+                        if d2 < min * min {
+                            ok = false;
+                            break 'obs;
+                        }
+                    }
+                }
+            }
+        }
+        if !ok {
+            continue;
+        }
         'scan: for dz in -1..=1 {
             for dy in -1..=1 {
                 for dx in -1..=1 {

@@ -117,6 +117,8 @@ pub enum Dof {
     TranslateZ,
     /// Rotation about the vertical axis through the reference point only.
     RotateZ,
+    /// Held in place (`prepare` holds bodies while the grains settle).
+    Fixed,
 }
 
 /// A clump: member spheres at fixed offsets from the reference point, moving as one body.
@@ -209,6 +211,21 @@ pub struct Scene {
     /// Free grains (the bodies' member spheres are not among them).
     pub particles: Vec<Particle>,
     pub bodies: Vec<Body>,
+    /// Grains the scenario pours (particles.random.count), checked against a loaded state.
+    pub expected_grains: Option<usize>,
+    /// Motion of bodies and contact histories carried from a saved state.
+    pub restart: Option<crate::state::State>,
+    pub prepare: Prepare,
+}
+
+/// How `vibrodem prepare` settles a poured bed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prepare {
+    pub dt_s: f64,
+    pub max_steps: u64,
+    pub check_every: u64,
+    /// Settled when the kinetic energy of grains and bodies is below this (J).
+    pub settled_ke_j: f64,
 }
 
 impl Scene {
@@ -458,55 +475,6 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         walls.push(Wall { kind, point_m: w.point_m, normal, material, motion });
     }
 
-    // particles
-    let p = &f.particles;
-    let given = [p.file.is_some(), p.list.is_some(), p.random.is_some()].iter().filter(|x| **x).count();
-    if given != 1 {
-        return Err(key_error(file, "particles", format!("{given} sources"), "give exactly one of particles.file, particles.list, particles.random"));
-    }
-    let mut particles = Vec::new();
-    if let Some(list) = &p.list {
-        for (k, row) in list.iter().enumerate() {
-            let key = format!("particles.list[{k}]");
-            let material = material_index(&format!("{key}.material"), &row.material)?;
-            particles.push(Particle {
-                id: row.id.unwrap_or(k as u64 + 1),
-                material,
-                x_m: row.x_m,
-                v_m_s: row.v_m_s,
-                w_rad_s: row.w_rad_s,
-                radius_m: row.radius_m,
-                mass_kg: row.mass_kg,
-            });
-        }
-    } else if let Some(path) = &p.file {
-        let full = base_dir.join(path);
-        particles = insert::read_csv(&full, &names).map_err(|e| anyhow!("{file}: key `particles.file` = {path:?}: {e:#}"))?;
-    } else if let Some(r) = &p.random {
-        let material = material_index("particles.random.material", &r.material)?;
-        particles = insert::random_box(r, material, run.seed, file)?;
-    }
-    if particles.is_empty() && f.bodies.is_empty() {
-        return Err(key_error(file, "particles", "0 particles", "at least one particle or body is needed"));
-    }
-    let mut ids = std::collections::HashSet::new();
-    for (k, q) in particles.iter().enumerate() {
-        let key = format!("particles[{k}] (id {})", q.id);
-        positive(file, &format!("{key}.radius_m"), q.radius_m, "m")?;
-        positive(file, &format!("{key}.mass_kg"), q.mass_kg, "kg")?;
-        check_vec(file, &format!("{key}.x_m"), q.x_m)?;
-        check_vec(file, &format!("{key}.v_m_s"), q.v_m_s)?;
-        check_vec(file, &format!("{key}.w_rad_s"), q.w_rad_s)?;
-        for a in 0..3 {
-            if q.x_m[a] < f.domain.lo_m[a] || q.x_m[a] > f.domain.hi_m[a] {
-                return Err(key_error(file, &format!("{key}.x_m"), format!("{:?}", q.x_m), "must lie inside [domain.lo_m, domain.hi_m]"));
-            }
-        }
-        if !ids.insert(q.id) {
-            return Err(key_error(file, &format!("{key}.id"), q.id, "ids must be unique"));
-        }
-    }
-
     // bodies
     let mut bodies = Vec::new();
     for (k, b) in f.bodies.iter().enumerate() {
@@ -543,7 +511,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
                 positive(file, &format!("{key}.inertia_kg_m2"), i, "kg m^2")?;
                 i
             }
-            Dof::TranslateZ => 0.0,
+            Dof::TranslateZ | Dof::Fixed => 0.0,
         };
         if !b.torque_n_m.is_finite() || (dof == Dof::TranslateZ && b.torque_n_m != 0.0) {
             return Err(key_error(file, &format!("{key}.torque_n_m"), b.torque_n_m, "must be finite, and 0 unless dof = \"rot_z\""));
@@ -555,6 +523,59 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
             }
         }
         bodies.push(Body { name: b.name.clone(), center_m: b.center_m, mass_kg: b.mass_kg, inertia_kg_m2: inertia, torque_n_m: b.torque_n_m, dof, material, members });
+    }
+
+    // particles
+    let p = &f.particles;
+    let given = [p.file.is_some(), p.list.is_some(), p.random.is_some()].iter().filter(|x| **x).count();
+    if given != 1 {
+        return Err(key_error(file, "particles", format!("{given} sources"), "give exactly one of particles.file, particles.list, particles.random"));
+    }
+    let mut particles = Vec::new();
+    if let Some(list) = &p.list {
+        for (k, row) in list.iter().enumerate() {
+            let key = format!("particles.list[{k}]");
+            let material = material_index(&format!("{key}.material"), &row.material)?;
+            particles.push(Particle {
+                id: row.id.unwrap_or(k as u64 + 1),
+                material,
+                x_m: row.x_m,
+                v_m_s: row.v_m_s,
+                w_rad_s: row.w_rad_s,
+                radius_m: row.radius_m,
+                mass_kg: row.mass_kg,
+            });
+        }
+    } else if let Some(path) = &p.file {
+        let full = base_dir.join(path);
+        particles = insert::read_csv(&full, &names).map_err(|e| anyhow!("{file}: key `particles.file` = {path:?}: {e:#}"))?;
+    } else if let Some(r) = &p.random {
+        let material = material_index("particles.random.material", &r.material)?;
+        // grains are poured around the bodies' spheres, not into them
+        let obstacles: Vec<([f64; 3], f64)> = bodies.iter()
+            .flat_map(|b: &Body| b.members.iter().map(move |(o, rad)| ([0, 1, 2].map(|a| b.center_m[a] + o[a]), *rad)))
+            .collect();
+        particles = insert::random_box(r, material, run.seed, file, &obstacles)?;
+    }
+    if particles.is_empty() && bodies.is_empty() {
+        return Err(key_error(file, "particles", "0 particles", "at least one particle or body is needed"));
+    }
+    let mut ids = std::collections::HashSet::new();
+    for (k, q) in particles.iter().enumerate() {
+        let key = format!("particles[{k}] (id {})", q.id);
+        positive(file, &format!("{key}.radius_m"), q.radius_m, "m")?;
+        positive(file, &format!("{key}.mass_kg"), q.mass_kg, "kg")?;
+        check_vec(file, &format!("{key}.x_m"), q.x_m)?;
+        check_vec(file, &format!("{key}.v_m_s"), q.v_m_s)?;
+        check_vec(file, &format!("{key}.w_rad_s"), q.w_rad_s)?;
+        for a in 0..3 {
+            if q.x_m[a] < f.domain.lo_m[a] || q.x_m[a] > f.domain.hi_m[a] {
+                return Err(key_error(file, &format!("{key}.x_m"), format!("{:?}", q.x_m), "must lie inside [domain.lo_m, domain.hi_m]"));
+            }
+        }
+        if !ids.insert(q.id) {
+            return Err(key_error(file, &format!("{key}.id"), q.id, "ids must be unique"));
+        }
     }
 
     // every pair of materials that can touch needs coefficients
@@ -601,6 +622,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         return Err(key_error(file, "run.cell_capacity", cell_capacity, "must be in 1..=1024"));
     }
 
+    let n_grains_for_prepare = particles.len().max(1);
     let scene = Scene {
         name: f.name.clone().unwrap_or_else(|| "unnamed".into()),
         source: file.to_string(),
@@ -621,9 +643,31 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         materials: names,
         pairs,
         walls,
+        expected_grains: f.particles.random.as_ref().map(|r| r.count as usize),
         particles,
         bodies,
+        restart: None,
+        prepare: {
+            let p = f.prepare.clone().unwrap_or_default();
+            let dt = p.dt_s.unwrap_or(run.dt_s);
+            positive(file, "prepare.dt_s", dt, "s")?;
+            let pr = Prepare { dt_s: dt, max_steps: p.max_steps.unwrap_or(2_000_000), check_every: p.check_every.unwrap_or(2000),
+                settled_ke_j: p.settled_ke_j.unwrap_or(1e-9 * n_grains_for_prepare as f64) };
+            if pr.check_every == 0 || pr.max_steps == 0 {
+                return Err(key_error(file, "prepare.check_every / prepare.max_steps", 0, "must be >= 1 (steps)"));
+            }
+            positive(file, "prepare.settled_ke_j", pr.settled_ke_j, "J")?;
+            pr
+        },
     };
+    if scene.prepare.dt_s != scene.dt_s {
+        let mut settle = scene.clone();
+        settle.dt_s = scene.prepare.dt_s;
+        let rep = stability::check(&settle, run.impact_speed_m_s);
+        if !rep.ok && !run.allow_large_dt {
+            return Err(anyhow!("{file}: key `prepare.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e})", settle.dt_s, rep.message, rep.dt_max_s));
+        }
+    }
     let report = stability::check(&scene, run.impact_speed_m_s);
     if !report.ok {
         if run.allow_large_dt {

@@ -25,6 +25,25 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub bodies: Vec<BodySection>,
     pub particles: ParticlesSection,
+    #[serde(default)]
+    pub prepare: Option<PrepareSection>,
+}
+
+/// `vibrodem prepare`: pour, settle with the container at rest and driving torques off, save.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrepareSection {
+    /// Time step while settling (s); default run.dt_s
+    #[serde(default)]
+    pub dt_s: Option<f64>,
+    #[serde(default)]
+    pub max_steps: Option<u64>,
+    /// Steps between checks of the kinetic energy
+    #[serde(default)]
+    pub check_every: Option<u64>,
+    /// Settled once grains + bodies hold less kinetic energy than this (J); default 1e-9 J per grain
+    #[serde(default)]
+    pub settled_ke_j: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

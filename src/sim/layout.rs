@@ -75,6 +75,9 @@ pub struct Body {
 pub const DOF_Z: u32 = 1;
 pub const DOF_RZ: u32 = 2;
 pub const NO_BODY: u32 = 0xffff_ffff;
+/// Units of the bodies' fixed-point v_z and omega_z (shaders/common.wgsl).
+pub const VZ_UNIT: f64 = 5.960464477539063e-8;
+pub const OMEGA_UNIT: f64 = 1.52587890625e-5;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable, Debug)]

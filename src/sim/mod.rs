@@ -20,6 +20,7 @@ use crate::gpu::kernels::{self, b, Kernel, Specialisation, WG};
 use crate::gpu::Gpu;
 use crate::observe::{self, Sample};
 use crate::scenario::{Dof, Positions, Scene, WallKind};
+use crate::state::State;
 use layout::*;
 
 /// Steps recorded per submission (bounded to keep command buffers small and errors prompt).
@@ -170,19 +171,29 @@ impl<'g> Simulation<'g> {
             // members follow the grains: ids continue after the largest grain id
             let mut first = n_grains as u32;
             for (bi, b) in s.bodies.iter().enumerate() {
-                let (ci, cf) = split_position(b.center_m, unit_m, spec.compensated);
+                // a restored body continues its motion
+                let rs = s.restart.as_ref().map(|st| st.bodies[bi].clone());
+                let center = rs.as_ref().map(|x| x.center_m).unwrap_or(b.center_m);
+                let (ci, cf) = split_position(center, unit_m, spec.compensated);
+                let (vzi, vzf) = split_scalar(rs.as_ref().map(|x| x.vz_m_s).unwrap_or(0.0), VZ_UNIT);
+                let (wi, wf) = split_scalar(rs.as_ref().map(|x| x.omega_rad_s).unwrap_or(0.0), OMEGA_UNIT);
+                let (at, af) = rs.as_ref().map(|x| (x.angle_turns, x.angle_frac_turns as f32)).unwrap_or((0, 0.0));
+                let angle = 2.0 * std::f64::consts::PI * (at as f64 / 4294967296.0 + af as f64);
                 bodies_gpu.push(Body {
                     pos_int: [ci[0], ci[1], ci[2], 0], pos_frac: [cf[0], cf[1], cf[2], 0.0], force: [0.0; 4],
                     mass_kg: b.mass_kg as f32, inertia_kg_m2: b.inertia_kg_m2 as f32, drive_torque_n_m: b.torque_n_m as f32,
-                    vz_int: 0, vz_frac: 0.0, omega_int: 0, omega_frac: 0.0, angle_turns: 0, angle_frac_turns: 0.0,
-                    dof: match b.dof { Dof::TranslateZ => DOF_Z, Dof::RotateZ => DOF_RZ },
+                    vz_int: vzi, vz_frac: vzf, omega_int: wi, omega_frac: wf, angle_turns: at, angle_frac_turns: af,
+                    dof: match b.dof { Dof::TranslateZ => DOF_Z, Dof::RotateZ => DOF_RZ, Dof::Fixed => 0 },
                     first, count: b.members.len() as u32, drive_work_j: 0.0, _pad: [0; 7],
                 });
                 first += b.members.len() as u32;
                 for (off, rad) in &b.members {
                     let off32 = off.map(|x| x as f32);
-                    // the member starts exactly where place_member will put it: centre + f32 offset
-                    let x = [0, 1, 2].map(|a| b.center_m[a] + off32[a] as f64);
+                    // the member starts where place_member will put it: centre + rotated f32 offset
+                    let (c, sn) = if b.dof == Dof::RotateZ { (angle.cos(), angle.sin()) } else { (1.0, 0.0) };
+                    let o = [off32[0] as f64, off32[1] as f64, off32[2] as f64];
+                    let rot = [c * o[0] - sn * o[1], sn * o[0] + c * o[1], o[2]];
+                    let x = [0, 1, 2].map(|a| center[a] + rot[a]);
                     let (qi, fr) = split_position(x, unit_m, spec.compensated);
                     pos_frac.push([fr[0], fr[1], fr[2], *rad as f32]);
                     pos_int.push([qi[0], qi[1], qi[2], 0]);
@@ -274,13 +285,17 @@ impl<'g> Simulation<'g> {
         put(b::X_BUILD, gpu.storage_zeroed("x_build", total_u * v4b));
         put(b::PAIR_OBS, gpu.storage_zeroed("pair_obs", total_u * v4b));
         put(b::WALL_OBS, gpu.storage_zeroed("wall_obs", wall_slots * v4b));
-        put(b::NBR, gpu.storage_zeroed("nbr", nbr_slots * 4));
-        put(b::NBR_COUNT, gpu.storage_zeroed("nbr_count", total_u * 4));
-        put(b::HIST, gpu.storage_zeroed("hist", nbr_slots * v4b));
+        // a restored state's contact histories enter as the "old" neighbour lists: the first
+        // build carries them over by partner id like any rebuild
+        let (nbr0, cnt0, hist0, whist0) = restored_histories(scenes, n, max_nbr as usize, nw)?;
+        put(b::NBR, gpu.storage("nbr", cast_slice(&nbr0)));
+        put(b::NBR_COUNT, gpu.storage("nbr_count", cast_slice(&cnt0)));
+        put(b::HIST, gpu.storage("hist", cast_slice(&hist0)));
         put(b::NBR_TMP, gpu.storage_zeroed("nbr_tmp", nbr_slots * 4));
         put(b::NBR_COUNT_TMP, gpu.storage_zeroed("nbr_count_tmp", total_u * 4));
         put(b::HIST_TMP, gpu.storage_zeroed("hist_tmp", nbr_slots * v4b));
-        put(b::WALL_HIST, gpu.storage_zeroed("wall_hist", wall_slots * v4b));
+        put(b::WALL_HIST, gpu.storage("wall_hist", cast_slice(&whist0)));
+        let _ = wall_slots;
         put(b::CELL_COUNT, gpu.storage_zeroed("cell_count", cell_slots * 4));
         put(b::CELL_ITEMS, gpu.storage_zeroed("cell_items", cell_slots * grid.cell_cap as u64 * 4));
         put(b::PAIRS, gpu.storage("pairs", cast_slice(&pairs)));
@@ -501,6 +516,62 @@ impl<'g> Simulation<'g> {
         anyhow!("run stopped: {}; first seen on {at}{where_}", why.join("; "))
     }
 
+    /// The state of one replica as a [`State`] (grains, bodies, contact histories).
+    pub fn snapshot(&self, scene: &Scene, replica: usize, info: &str) -> Result<State> {
+        let st = self.read_state()?;
+        let n = self.n;
+        let base = replica * n;
+        let m = self.spec.max_nbr as usize;
+        let nw = self.n_walls;
+        let words = |i: u32, count: usize, stride: usize| (&self.bufs[i as usize], (base * stride * 4) as u64, (count * stride * 4) as u64);
+        let d = self.gpu.read(&[
+            words(b::NBR, n * m, 1),
+            words(b::NBR_COUNT, n, 1),
+            words(b::HIST, n * m, 4),
+            words(b::WALL_HIST, n * nw, 4),
+            (&self.bufs[b::BODIES as usize], (replica * self.n_bodies * 128) as u64, (self.n_bodies * 128) as u64),
+        ])?;
+        let nbr: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
+        let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[1]);
+        let hist: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&d[2]);
+        let whist: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&d[3]);
+        let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[4]);
+        let mut pairs = Vec::new();
+        for i in 0..n {
+            for k in 0..cnt[i] as usize {
+                let j = nbr[i * m + k] as usize;
+                let h = hist[i * m + k];
+                if i < j && (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0) {
+                    pairs.push(crate::state::PairHistory { a: i as u32, b: j as u32, s_m: [h[0], h[1], h[2]] });
+                }
+            }
+        }
+        let mut walls = Vec::new();
+        for i in 0..n {
+            for w in 0..nw {
+                let h = whist[i * nw + w];
+                if h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0 {
+                    walls.push(crate::state::WallHistory { grain: i as u32, wall: w as u32, s_m: [h[0], h[1], h[2]] });
+                }
+            }
+        }
+        let grains = scene.particles.iter().enumerate().map(|(i, p)| {
+            let g = st[replica][i];
+            crate::scenario::Particle { x_m: g.x_m, v_m_s: g.v_m_s, w_rad_s: g.w_rad_s, ..p.clone() }
+        }).collect();
+        let bstates = scene.bodies.iter().zip(&bodies).map(|(sb, gb)| crate::state::BodyState {
+            name: sb.name.clone(),
+            members: sb.members.len(),
+            center_m: [0, 1, 2].map(|a| gb.pos_int[a] as f64 * self.unit_m + gb.pos_frac[a] as f64),
+            vz_m_s: gb.vz_int as f64 * VZ_UNIT + gb.vz_frac as f64,
+            omega_rad_s: gb.omega_int as f64 * OMEGA_UNIT + gb.omega_frac as f64,
+            angle_turns: gb.angle_turns,
+            angle_frac_turns: gb.angle_frac_turns as f64,
+        }).collect();
+        let _ = base;
+        Ok(State { materials: scene.materials.clone(), grains, bodies: bstates, pairs, walls, n_walls: nw, info: info.to_string() })
+    }
+
     /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
     pub fn read_state(&self) -> Result<Vec<Vec<GrainState>>> {
         let bytes = (self.n * self.replicas * 16) as u64;
@@ -526,3 +597,51 @@ impl<'g> Simulation<'g> {
     }
 }
 
+
+/// A scalar as integer units + f32 remainder.
+fn split_scalar(x: f64, unit: f64) -> (i32, f32) {
+    let q = (x / unit).round();
+    (q as i32, (x - q * unit) as f32)
+}
+
+type Histories = (Vec<u32>, Vec<u32>, Vec<[f32; 4]>, Vec<[f32; 4]>);
+
+/// Initial neighbour lists (sorted by partner) and wall histories from the scenes' restored states.
+fn restored_histories(scenes: &[Scene], n: usize, max_nbr: usize, n_walls: usize) -> Result<Histories> {
+    let r = scenes.len();
+    let mut nbr = vec![0u32; r * n * max_nbr];
+    let mut cnt = vec![0u32; r * n];
+    let mut hist = vec![[0f32; 4]; r * n * max_nbr];
+    let mut whist = vec![[0f32; 4]; r * n * n_walls];
+    for (ri, s) in scenes.iter().enumerate() {
+        let Some(st) = &s.restart else { continue };
+        let mut lists: Vec<Vec<(u32, [f32; 3])>> = vec![Vec::new(); n];
+        for p in &st.pairs {
+            let (a, b) = (p.a as usize, p.b as usize);
+            if a >= n || b >= n {
+                bail!("restored contact ({a}, {b}) is outside the {n} spheres of the scene");
+            }
+            lists[a].push((p.b, p.s_m));
+            lists[b].push((p.a, p.s_m));
+        }
+        for (i, l) in lists.iter_mut().enumerate() {
+            l.sort_by_key(|e| e.0);
+            if l.len() > max_nbr {
+                bail!("restored sphere {i} has {} contacts, over run.max_neighbors = {max_nbr}", l.len());
+            }
+            let g = ri * n + i;
+            cnt[g] = l.len() as u32;
+            for (k, (j, sv)) in l.iter().enumerate() {
+                nbr[g * max_nbr + k] = *j;
+                hist[g * max_nbr + k] = [sv[0], sv[1], sv[2], 0.0];
+            }
+        }
+        for h in &st.walls {
+            if h.grain as usize >= n || h.wall as usize >= n_walls {
+                bail!("restored wall contact ({}, {}) is outside the scene", h.grain, h.wall);
+            }
+            whist[(ri * n + h.grain as usize) * n_walls + h.wall as usize] = [h.s_m[0], h.s_m[1], h.s_m[2], 0.0];
+        }
+    }
+    Ok((nbr, cnt, hist, whist))
+}

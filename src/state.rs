@@ -1,0 +1,256 @@
+//! Saved states (`vibrodem prepare` writes them, `run --state` starts from them): the grains,
+//! the bodies and every contact's tangential history, so that a run continues the packing exactly.
+//!
+//! File layout (little endian): the line `VIBRODEM-STATE <version>`, one line of JSON (counts,
+//! material names, provenance), then the binary payload, then `END` and a 64-bit FNV-1a checksum of
+//! the payload. Loading checks the magic, the version, every length and the checksum.
+
+use std::path::Path;
+
+use anyhow::{anyhow, Context, Result};
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::{Particle, Scene};
+
+pub const MAGIC: &str = "VIBRODEM-STATE";
+pub const VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyState {
+    pub name: String,
+    pub members: usize,
+    pub center_m: [f64; 3],
+    pub vz_m_s: f64,
+    pub omega_rad_s: f64,
+    /// Rotation about +z in 2^-32 turn plus a remainder (turns).
+    pub angle_turns: u32,
+    pub angle_frac_turns: f64,
+}
+
+/// Tangential history of the pair (a, b), a < b, layout indices (grains, then body members).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairHistory {
+    pub a: u32,
+    pub b: u32,
+    pub s_m: [f32; 3],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallHistory {
+    pub grain: u32,
+    pub wall: u32,
+    pub s_m: [f32; 3],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    pub materials: Vec<String>,
+    pub grains: Vec<Particle>,
+    pub bodies: Vec<BodyState>,
+    pub pairs: Vec<PairHistory>,
+    pub walls: Vec<WallHistory>,
+    pub n_walls: usize,
+    pub info: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    grains: usize,
+    bodies: Vec<(String, usize)>,
+    pairs: usize,
+    walls: usize,
+    n_walls: usize,
+    materials: Vec<String>,
+    payload_bytes: usize,
+    info: String,
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8]> {
+        let s = self.b.get(self.at..self.at + n).ok_or_else(|| anyhow!("the file is truncated"))?;
+        self.at += n;
+        Ok(s)
+    }
+    fn f64(&mut self) -> Result<f64> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn f32(&mut self) -> Result<f32> {
+        Ok(f32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn u32(&mut self) -> Result<u32> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn u64(&mut self) -> Result<u64> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn v3(&mut self) -> Result<[f64; 3]> {
+        Ok([self.f64()?, self.f64()?, self.f64()?])
+    }
+    fn v3f(&mut self) -> Result<[f32; 3]> {
+        Ok([self.f32()?, self.f32()?, self.f32()?])
+    }
+}
+
+impl State {
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut p: Vec<u8> = Vec::new();
+        let f = |p: &mut Vec<u8>, x: f64| p.extend_from_slice(&x.to_le_bytes());
+        for g in &self.grains {
+            p.extend_from_slice(&g.id.to_le_bytes());
+            p.extend_from_slice(&(g.material as u32).to_le_bytes());
+            for v in g.x_m.iter().chain(&g.v_m_s).chain(&g.w_rad_s) {
+                f(&mut p, *v);
+            }
+            f(&mut p, g.radius_m);
+            f(&mut p, g.mass_kg);
+        }
+        for b in &self.bodies {
+            for v in b.center_m {
+                f(&mut p, v);
+            }
+            f(&mut p, b.vz_m_s);
+            f(&mut p, b.omega_rad_s);
+            p.extend_from_slice(&b.angle_turns.to_le_bytes());
+            f(&mut p, b.angle_frac_turns);
+        }
+        for h in &self.pairs {
+            p.extend_from_slice(&h.a.to_le_bytes());
+            p.extend_from_slice(&h.b.to_le_bytes());
+            for v in h.s_m {
+                p.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        for h in &self.walls {
+            p.extend_from_slice(&h.grain.to_le_bytes());
+            p.extend_from_slice(&h.wall.to_le_bytes());
+            for v in h.s_m {
+                p.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let header = Header {
+            grains: self.grains.len(),
+            bodies: self.bodies.iter().map(|b| (b.name.clone(), b.members)).collect(),
+            pairs: self.pairs.len(),
+            walls: self.walls.len(),
+            n_walls: self.n_walls,
+            materials: self.materials.clone(),
+            payload_bytes: p.len(),
+            info: self.info.clone(),
+        };
+        let mut out = format!("{MAGIC} {VERSION}\n{}\n", serde_json::to_string(&header).unwrap()).into_bytes();
+        let sum = fnv1a(&p);
+        out.extend_from_slice(&p);
+        out.extend_from_slice(b"END");
+        out.extend_from_slice(&sum.to_le_bytes());
+        out
+    }
+
+    pub fn from_bytes(bytes: &[u8], origin: &str) -> Result<State> {
+        let e = |m: String| anyhow!("{origin}: not a usable vibrodem state: {m}");
+        let nl = bytes.iter().position(|&c| c == b'\n').ok_or_else(|| e("no header line".into()))?;
+        let first = std::str::from_utf8(&bytes[..nl]).map_err(|_| e("no header line".into()))?;
+        let mut it = first.split(' ');
+        if it.next() != Some(MAGIC) {
+            return Err(e(format!("it does not start with {MAGIC}")));
+        }
+        let version: u32 = it.next().and_then(|v| v.parse().ok()).ok_or_else(|| e("no version".into()))?;
+        if version != VERSION {
+            return Err(e(format!("version {version}, this vibrodem reads version {VERSION}; prepare the bed again")));
+        }
+        let rest = &bytes[nl + 1..];
+        let nl2 = rest.iter().position(|&c| c == b'\n').ok_or_else(|| e("the file is truncated (header)".into()))?;
+        let h: Header = serde_json::from_slice(&rest[..nl2]).map_err(|x| e(format!("bad header: {x}")))?;
+        let payload = &rest[nl2 + 1..];
+        if payload.len() != h.payload_bytes + 11 {
+            return Err(e(format!("the file is truncated or padded: {} payload bytes, the header says {}", payload.len().saturating_sub(11), h.payload_bytes)));
+        }
+        let (p, tail) = payload.split_at(h.payload_bytes);
+        if &tail[..3] != b"END" || u64::from_le_bytes(tail[3..11].try_into().unwrap()) != fnv1a(p) {
+            return Err(e("checksum mismatch (the file is damaged)".into()));
+        }
+        let mut r = Reader { b: p, at: 0 };
+        let mut grains = Vec::with_capacity(h.grains);
+        for _ in 0..h.grains {
+            let id = r.u64()?;
+            let material = r.u32()? as usize;
+            if material >= h.materials.len() {
+                return Err(e(format!("grain {id} has material index {material}")));
+            }
+            let (x, v, w) = (r.v3()?, r.v3()?, r.v3()?);
+            grains.push(Particle { id, material, x_m: x, v_m_s: v, w_rad_s: w, radius_m: r.f64()?, mass_kg: r.f64()? });
+        }
+        let mut bodies = Vec::new();
+        for (name, members) in &h.bodies {
+            bodies.push(BodyState {
+                name: name.clone(), members: *members, center_m: r.v3()?, vz_m_s: r.f64()?, omega_rad_s: r.f64()?,
+                angle_turns: r.u32()?, angle_frac_turns: r.f64()?,
+            });
+        }
+        let mut pairs = Vec::with_capacity(h.pairs);
+        for _ in 0..h.pairs {
+            pairs.push(PairHistory { a: r.u32()?, b: r.u32()?, s_m: r.v3f()? });
+        }
+        let mut walls = Vec::with_capacity(h.walls);
+        for _ in 0..h.walls {
+            walls.push(WallHistory { grain: r.u32()?, wall: r.u32()?, s_m: r.v3f()? });
+        }
+        if r.at != p.len() {
+            return Err(e("payload longer than its header says".into()));
+        }
+        Ok(State { materials: h.materials, grains, bodies, pairs, walls, n_walls: h.n_walls, info: h.info })
+    }
+
+    pub fn load(path: &Path) -> Result<State> {
+        let bytes = std::fs::read(path).with_context(|| format!("cannot read state file {}", path.display()))?;
+        State::from_bytes(&bytes, &path.display().to_string())
+    }
+
+    /// Puts this state into a scene: its grains replace the scene's, its bodies' motion and
+    /// the contact histories are carried. The scene must have the same bodies, walls and
+    /// materials, and (when it pours grains) the same number of grains.
+    pub fn apply(&self, scene: &mut Scene, origin: &str) -> Result<()> {
+        let e = |m: String| anyhow!("state {origin} does not fit scenario {}: {m}", scene.source);
+        if let Some(n) = scene.expected_grains {
+            if n != self.grains.len() {
+                return Err(e(format!("the state has {} grains, the scenario {n}", self.grains.len())));
+            }
+        }
+        if self.n_walls != scene.walls.len() {
+            return Err(e(format!("the state was made with {} walls, the scenario has {}", self.n_walls, scene.walls.len())));
+        }
+        if self.bodies.len() != scene.bodies.len() {
+            return Err(e(format!("the state has {} bodies, the scenario {}", self.bodies.len(), scene.bodies.len())));
+        }
+        for (a, b) in self.bodies.iter().zip(&scene.bodies) {
+            if a.name != b.name || a.members != b.members.len() {
+                return Err(e(format!("body {:?} with {} spheres in the state, {:?} with {} in the scenario", a.name, a.members, b.name, b.members.len())));
+            }
+        }
+        let mut grains = self.grains.clone();
+        for g in &mut grains {
+            let name = &self.materials[g.material];
+            g.material = scene.materials.iter().position(|m| m == name).ok_or_else(|| e(format!("material {name:?} is not in the scenario")))?;
+        }
+        scene.particles = grains;
+        scene.restart = Some(self.clone());
+        Ok(())
+    }
+}
+
+pub fn save(path: &Path, state: &State) -> Result<()> {
+    crate::output::write_atomic(path, &state.to_bytes())
+}

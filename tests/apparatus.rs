@@ -1,0 +1,209 @@
+//! The paper's apparatus at reduced size: a cone-floored cylinder with a lid (and a vane), poured,
+//! vibrated; containment, energy budget, torque balance, and saved states.
+
+mod common;
+use common::*;
+
+use vibrodem::observe::{field, Sample};
+use vibrodem::sim::Simulation;
+use vibrodem::state::State;
+
+const G: f64 = 9.81;
+/// 1/3 of the paper's container: radius 15 mm, the same 22.9 deg floor (6.33 mm rise).
+const RC: f64 = 0.015;
+const RISE: f64 = 0.019 / 3.0;
+const LID_KG: f64 = 0.02;
+
+/// `n` grains poured on the cone, a lid of 1 mm spheres above them, optional vane; the container
+/// vibrates at (amplitude, frequency).
+fn small_apparatus(n: usize, amp: f64, freq: f64, vane_torque: Option<f64>) -> String {
+    let half_angle = 90.0 - (0.019f64 / 0.045).atan().to_degrees();
+    let mut t = run_header(2.7e-6, 1, [0.0, 0.0, -G], [-0.016, -0.016, -0.001], [0.016, 0.016, 0.06]);
+    t += "sample_every = 370\nseed = 21\nmax_overlap_ratio = 0.1\n";
+    t += "[prepare]\ndt_s = 1e-5\ncheck_every = 2000\nsettled_ke_j = 1e-7\nmax_steps = 200000\n";
+    for m in ["grain", "lid", "vane"] {
+        t += &material(m, K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    }
+    t += &material("wall", 6e7, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    for p in ["grain:wall", "grain:lid", "grain:vane", "lid:vane"] {
+        let k = if p == "grain:wall" { 6e7 } else { K_N };
+        t += &format!("[pairs.\"{p}\"]\nk_n = {k:e}\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n");
+    }
+    let motion = format!("motion = {{ amplitude_m = {amp:e}, frequency_hz = {freq} }}\n");
+    t += &format!("[[walls]]\nkind = \"cone\"\npoint_m = [0.0, 0.0, {RISE}]\nhalf_angle_deg = {half_angle}\nmaterial = \"wall\"\n{motion}");
+    t += &format!("[[walls]]\nkind = \"cylinder\"\npoint_m = [0.0, 0.0, 0.0]\nradius_m = {RC}\nmaterial = \"wall\"\n{motion}");
+    t += &format!("[[bodies]]\nname = \"lid\"\nkind = \"disc\"\ncenter_m = [0.0, 0.0, 0.056]\nsphere_radius_m = 0.001\ndisc_radius_m = {RC}\nmass_kg = {LID_KG}\ndof = \"z\"\nmaterial = \"lid\"\n");
+    if let Some(tq) = vane_torque {
+        t += &format!("[[bodies]]\nname = \"vane\"\nkind = \"vane\"\ncenter_m = [0.0, 0.0, {}]\nsphere_radius_m = 0.00225\nrows = 2\ncolumns = 6\nmass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = 3.53e-7\ntorque_n_m = {tq:e}\nmaterial = \"vane\"\n", RISE + 0.0065);
+    }
+    t += &format!("[particles.random]\ncount = {n}\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = [-0.0105, -0.0105, {}]\nbox_hi_m = [0.0105, 0.0105, 0.05]\nmin_gap_m = 1e-4\n", RISE + 0.0005);
+    t
+}
+
+/// A settled state of the small apparatus, prepared once per test binary.
+fn prepared(vane: bool) -> State {
+    use std::sync::OnceLock;
+    static LID: OnceLock<State> = OnceLock::new();
+    static VANE: OnceLock<State> = OnceLock::new();
+    let cell = if vane { &VANE } else { &LID };
+    cell.get_or_init(|| {
+        let s = scene(&small_apparatus(120, 0.0, 0.0, vane.then_some(2e-5)));
+        let path = std::env::temp_dir().join(format!("vibrodem-test-{}-{vane}.state", std::process::id()));
+        let t0 = std::time::Instant::now();
+        let r = vibrodem::prepare::prepare(gpu(), &s, &path, false).unwrap_or_else(|e| panic!("{e:#}"));
+        eprintln!("prepared 120 grains + lid{}: {} steps in {:.1} s, K = {:.2e} J, bodies at z = {:?}",
+            if vane { " + vane" } else { "" }, r.steps, t0.elapsed().as_secs_f64(), r.kinetic_j, r.body_z_m);
+        State::load(&path).unwrap()
+    }).clone()
+}
+
+fn from_state(text: &str, set: &[&str], st: &State) -> vibrodem::scenario::Scene {
+    let mut s = scene_with(text, set);
+    st.apply(&mut s, "<prepared>").unwrap();
+    s
+}
+
+#[test]
+fn state_file_round_trips_and_rejects_damage() {
+    let st = prepared(false);
+    let bytes = st.to_bytes();
+    assert_eq!(State::from_bytes(&bytes, "x").unwrap(), st, "save/load is not exact");
+    let e = State::from_bytes(&bytes[..bytes.len() - 20], "bed.state").unwrap_err().to_string();
+    assert!(e.contains("bed.state") && e.contains("truncated"), "{e}");
+    let mut bad = bytes.clone();
+    let k = bad.len() / 2;
+    bad[k] ^= 0xff;
+    assert!(State::from_bytes(&bad, "bed.state").unwrap_err().to_string().contains("checksum"));
+    let v2 = String::from_utf8_lossy(&bytes).replacen("VIBRODEM-STATE 1", "VIBRODEM-STATE 9", 1);
+    let e = State::from_bytes(v2.as_bytes(), "bed.state").unwrap_err().to_string();
+    assert!(e.contains("version 9"), "{e}");
+    // a scenario pouring another number of grains does not take this state
+    let mut other = scene(&small_apparatus(119, 0.0, 0.0, None));
+    let e = st.apply(&mut other, "bed.state").unwrap_err().to_string();
+    assert!(e.contains("120 grains") && e.contains("119"), "{e}");
+    eprintln!("state: {} grains, {} pair and {} wall histories, {} bytes", st.grains.len(), st.pairs.len(), st.walls.len(), bytes.len());
+    assert!(st.pairs.len() > 100, "a settled bed carries its contact histories");
+}
+
+#[test]
+fn statics_with_lid_on_the_cone() {
+    // the settled bed on a static container: cone + cylinder vertical forces = grains + lid
+    let st = prepared(false);
+    let s = from_state(&small_apparatus(120, 0.0, 0.0, None), &[], &st);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let w = sim.advance(20_000, 100).unwrap().remove(0);
+    let mean = |f: usize| w.iter().map(|s| s.get(f)).sum::<f64>() / w.len() as f64;
+    let fz = -mean(field::wall_force(0) + 2) - mean(field::wall_force(1) + 2);
+    let weight = (120.0 * GRAIN_MASS + LID_KG) * G;
+    eprintln!("cone {:.5} N + cylinder {:.5} N = {fz:.5} N; weight {weight:.5} N ({:+.3}%)",
+        -mean(field::wall_force(0) + 2), -mean(field::wall_force(1) + 2), 100.0 * (fz / weight - 1.0));
+    assert!((fz / weight - 1.0).abs() < 0.005);
+}
+
+/// Checks a vibrated run: every grain inside the container, the lid above every grain.
+fn check_contained(sim: &Simulation, series: &[Vec<Sample>], tag: &str) {
+    let st = sim.read_state().unwrap();
+    for (r, ser) in series.iter().enumerate() {
+        let grains = &st[r][..sim.n_grains];
+        let slope = RISE / RC;
+        let mut worst_side: f64 = 0.0;
+        let mut lowest: f64 = f64::INFINITY;
+        for g in grains {
+            let rho = (g.x_m[0].powi(2) + g.x_m[1].powi(2)).sqrt();
+            worst_side = worst_side.max(rho + GRAIN_R - RC);
+            lowest = lowest.min(g.x_m[2] - (RISE - slope * rho));
+        }
+        let top = grains.iter().map(|g| g.x_m[2]).fold(f64::NEG_INFINITY, f64::max);
+        let lid_min = ser.iter().map(|s| s.get(field::body(2, 0, 0))).fold(f64::INFINITY, f64::min);
+        let lid_end = ser.last().unwrap().get(field::body(2, 0, 0));
+        eprintln!("{tag} replica {r}: deepest wall overlap {:.2e} m (side), lowest centre {lowest:.5} m above the cone, lid z in [{lid_min:.5}, ..], at end {lid_end:.5} m, highest grain centre {top:.5} m",
+            worst_side);
+        assert!(worst_side < 0.05 * GRAIN_R, "a grain is through the side wall");
+        assert!(lowest > 0.0, "a grain is below the floor");
+        assert!(lid_end > top, "the lid is not above the grains");
+    }
+}
+
+#[test]
+fn containment_at_1000_hz_and_20_hz() {
+    // A = 0.053 mm at 1000 Hz (Gamma ~ 213) and at 20 Hz, as two replicas of one run, 1e5 steps:
+    // the run stops by itself on NaN, a grain leaving the domain or an excessive overlap.
+    let st = prepared(false);
+    let scenes: Vec<_> = [1000.0, 20.0].iter().map(|f| from_state(&small_apparatus(120, 5.3e-5, *f, None), &[], &st)).collect();
+    let mut sim = Simulation::new(gpu(), &scenes).unwrap();
+    let series = sim.advance(100_000, 1000).unwrap();
+    check_contained(&sim, &series, "1000 Hz / 20 Hz");
+}
+
+#[test]
+fn energy_injected_by_the_container_is_dissipated_in_contacts() {
+    // A = 0.026 mm, f = 100 Hz: after a transient, the work of the container over 20 periods
+    // equals the energy lost in contacts plus the change of mechanical energy, within 5%.
+    let st = prepared(false);
+    let s = from_state(&small_apparatus(120, 2.6e-5, 100.0, None), &[], &st);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    sim.advance(37_000, 370).unwrap(); // 0.1 s transient
+    let before = sim.sample_now().unwrap().remove(0);
+    let w = sim.advance(74_000, 370).unwrap().remove(0); // 0.2 s = 20 periods
+    let after = w.last().unwrap();
+    let sum = |f: usize| w.iter().map(|s| s.get(f)).sum::<f64>();
+    let e_in = sum(field::E_IN);
+    let e_out = sum(field::E_DAMP_N) + sum(field::E_TANGENTIAL);
+    let mech = |s: &Sample| {
+        let (z, vz) = (s.get(field::body(2, 0, 0)), s.get(field::body(2, 0, 1)));
+        s.energy() + 0.5 * LID_KG * vz * vz + LID_KG * G * z
+    };
+    let d_mech = mech(after) - mech(&before);
+    eprintln!("in {e_in:.4e} J; out {e_out:.4e} J (normal damping {:.3e}, tangential {:.3e}, of which sliding {:.3e}); change of mechanical energy {d_mech:.3e} J; imbalance {:+.3}%",
+        sum(field::E_DAMP_N), sum(field::E_TANGENTIAL), sum(field::E_SLIDING), 100.0 * (e_in - e_out - d_mech) / e_in);
+    assert!(e_in > 0.0);
+    assert!(((e_in - e_out - d_mech) / e_in).abs() < 0.05);
+}
+
+#[test]
+fn vane_torque_balance_in_the_bed() {
+    // The vane driven at T = 3e-3 N m through the vibrated bed (A = 0.026 mm, 200 Hz): the grains'
+    // mean torque on it balances the drive (impulse: I dOmega = (T + <T_grains>) dt) within 10% of
+    // T (sampled every 100 steps through stick-slip), and it turns, held far below free spin-up.
+    let (tq, inertia) = (3e-3, 3.53e-7);
+    let st = prepared(true);
+    let s = from_state(&small_apparatus(120, 2.6e-5, 200.0, Some(tq)), &[], &st);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let w0 = sim.sample_now().unwrap().remove(0);
+    let w = sim.advance(60_000, 100).unwrap().remove(0);
+    let om = |s: &Sample| s.get(field::body(2, 1, 2));
+    let t_c = w.iter().map(|s| s.get(field::body(2, 1, 4))).sum::<f64>() / w.len() as f64;
+    let span = w.last().unwrap().t_s - w0.t_s;
+    let d_omega = om(w.last().unwrap()) - om(&w0);
+    let residual = tq + t_c - inertia * d_omega / span;
+    let half = &w[w.len() / 2..];
+    let late = half.iter().map(om).sum::<f64>() / half.len() as f64;
+    let free = tq * span / inertia;
+    eprintln!("drive {tq:e} N m, grains {t_c:.4e} N m, I dOmega/dt {:.3e} N m: residual {:+.2}% of T; <Omega> over the last half {late:.3} rad/s (free spin-up {free:.0} rad/s)",
+        inertia * d_omega / span, 100.0 * residual / tq);
+    assert!(residual.abs() < 0.1 * tq, "torques do not balance");
+    assert!(late > 0.0, "the vane does not turn");
+    assert!(late < 0.05 * free, "the grains must hold the vane back");
+}
+
+#[test]
+fn a_run_from_a_state_continues_the_packing() {
+    // Static container: running 2000 steps from the state, or 1000 + save + 1000 from the new
+    // state, lands within 1e-8 m (forces are recomputed at the restart from full-step
+    // velocities, as in a LAMMPS restart, so it is close but not bitwise).
+    let st = prepared(false);
+    let text = small_apparatus(120, 0.0, 0.0, None);
+    let s = from_state(&text, &[], &st);
+    let mut a = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    a.advance(1000, 1000).unwrap();
+    let mid = a.snapshot(&s, 0, "mid").unwrap();
+    a.advance(1000, 1000).unwrap();
+    let s2 = from_state(&text, &[], &mid);
+    let mut b = Simulation::new(gpu(), std::slice::from_ref(&s2)).unwrap();
+    b.advance(1000, 1000).unwrap();
+    let (xa, xb) = (a.read_state().unwrap(), b.read_state().unwrap());
+    let d = xa[0].iter().zip(&xb[0]).map(|(p, q)| (0..3).map(|k| (p.x_m[k] - q.x_m[k]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    eprintln!("restart: largest position difference after 1000 steps {d:.3e} m");
+    assert!(d < 1e-8);
+}
+
