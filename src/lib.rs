@@ -1,6 +1,7 @@
 //! vibrodem: a GPU discrete-element engine (wgpu/WGSL) for dense vibrated granular matter.
 //! See README.md for the map of the code.
 
+pub mod bench;
 pub mod gpu;
 pub mod observe;
 pub mod output;

@@ -60,6 +60,12 @@ enum Cmd {
     },
     /// List the adapters wgpu can see
     Adapters,
+    /// Time the step on this adapter: the default scene and variants, side by side, as ratios
+    Bench {
+        /// Timed steps per configuration (after a quarter as many for warm-up)
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+    },
 }
 
 fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
@@ -110,6 +116,11 @@ fn real_main() -> Result<()> {
             let rep = scenario::stability::check(&scene, None);
             println!("{}: {} grains, {} materials, {} walls; effects {:?}", scene.source, scene.particles.len(), scene.n_types(), scene.walls.len(), scene.effects);
             println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
+        }
+        Cmd::Bench { steps } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            let rows = vibrodem::bench::run(&gpu, steps)?;
+            print!("{}", vibrodem::bench::table(&gpu, &rows));
         }
         Cmd::Adapters => {
             let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
