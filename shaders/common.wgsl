@@ -16,6 +16,7 @@ override N_REPLICAS: u32 = 1u;
 override N_TYPES: u32 = 1u;
 override N_WALLS: u32 = 0u;          // walls per replica
 override N_BODIES: u32 = 0u;         // rigid bodies (clumps) per replica
+override N_TRACERS: u32 = 0u;        // grains whose xy positions every sample records (MSD)
 override MAX_NBR: u32 = 32u;         // neighbour-list capacity per grain
 override CELL_CAP: u32 = 16u;        // grains per grid cell
 override WG: u32 = 64u;
@@ -129,7 +130,8 @@ const FLAG_CELL_OVERFLOW: u32 = 8u;
 @group(0) @binding(6) var<storage, read_write> force: array<vec4<f32>>;    // N
 @group(0) @binding(7) var<storage, read_write> torque: array<vec4<f32>>;   // N m
 @group(0) @binding(8) var<storage, read_write> x_build: array<vec4<f32>>;  // position at last list build
-// per grain: x = contacts with higher-id partners, y = max overlap (m), z = half the pair elastic energy (J)
+// per grain: x = contacts with higher-id partners, y = max overlap (m), z = half the pair elastic energy (J),
+// w = new contacts with the floor (wall 0) since the last sample
 @group(0) @binding(9) var<storage, read_write> pair_obs: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> wall_obs: array<vec4<f32>>; // [g*N_WALLS+w]: force on grain (N), w = elastic energy (J)
 @group(0) @binding(11) var<storage, read_write> nbr: array<u32>;            // [g*MAX_NBR+k], sorted by partner id
@@ -155,6 +157,7 @@ const FLAG_CELL_OVERFLOW: u32 = 8u;
 // z tangential force (damping, spring, sliding), w the part of z lost in Coulomb sliding.
 // Pairs are counted by their lower-id grain. observe.reduce sums and clears it.
 @group(0) @binding(29) var<storage, read_write> work: array<vec4<f32>>;
+@group(0) @binding(30) var<storage, read_write> tracers: array<u32>;       // local indices of the tracer grains
 
 var<immediate> imm: Immediates;
 

@@ -82,9 +82,10 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         energy = energy + 0.5 * hertz_energy(pp, xi, p);
         if (xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
-    if (N_WALLS > 0u && !is_member(g)) { wall_contacts(g, r, &f, &tau, &wk); }   // walls act on free grains
+    var new_floor = 0.0;
+    if (N_WALLS > 0u && !is_member(g)) { new_floor = wall_contacts(g, r, &f, &tau, &wk); }   // walls act on free grains
     if (update) { work[g] = work[g] + wk; }
     force[g] = vec4<f32>(f, 0.0);
     torque[g] = vec4<f32>(tau, 0.0);
-    pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, 0.0);
+    pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w + new_floor);   // w: cleared by observe
 }

@@ -2,13 +2,14 @@
 // per-thread sums, then a fixed tree), so a sample is bitwise reproducible run after run.
 // Record layout (must match src/observe/mod.rs): FIELDS_BASE scalars, then per wall the
 // force the grains exert on it (N, xyz), then per body its z (m), v_z (m/s), omega_z (rad/s),
-// the z force (N) and the z torque (N m) of its contacts. Energies, momenta and spins are of the free grains.
+// the z force (N) and the z torque (N m) of its contacts, then per tracer grain x and y, each as
+// hi + lo (m). Energies, momenta and spins are of the free grains.
 
 const RED: u32 = 256u;
-const FIELDS_BASE: u32 = 17u;
+const FIELDS_BASE: u32 = 18u;
 var<workgroup> red: array<f32, 256>;
 
-fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS + 5u * N_BODIES; }
+fn stride() -> u32 { return FIELDS_BASE + 3u * N_WALLS + 5u * N_BODIES + 4u * N_TRACERS; }
 
 // Reduce one value per thread to red[0]; every thread must call it (barriers inside).
 fn reduce_sum(lid: u32, v: f32) -> f32 {
@@ -41,7 +42,7 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
     let r = wid.x;
     let base = r * N_PER_REPLICA;
     let grav = replicas[r].gravity.xyz;
-    var acc: array<f32, 17>;
+    var acc: array<f32, 18>;
     for (var i = lid; i < N_PER_REPLICA; i += RED) {
         let g = base + i;
         let m = props[g].x;
@@ -52,6 +53,8 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         acc[8] += po.x;
         acc[9] = max(acc[9], po.y);
         acc[10] += po.z;
+        acc[17] += po.w;
+        pair_obs[g].w = 0.0;
         let wk = work[g];
         work[g] = vec4<f32>(0.0);
         acc[13] += wk.x;
@@ -93,6 +96,20 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
             series[o + 2u] = body_omega(bd);
             series[o + 3u] = bd.force.z;
             series[o + 4u] = bd.force.w;
+        }
+        // tracers: x and y as hi + lo (the integer part split exactly), so the host recovers
+        // displacements far below an f32 ulp of the coordinate
+        for (var t = 0u; t < N_TRACERS; t++) {
+            let g = base + tracers[r * N_TRACERS + t];
+            let o = out + FIELDS_BASE + 3u * N_WALLS + 5u * N_BODIES + 4u * t;
+            for (var c = 0u; c < 2u; c++) {
+                let q = pos_int[g][c];
+                let qh = i32(f32(q));
+                let hi = f32(qh) * sim.unit_m;
+                let lo = f32(q - qh) * sim.unit_m + pos_frac[g][c];
+                series[o + 2u * c] = hi;
+                series[o + 2u * c + 1u] = lo;
+            }
         }
     }
     for (var w = 0u; w < N_WALLS; w++) {

@@ -49,7 +49,10 @@ fn wall_gap(wall: Wall, rel: vec3<f32>, ri: f32) -> WallGap {
 }
 
 // Adds the forces and torques of every wall of the grain's replica to *f and *tau.
-fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) {
+// Returns the number of contacts with wall 0 (the floor, by convention the first wall) that
+// began this step: the grain-floor collision count.
+fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
+    var new_floor = 0.0;
     let update = imm.update_history != 0u;
     let ri = radius(g);
     let mi = props[g].y;
@@ -68,6 +71,7 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
             wall_obs[slot] = vec4<f32>(0.0);
             continue;
         }
+        if (w == 0u && update && wall_obs[slot].w == 0.0) { new_floor += 1.0; }
         let pp = pair_params(r, ti, wall.material);
         let p = sqrt(gap.r_eff * xi);
         let vr = vel[g].xyz - ws.vel;
@@ -93,4 +97,5 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
         wall_obs[slot] = vec4<f32>(fw, hertz_energy(pp, xi, p));
         if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }
     }
+    return new_floor;
 }

@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod gpu;
+pub mod model;
 pub mod observe;
 pub mod output;
 pub mod prepare;
@@ -12,3 +13,4 @@ pub mod run;
 pub mod scenario;
 pub mod sim;
 pub mod state;
+pub mod sweep;

@@ -52,6 +52,36 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Run a grid of points (as replicas side by side), reduce each to the paper's observables
+    Sweep {
+        scenario: PathBuf,
+        /// KEY=a..b:log:n, KEY=a..b:lin:n or KEY=v1,v2,... (repeatable); KEY is f, A, gamma_n,
+        /// k_n or any scenario key path
+        #[arg(long = "over", value_name = "KEY=VALUES", required = true)]
+        over: Vec<String>,
+        #[arg(long)]
+        out: PathBuf,
+        /// Start every point from this state (vibrodem prepare)
+        #[arg(long)]
+        state: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Points per batch of replicas (overrides sweep.batch)
+        #[arg(long)]
+        batch: Option<usize>,
+    },
+    /// Fit the driven-damped oscillator to K(f) of a sweep's points.csv, one fit per group of the
+    /// other swept keys
+    Fit {
+        points: PathBuf,
+        /// Keep alpha at this value instead of fitting it
+        #[arg(long)]
+        fix_alpha: Option<f64>,
+        /// Keep f_k (Hz) at this value (the paper: 11905 / 2 pi = 1894.7 Hz); needed when the
+        /// damping term dominates and only a / f_k^2 is determined
+        #[arg(long)]
+        fix_fk_hz: Option<f64>,
+    },
     /// Validate a scenario and print its stability report, without running it
     Check {
         scenario: PathBuf,
@@ -110,6 +140,27 @@ fn real_main() -> Result<()> {
             println!("settled {} grains{} in {} steps ({:.1} s); kinetic energy {:.3e} J; bodies at z = {:?} m; wrote {}",
                 r.grains, if scene.bodies.is_empty() { String::new() } else { format!(" and {} bodies", scene.bodies.len()) },
                 r.steps, r.wall_time_s, r.kinetic_j, r.body_z_m, out.display());
+        }
+        Cmd::Sweep { scenario, over, out, state, set, batch } => {
+            let axes = over.iter().map(|o| vibrodem::sweep::parse_over(o)).collect::<Result<Vec<_>>>()?;
+            let text = std::fs::read_to_string(&scenario).map_err(|e| anyhow::anyhow!("cannot read scenario file {}: {e}", scenario.display()))?;
+            let st = state.as_ref().map(|p| vibrodem::state::State::load(p)).transpose()?;
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let origin = scenario.display().to_string();
+            let base = scenario.parent().map(|p| p.to_path_buf()).unwrap_or_else(|| PathBuf::from("."));
+            let t0 = std::time::Instant::now();
+            let rs = vibrodem::sweep::run(&gpu, &vibrodem::sweep::SweepInput {
+                text: &text, origin: &origin, base_dir: &base, set: &set, axes: &axes, state: st.as_ref(), out_dir: &out, batch, progress: true,
+            })?;
+            println!("{} points in {:.1} s; wrote {}/points.csv, points.json, points/, series/", rs.len(), t0.elapsed().as_secs_f64(), out.display());
+            for r in &rs {
+                println!("  {:?}: S = {:.3e}, K = {:.4e} +- {:.1e} J, collisions {:.3e} /s", r.params, r.s, r.k_j.mean, r.k_j.se, r.floor_collisions_per_s.mean);
+            }
+        }
+        Cmd::Fit { points, fix_alpha, fix_fk_hz } => {
+            let report = vibrodem::model::fit_points_csv(&points, fix_alpha, fix_fk_hz)?;
+            print!("{report}");
         }
         Cmd::Check { scenario, set } => {
             let scene = scenario::load_file(&scenario, &set)?;

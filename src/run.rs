@@ -104,7 +104,7 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
     drop(dump_file);
 
     let names: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();
-    let fields = observe::field_names(scene.walls.len(), &names);
+    let fields = observe::field_names(scene.walls.len(), &names, scene.tracers.len());
     let last = series.last().cloned();
     let n = scene.particles.len() + scene.n_members();
     let summary = json!({

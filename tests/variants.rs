@@ -21,6 +21,7 @@ fn every_effect_combination_compiles() {
             n_types: 2,
             n_walls: if bits & 16 != 0 { 4 } else { 0 },
             n_bodies: if bits & 32 != 0 { 2 } else { 0 },
+            n_tracers: if bits & 16 != 0 { 3 } else { 0 },
             max_nbr: 24,
             cell_cap: 8,
         };

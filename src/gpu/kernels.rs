@@ -50,7 +50,8 @@ pub mod b {
     pub const LOCAL: u32 = 27;
     pub const BODIES: u32 = 28;
     pub const WORK: u32 = 29;
-    pub const COUNT: usize = 30;
+    pub const TRACERS: u32 = 30;
+    pub const COUNT: usize = 31;
 }
 
 /// One compute entry point: its source modules and the bindings it reads or writes.
@@ -89,7 +90,7 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
 };
 pub const REDUCE: KernelDef = KernelDef {
     name: "observe.reduce", modules: &[RIGID, OBSERVE], entry: "reduce",
-    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES, BODY_OF, BODIES, WORK],
+    bindings: &[SIM, POS_FRAC, POS_INT, VEL, OMEGA, PROPS, PAIR_OBS, WALL_OBS, REPLICAS, SERIES, BODY_OF, BODIES, WORK, TRACERS],
 };
 pub const BODY_FIRST_HALF: KernelDef = KernelDef {
     name: "rigid.body_first_half", modules: &[RIGID], entry: "body_first_half",
@@ -116,6 +117,7 @@ pub struct Specialisation {
     pub n_types: u32,
     pub n_walls: u32,
     pub n_bodies: u32,
+    pub n_tracers: u32,
     pub max_nbr: u32,
     pub cell_cap: u32,
 }
@@ -135,6 +137,7 @@ impl Specialisation {
             ("N_TYPES", self.n_types as f64),
             ("N_WALLS", self.n_walls as f64),
             ("N_BODIES", self.n_bodies as f64),
+            ("N_TRACERS", self.n_tracers as f64),
             ("MAX_NBR", self.max_nbr as f64),
             ("CELL_CAP", self.cell_cap as f64),
             ("WG", WG as f64),

@@ -1,7 +1,9 @@
-//! Observables sampled on the GPU (shaders/observe.wgsl) and their names.
+//! Observables sampled on the GPU (shaders/observe.wgsl), their names, and their reductions.
+
+pub mod analysis;
 
 /// Scalars of every sample record, in the order observe.wgsl writes them.
-pub const BASE_FIELDS: [&str; 17] = [
+pub const BASE_FIELDS: [&str; 18] = [
     "K_J",            // translational kinetic energy, sum m v^2 / 2
     "K_rot_J",        // rotational kinetic energy, sum I w^2 / 2
     "px_kg_m_s",
@@ -21,6 +23,7 @@ pub const BASE_FIELDS: [&str; 17] = [
     "E_damp_n_J",
     "E_tangential_J",
     "E_sliding_J",
+    "floor_collisions", // grain-floor (wall 0) contacts begun since the previous sample
 ];
 
 pub mod field {
@@ -37,6 +40,11 @@ pub mod field {
     pub const E_DAMP_N: usize = 14;
     pub const E_TANGENTIAL: usize = 15;
     pub const E_SLIDING: usize = 16;
+    pub const FLOOR_COLLISIONS: usize = 17;
+    /// x_hi of tracer `t` (then x_lo, y_hi, y_lo).
+    pub fn tracer(n_walls: usize, n_bodies: usize, t: usize) -> usize {
+        super::BASE_FIELDS.len() + 3 * n_walls + 5 * n_bodies + 4 * t
+    }
     /// First of the three components of the force the grains exert on wall `w` (N).
     pub fn wall_force(w: usize) -> usize {
         super::BASE_FIELDS.len() + 3 * w
@@ -47,15 +55,15 @@ pub mod field {
     }
 }
 
-pub fn stride(n_walls: usize, n_bodies: usize) -> usize {
-    BASE_FIELDS.len() + 3 * n_walls + 5 * n_bodies
+pub fn stride(n_walls: usize, n_bodies: usize, n_tracers: usize) -> usize {
+    BASE_FIELDS.len() + 3 * n_walls + 5 * n_bodies + 4 * n_tracers
 }
 
 /// Per-body fields, after the walls': z of the reference point, v_z, omega_z, and the z force
 /// and z torque (about the body's axis) of the members' contacts.
 pub const BODY_FIELDS: [&str; 5] = ["z_m", "vz_m_s", "omega_z_rad_s", "fz_N", "tz_N_m"];
 
-pub fn field_names(n_walls: usize, bodies: &[String]) -> Vec<String> {
+pub fn field_names(n_walls: usize, bodies: &[String], n_tracers: usize) -> Vec<String> {
     let mut v: Vec<String> = BASE_FIELDS.iter().map(|s| s.to_string()).collect();
     for w in 0..n_walls {
         for c in ["x", "y", "z"] {
@@ -65,6 +73,11 @@ pub fn field_names(n_walls: usize, bodies: &[String]) -> Vec<String> {
     for b in bodies {
         for f in BODY_FIELDS {
             v.push(format!("{b}_{f}"));
+        }
+    }
+    for t in 0..n_tracers {
+        for f in ["x_hi_m", "x_lo_m", "y_hi_m", "y_lo_m"] {
+            v.push(format!("tracer{t}_{f}"));
         }
     }
     v

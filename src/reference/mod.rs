@@ -245,7 +245,7 @@ impl Reference {
 
     /// The observables of the current state, in the GPU's record layout.
     pub fn sample(&self) -> Sample {
-        let mut v = vec![0.0f64; observe::stride(self.scene.walls.len(), 0)];
+        let mut v = vec![0.0f64; observe::stride(self.scene.walls.len(), 0, 0)];
         let g = if self.scene.effects.gravity { v3(self.scene.gravity_m_s2) } else { DVec3::ZERO };
         for i in 0..self.x.len() {
             let (m, vi, wi) = (self.m[i], self.v[i], self.w[i]);

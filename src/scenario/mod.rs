@@ -216,6 +216,23 @@ pub struct Scene {
     /// Motion of bodies and contact histories carried from a saved state.
     pub restart: Option<crate::state::State>,
     pub prepare: Prepare,
+    /// Local indices of the grains whose xy positions each sample records (MSD).
+    pub tracers: Vec<u32>,
+}
+
+impl Scene {
+    /// Picks `n` distinct tracer grains with the scene's seed.
+    pub fn choose_tracers(&mut self, n: usize) {
+        let n = n.min(self.particles.len());
+        let mut rng = insert::Rng::new(self.seed ^ 0x7472_6163);
+        let mut pool: Vec<u32> = (0..self.particles.len() as u32).collect();
+        for k in 0..n {
+            let j = k + (rng.next_u64() % (pool.len() - k) as u64) as usize;
+            pool.swap(k, j);
+        }
+        pool.truncate(n);
+        self.tracers = pool;
+    }
 }
 
 /// How `vibrodem prepare` settles a poured bed.
@@ -647,6 +664,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         particles,
         bodies,
         restart: None,
+        tracers: Vec::new(),
         prepare: {
             let p = f.prepare.clone().unwrap_or_default();
             let dt = p.dt_s.unwrap_or(run.dt_s);

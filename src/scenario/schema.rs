@@ -27,6 +27,8 @@ pub struct ScenarioFile {
     pub particles: ParticlesSection,
     #[serde(default)]
     pub prepare: Option<PrepareSection>,
+    #[serde(default)]
+    pub sweep: Option<SweepSection>,
 }
 
 /// `vibrodem prepare`: pour, settle with the container at rest and driving torques off, save.
@@ -247,4 +249,22 @@ pub struct BodySection {
     #[serde(default)]
     pub torque_n_m: f64,
     pub material: String,
+}
+
+/// `vibrodem sweep`: how each point runs.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSection {
+    /// Discarded before averaging (s); default 0.1
+    #[serde(default)]
+    pub transient_s: Option<f64>,
+    /// Averaging window (s); default 0.5
+    #[serde(default)]
+    pub window_s: Option<f64>,
+    /// Grains followed for the MSD; default 20
+    #[serde(default)]
+    pub tracers: Option<usize>,
+    /// Points run side by side as replicas of one simulation; default 16
+    #[serde(default)]
+    pub batch: Option<usize>,
 }

@@ -111,7 +111,8 @@ impl<'g> Simulation<'g> {
                 && s.positions == s0.positions
                 && s.domain_lo_m == s0.domain_lo_m
                 && s.domain_hi_m == s0.domain_hi_m
-                && s.skin_m == s0.skin_m;
+                && s.skin_m == s0.skin_m
+                && s.tracers.len() == s0.tracers.len();
             if !same {
                 bail!("replica {k} ({}) does not have the shape of replica 0 ({}): N, materials, walls, effects, dt, domain and skin must match", s.source, s0.source);
             }
@@ -134,6 +135,7 @@ impl<'g> Simulation<'g> {
             n_types: t as u32,
             n_walls: nw as u32,
             n_bodies: nb as u32,
+            n_tracers: s0.tracers.len() as u32,
             max_nbr,
             cell_cap: grid.cell_cap,
         };
@@ -259,7 +261,7 @@ impl<'g> Simulation<'g> {
         let nbr_slots = total_u * max_nbr as u64;
         let wall_slots = total_u * nw as u64;
         let cell_slots = cells as u64 * r as u64;
-        let stride = observe::stride(nw, nb) as u64;
+        let stride = observe::stride(nw, nb, s0.tracers.len()) as u64;
         let series_len = SAMPLES_PER_SUBMIT * r as u64 * stride;
         let mut status = vec![0u32; STATUS_WORDS];
         status[ST_FIRST_BAD] = u32::MAX;
@@ -312,6 +314,8 @@ impl<'g> Simulation<'g> {
         put(b::LOCAL, gpu.storage("local", cast_slice(&local)));
         put(b::BODIES, gpu.storage("bodies", cast_slice(&bodies_gpu)));
         put(b::WORK, gpu.storage_zeroed("work", total_u * v4b));
+        let tracers: Vec<u32> = scenes.iter().flat_map(|s| s.tracers.iter().copied()).collect();
+        put(b::TRACERS, gpu.storage("tracers", cast_slice(&tracers)));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.unwrap()).collect();
         for (i, bf) in bufs.iter().enumerate() {
             if bf.size() > gpu.limits.max_storage_buffer_binding_size as u64 {
@@ -467,7 +471,7 @@ impl<'g> Simulation<'g> {
     /// Reads the status words (and the sampled records of `levels`); turns any raised flag into
     /// an error that says what happened, where and when.
     fn check_status(&mut self, levels: &[u64]) -> Result<Vec<Vec<Sample>>> {
-        let stride = observe::stride(self.n_walls, self.n_bodies) as u64;
+        let stride = observe::stride(self.n_walls, self.n_bodies, self.spec.n_tracers as usize) as u64;
         let rec = levels.len() as u64 * self.replicas as u64 * stride;
         debug_assert!(rec <= self.series_len);
         let data = self.gpu.read(&[(&self.bufs[b::STATUS as usize], 0, (STATUS_WORDS * 4) as u64), (&self.bufs[b::SERIES as usize], 0, rec * 4)])?;

@@ -1,0 +1,333 @@
+//! `vibrodem sweep`: a grid of scenario points (frequency, amplitude, damping, stiffness or any
+//! key), run as replicas side by side in the same dispatches, each reduced to the paper's
+//! observables with standard errors. Finished points are kept on disk; an interrupted sweep
+//! resumes where it stopped.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use serde::Serialize;
+
+use crate::gpu::Gpu;
+use crate::observe::analysis::{self, Mean};
+use crate::observe::{field, Sample};
+use crate::output;
+use crate::scenario::{self, schema::ScenarioFile, Dof, Scene};
+use crate::sim::Simulation;
+use crate::state::State;
+
+/// One swept key and its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub key: String,
+    pub values: Vec<f64>,
+}
+
+/// `KEY=a..b:log:n`, `KEY=a..b:lin:n` or `KEY=v1,v2,...`.
+pub fn parse_over(spec: &str) -> Result<Axis> {
+    let (key, vals) = spec.split_once('=').ok_or_else(|| anyhow!("--over {spec:?}: expected KEY=VALUES"))?;
+    let bad = || anyhow!("--over {spec:?}: values are a..b:log:n, a..b:lin:n or v1,v2,...");
+    let values = if let Some((range, rest)) = vals.split_once(':') {
+        let (a, b) = range.split_once("..").ok_or_else(bad)?;
+        let (kind, n) = rest.split_once(':').ok_or_else(bad)?;
+        let (a, b): (f64, f64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+        let n: usize = n.trim().parse().map_err(|_| bad())?;
+        if n < 1 {
+            return Err(bad());
+        }
+        let u = |k: usize| if n == 1 { 0.0 } else { k as f64 / (n - 1) as f64 };
+        match kind {
+            "log" if a > 0.0 && b > 0.0 => (0..n).map(|k| (a.ln() + u(k) * (b.ln() - a.ln())).exp()).collect(),
+            "lin" => (0..n).map(|k| a + u(k) * (b - a)).collect(),
+            _ => return Err(bad()),
+        }
+    } else {
+        vals.split(',').map(|v| v.trim().parse::<f64>().map_err(|_| bad())).collect::<Result<Vec<_>>>()?
+    };
+    Ok(Axis { key: key.trim().to_string(), values })
+}
+
+/// The cartesian product of the axes, first axis slowest.
+pub fn grid(axes: &[Axis]) -> Vec<Vec<(String, f64)>> {
+    let mut pts = vec![Vec::new()];
+    for ax in axes {
+        let mut next = Vec::new();
+        for p in &pts {
+            for v in &ax.values {
+                let mut q = p.clone();
+                q.push((ax.key.clone(), *v));
+                next.push(q);
+            }
+        }
+        pts = next;
+    }
+    pts
+}
+
+/// `--set` overrides for one swept key. Aliases: `f` (every moving wall's frequency_hz), `A`
+/// (every moving wall's amplitude_m), `gamma_n` (every material and pair, gamma_t scaled with
+/// it as in the paper), `k_n` (every material and pair not used by a wall: contact set (a));
+/// any other key is a scenario key path.
+pub fn overrides_for(file: &ScenarioFile, key: &str, v: f64) -> Vec<String> {
+    let moving: Vec<usize> = file.walls.iter().enumerate().filter(|(_, w)| w.motion.is_some()).map(|(i, _)| i).collect();
+    let wall_mats: Vec<&str> = file.walls.iter().map(|w| w.material.as_str()).collect();
+    match key {
+        "f" => moving.iter().map(|i| format!("walls.{i}.motion.frequency_hz={v:e}")).collect(),
+        "A" => moving.iter().map(|i| format!("walls.{i}.motion.amplitude_m={v:e}")).collect(),
+        "gamma_n" => {
+            let mut o = Vec::new();
+            let mut add = |path: String, c: &scenario::schema::ContactSection| {
+                o.push(format!("{path}.gamma_n={v:e}"));
+                if c.gamma_n > 0.0 {
+                    o.push(format!("{path}.gamma_t={:e}", c.gamma_t * v / c.gamma_n));
+                }
+            };
+            for (n, c) in &file.materials {
+                add(format!("materials.{n}"), c);
+            }
+            for (n, c) in &file.pairs {
+                add(format!("pairs.{n}"), c);
+            }
+            o
+        }
+        "k_n" => {
+            let mut o = Vec::new();
+            for n in file.materials.keys().filter(|n| !wall_mats.contains(&n.as_str())) {
+                o.push(format!("materials.{n}.k_n={v:e}"));
+            }
+            for n in file.pairs.keys().filter(|n| !n.split(':').any(|m| wall_mats.contains(&m.trim()))) {
+                o.push(format!("pairs.{n}.k_n={v:e}"));
+            }
+            o
+        }
+        other => vec![format!("{other}={v:e}")],
+    }
+}
+
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct PointResult {
+    pub index: usize,
+    pub params: BTreeMap<String, f64>,
+    pub frequency_hz: f64,
+    pub amplitude_m: f64,
+    /// Input strength S = (2 pi f)^2 A^2 / (g d)
+    pub s: f64,
+    /// Peak acceleration Gamma = (2 pi f)^2 A / g
+    pub gamma: f64,
+    pub k_j: Mean,
+    pub k_rot_j: Mean,
+    pub vane_omega_rad_s: Option<Mean>,
+    /// I (<Omega^2> - <Omega>^2) / 2
+    pub vane_k_v_j: Option<f64>,
+    pub floor_collisions_per_s: Mean,
+    pub power_in_w: Mean,
+    pub power_dissipated_w: Mean,
+    pub power_sliding_w: Mean,
+    pub lid_z_m: Option<Mean>,
+    /// The largest peaks of the lid height's amplitude spectrum (Hz, m)
+    pub lid_peaks: Vec<(f64, f64)>,
+    pub tau_c_s: Option<f64>,
+    pub s_c_m: Option<f64>,
+    pub v_xy_m_s: Option<f64>,
+    pub samples: usize,
+    pub window_s: f64,
+}
+
+pub struct Plan {
+    pub transient_s: f64,
+    pub window_s: f64,
+    pub tracers: usize,
+    pub batch: usize,
+}
+
+pub fn plan(file: &ScenarioFile, origin: &str) -> Result<Plan> {
+    let s = file.sweep.clone().unwrap_or_default();
+    let p = Plan { transient_s: s.transient_s.unwrap_or(0.1), window_s: s.window_s.unwrap_or(0.5), tracers: s.tracers.unwrap_or(20), batch: s.batch.unwrap_or(16) };
+    if !(p.transient_s >= 0.0) {
+        return Err(scenario::key_error(origin, "sweep.transient_s", p.transient_s, "must be >= 0 (s)"));
+    }
+    if !(p.window_s > 0.0) {
+        return Err(scenario::key_error(origin, "sweep.window_s", p.window_s, "must be > 0 (s)"));
+    }
+    if p.batch == 0 {
+        return Err(scenario::key_error(origin, "sweep.batch", 0, "must be >= 1"));
+    }
+    Ok(p)
+}
+
+/// Reduces one replica's window of samples to the point's observables.
+pub fn reduce(scene: &Scene, samples: &[Sample], index: usize, params: BTreeMap<String, f64>) -> PointResult {
+    let col = |f: usize| -> Vec<f64> { samples.iter().map(|s| s.get(f)).collect() };
+    let nw = scene.walls.len();
+    let nb = scene.bodies.len();
+    let dt_sample = if samples.len() > 1 { samples[1].t_s - samples[0].t_s } else { 0.0 };
+    let span = dt_sample * samples.len() as f64;
+    let rate = |f: usize| -> Mean {
+        let m = analysis::block_mean(&col(f));
+        Mean { mean: m.mean / dt_sample, se: m.se / dt_sample }
+    };
+    let drive = scene.walls.iter().find_map(|w| w.motion);
+    let (f, a) = drive.map(|m| (m.frequency_hz, m.amplitude_m)).unwrap_or((0.0, 0.0));
+    let g = scene.gravity_m_s2.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let d = 2.0 * scene.particles.iter().map(|p| p.radius_m).sum::<f64>() / scene.particles.len().max(1) as f64;
+    let w = 2.0 * std::f64::consts::PI * f;
+    let vane = scene.bodies.iter().position(|b| b.dof == Dof::RotateZ);
+    let lid = scene.bodies.iter().position(|b| b.dof == Dof::TranslateZ);
+    let (omega, k_v) = match vane {
+        Some(b) => {
+            let om = col(field::body(nw, b, 2));
+            let m = analysis::block_mean(&om);
+            let m2 = om.iter().map(|x| x * x).sum::<f64>() / om.len().max(1) as f64;
+            (Some(m), Some(0.5 * scene.bodies[b].inertia_kg_m2 * (m2 - m.mean * m.mean)))
+        }
+        None => (None, None),
+    };
+    let (lid_z, lid_peaks) = match lid {
+        Some(b) => {
+            let z = col(field::body(nw, b, 0));
+            (Some(analysis::block_mean(&z)), analysis::peaks(&analysis::amplitude_spectrum(&z, dt_sample), 5))
+        }
+        None => (None, Vec::new()),
+    };
+    let nt = scene.tracers.len();
+    let xy: Vec<Vec<[f64; 2]>> = (0..nt).map(|t| {
+        let o = field::tracer(nw, nb, t);
+        samples.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
+    }).collect();
+    let cage = if nt > 0 { analysis::cage(&analysis::msd(&xy, dt_sample)) } else { None };
+    let diss: Vec<f64> = samples.iter().map(|s| s.get(field::E_DAMP_N) + s.get(field::E_TANGENTIAL)).collect();
+    let dm = analysis::block_mean(&diss);
+    PointResult {
+        index,
+        params,
+        frequency_hz: f,
+        amplitude_m: a,
+        s: w * w * a * a / (g * d),
+        gamma: w * w * a / g,
+        k_j: analysis::block_mean(&col(field::K)),
+        k_rot_j: analysis::block_mean(&col(field::K_ROT)),
+        vane_omega_rad_s: omega,
+        vane_k_v_j: k_v,
+        floor_collisions_per_s: rate(field::FLOOR_COLLISIONS),
+        power_in_w: rate(field::E_IN),
+        power_dissipated_w: Mean { mean: dm.mean / dt_sample, se: dm.se / dt_sample },
+        power_sliding_w: rate(field::E_SLIDING),
+        lid_z_m: lid_z,
+        lid_peaks,
+        tau_c_s: cage.map(|c| c.0),
+        s_c_m: cage.map(|c| c.1),
+        v_xy_m_s: cage.map(|c| c.1 / c.0),
+        samples: samples.len(),
+        window_s: span,
+    }
+}
+
+pub struct SweepInput<'a> {
+    pub text: &'a str,
+    pub origin: &'a str,
+    pub base_dir: &'a Path,
+    pub set: &'a [String],
+    pub axes: &'a [Axis],
+    pub state: Option<&'a State>,
+    pub out_dir: &'a Path,
+    pub batch: Option<usize>,
+    pub progress: bool,
+}
+
+fn point_path(dir: &Path, i: usize) -> PathBuf {
+    dir.join("points").join(format!("p{i:04}.json"))
+}
+
+/// Runs (or resumes) a sweep; returns every point's result in grid order.
+pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
+    let file: ScenarioFile = toml::from_str(inp.text).map_err(|e| anyhow!("{}: {e}", inp.origin))?;
+    let pl = plan(&file, inp.origin)?;
+    let batch = inp.batch.unwrap_or(pl.batch).max(1);
+    let pts = grid(inp.axes);
+    std::fs::create_dir_all(inp.out_dir.join("points")).with_context(|| format!("cannot create {}", inp.out_dir.display()))?;
+    std::fs::create_dir_all(inp.out_dir.join("series"))?;
+    let mut results: Vec<Option<PointResult>> = vec![None; pts.len()];
+    let mut todo = Vec::new();
+    for (i, p) in pts.iter().enumerate() {
+        let params: BTreeMap<String, f64> = p.iter().cloned().collect();
+        match std::fs::read(point_path(inp.out_dir, i)) {
+            Ok(bytes) => {
+                let v: serde_json::Value = serde_json::from_slice(&bytes).with_context(|| format!("{} is damaged: delete it to rerun the point", point_path(inp.out_dir, i).display()))?;
+                let same = v["params"].as_object().map(|o| o.len() == params.len() && params.iter().all(|(k, x)| o.get(k).and_then(|y| y.as_f64()) == Some(*x))).unwrap_or(false);
+                if !same {
+                    bail!("{} holds another sweep's point {i}: use a new --out folder", point_path(inp.out_dir, i).display());
+                }
+                results[i] = Some(serde_json::from_value(v).map_err(|e| anyhow!("{}: {e}", point_path(inp.out_dir, i).display()))?);
+            }
+            Err(_) => todo.push(i),
+        }
+    }
+    if inp.progress && todo.len() < pts.len() {
+        eprintln!("resuming: {} of {} points already done", pts.len() - todo.len(), pts.len());
+    }
+    for chunk in todo.chunks(batch) {
+        let mut scenes = Vec::new();
+        for &i in chunk {
+            let mut set: Vec<String> = inp.set.to_vec();
+            for (k, v) in &pts[i] {
+                set.extend(overrides_for(&file, k, *v));
+            }
+            let mut s = scenario::load_str(inp.text, inp.origin, inp.base_dir, &set)?;
+            if let Some(st) = inp.state {
+                st.apply(&mut s, "--state")?;
+            }
+            s.choose_tracers(pl.tracers);
+            scenes.push(s);
+        }
+        let dt = scenes[0].dt_s;
+        let every = scenes[0].sample_every;
+        let transient = (pl.transient_s / dt).round() as u64;
+        let window = ((pl.window_s / dt).round() as u64).div_ceil(every) * every;
+        if inp.progress {
+            eprintln!("points {:?}: {} replicas x ({transient} + {window}) steps", chunk, scenes.len());
+        }
+        let mut sim = Simulation::new(gpu, &scenes)?;
+        if transient > 0 {
+            sim.advance(transient, transient)?;
+        }
+        let got = sim.advance(window, every)?;
+        for (k, &i) in chunk.iter().enumerate() {
+            let params: BTreeMap<String, f64> = pts[i].iter().cloned().collect();
+            let r = reduce(&scenes[k], &got[k], i, params);
+            let names: Vec<String> = scenes[k].bodies.iter().map(|b| b.name.clone()).collect();
+            let fields = crate::observe::field_names(scenes[k].walls.len(), &names, scenes[k].tracers.len());
+            output::write_atomic(&inp.out_dir.join("series").join(format!("p{i:04}.csv")), output::series_csv(&fields, std::slice::from_ref(&got[k])).as_bytes())?;
+            output::write_atomic(&point_path(inp.out_dir, i), &serde_json::to_vec_pretty(&r)?)?;
+            results[i] = Some(r);
+        }
+    }
+    let results: Vec<PointResult> = results.into_iter().map(|r| r.expect("every point ran")).collect();
+    output::write_atomic(&inp.out_dir.join("points.json"), &serde_json::to_vec_pretty(&results)?)?;
+    output::write_atomic(&inp.out_dir.join("points.csv"), points_csv(&results).as_bytes())?;
+    Ok(results)
+}
+
+pub fn points_csv(rs: &[PointResult]) -> String {
+    let keys: Vec<String> = rs.first().map(|r| r.params.keys().cloned().collect()).unwrap_or_default();
+    let mut s = String::from("index");
+    for k in &keys {
+        s += &format!(",{k}");
+    }
+    s += ",frequency_hz,amplitude_m,S,Gamma,K_J,K_J_se,K_rot_J,K_rot_J_se,vane_omega_rad_s,vane_omega_rad_s_se,vane_K_v_J,floor_collisions_per_s,floor_collisions_per_s_se,P_in_W,P_in_W_se,P_dissipated_W,P_dissipated_W_se,P_sliding_W,lid_z_m,lid_peak_hz,tau_c_s,S_c_m,v_xy_m_s,samples,window_s\n";
+    let o = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
+    for r in rs {
+        s += &format!("{}", r.index);
+        for k in &keys {
+            s += &format!(",{}", r.params[k]);
+        }
+        s += &format!(",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.frequency_hz, r.amplitude_m, r.s, r.gamma, r.k_j.mean, r.k_j.se, r.k_rot_j.mean, r.k_rot_j.se,
+            o(r.vane_omega_rad_s.map(|m| m.mean)), o(r.vane_omega_rad_s.map(|m| m.se)), o(r.vane_k_v_j),
+            r.floor_collisions_per_s.mean, r.floor_collisions_per_s.se, r.power_in_w.mean, r.power_in_w.se,
+            r.power_dissipated_w.mean, r.power_dissipated_w.se, r.power_sliding_w.mean,
+            o(r.lid_z_m.map(|m| m.mean)), o(r.lid_peaks.first().map(|p| p.0)), o(r.tau_c_s), o(r.s_c_m), o(r.v_xy_m_s),
+            r.samples, r.window_s);
+    }
+    s
+}

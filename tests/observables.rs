@@ -1,0 +1,260 @@
+//! Observables on cases with known answers (PHYSICS.md §4), the oscillator fit on synthetic data,
+//! and sweeps: batched = sequential, and resuming.
+
+mod common;
+use common::*;
+
+use vibrodem::model::{self, Params};
+use vibrodem::observe::{analysis, field};
+use vibrodem::scenario::insert::Rng;
+use vibrodem::sim::Simulation;
+
+const G: f64 = 9.81;
+
+#[test]
+fn kinetic_energies_of_prescribed_velocities() {
+    let mut t = run_header(1e-6, 1, [0.0; 3], [-0.05; 3], [0.05; 3]);
+    t += &material("grain", K_N, 1.3e8, 0.0, 0.0, 0.5);
+    let vs = [[0.1, -0.2, 0.3], [0.0, 0.5, 0.0], [-0.7, 0.0, 0.05]];
+    let ws = [[10.0, 0.0, -5.0], [0.0, 30.0, 0.0], [1.0, 2.0, 3.0]];
+    for (k, (v, w)) in vs.iter().zip(&ws).enumerate() {
+        t += &particle([0.01 * k as f64, 0.0, 0.0], *v, *w);
+    }
+    let s = scene(&t);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let smp = sim.sample_now().unwrap().remove(0);
+    let inertia = 0.4 * GRAIN_MASS * GRAIN_R * GRAIN_R;
+    let k: f64 = vs.iter().map(|v| 0.5 * GRAIN_MASS * v.iter().map(|x| x * x).sum::<f64>()).sum();
+    let kr: f64 = ws.iter().map(|w| 0.5 * inertia * w.iter().map(|x| x * x).sum::<f64>()).sum();
+    eprintln!("K = {:.9e} J (exact {k:.9e}), K_rot = {:.9e} J (exact {kr:.9e})", smp.get(field::K), smp.get(field::K_ROT));
+    assert!((smp.get(field::K) / k - 1.0).abs() < 1e-6);
+    assert!((smp.get(field::K_ROT) / kr - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn msd_of_ballistic_tracers_and_of_a_random_walk() {
+    // GPU tracers coasting at 3 mm/s at x ~ 0.04 m: MSD(t) = v^2 t^2 (1e-6 relative), although
+    // each sample's displacement is far below an f32 ulp of the coordinate.
+    let v = [0.003, -0.001];
+    let mut t = run_header(2.7e-6, 1, [0.0; 3], [0.0; 3], [0.1; 3]);
+    t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+    t += &particle([0.04, 0.04, 0.05], [v[0], v[1], 0.0], [0.0; 3]);
+    t += &particle([0.06, 0.05, 0.05], [v[1], v[0], 0.0], [0.0; 3]);
+    let mut s = scene(&t);
+    s.choose_tracers(2);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let w = sim.advance(20_000, 10).unwrap().remove(0);
+    let xy: Vec<Vec<[f64; 2]>> = (0..2).map(|k| {
+        let o = field::tracer(0, 0, k);
+        w.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
+    }).collect();
+    let m = analysis::msd(&xy, 10.0 * 2.7e-6);
+    let v2 = v[0] * v[0] + v[1] * v[1];
+    let worst = m.iter().map(|(lag, msd)| (msd / (v2 * lag * lag) - 1.0).abs()).fold(0.0, f64::max);
+    eprintln!("ballistic MSD over {} lags: worst relative error {worst:.2e} (shortest lag: {:.3e} m^2)", m.len(), m[0].1);
+    assert!(worst < 1e-6);
+    assert!(analysis::cage(&m).is_none(), "a ballistic flight has no cage");
+    // a 2D random walk with steps of variance s2 per axis: MSD = 2 s2 lag (5%)
+    let mut rng = Rng::new(3);
+    let s2: f64 = 1e-10;
+    let walks: Vec<Vec<[f64; 2]>> = (0..100).map(|_| {
+        let mut p = [0.0, 0.0];
+        (0..5000).map(|_| {
+            for c in &mut p {
+                *c += (s2 * 12.0).sqrt() * (rng.uniform() - 0.5);
+            }
+            p
+        }).collect()
+    }).collect();
+    let m = analysis::msd(&walks, 1.0);
+    let worst = m.iter().take_while(|(lag, _)| *lag <= 100.0).map(|(lag, msd)| (msd / (2.0 * s2 * lag) - 1.0).abs()).fold(0.0, f64::max);
+    eprintln!("random walk (100 walkers x 5000 steps) MSD up to lag 100: worst relative error {worst:.3}");
+    assert!(worst < 0.05);
+}
+
+#[test]
+fn cage_rule_on_a_caged_signal() {
+    // MSD = S^2 (1 - exp(-(t/tau)^2)): ballistic (slope 2) then a plateau; the rule (slope = 1)
+    // is reached at t = 1.12 tau (solved numerically below), where MSD = 0.715 S^2.
+    let (s_c, tau) = (1e-5, 1e-3);
+    let m: Vec<(f64, f64)> = analysis::log_lags(100_000).iter().map(|&k| {
+        let t = k as f64 * 1e-6;
+        (t, s_c * s_c * (1.0 - (-(t / tau).powi(2)).exp()))
+    }).collect();
+    let (tc, sc) = analysis::cage(&m).unwrap();
+    // slope of ln(1 - e^-u) in ln t is 2u e^-u/(1 - e^-u), u = (t/tau)^2; it equals 1 at u = 1.2564
+    let u: f64 = 1.256431;
+    eprintln!("tau_c = {tc:.4e} s (exact {:.4e}), S_c = {sc:.4e} m (exact {:.4e})", tau * u.sqrt(), s_c * (1.0 - (-u).exp()).sqrt());
+    assert!((tc / (tau * u.sqrt()) - 1.0).abs() < 0.02);
+    assert!((sc / (s_c * (1.0 - (-u).exp()).sqrt()) - 1.0).abs() < 0.02);
+}
+
+#[test]
+fn spectrum_of_a_pure_sinusoid() {
+    let (f, a, dt, n) = (123.0, 2.5e-5, 1e-4, 10_000);
+    let x: Vec<f64> = (0..n).map(|k| 0.04 + a * (2.0 * std::f64::consts::PI * f * k as f64 * dt + 0.3).sin()).collect();
+    let spec = analysis::amplitude_spectrum(&x, dt);
+    let p = analysis::peaks(&spec, 1)[0];
+    eprintln!("peak at {} Hz, amplitude {:.6e} m (true {f} Hz, {a:e} m)", p.0, p.1);
+    assert!((p.0 - f).abs() < 1e-9);
+    assert!((p.1 / a - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn floor_collision_counter_counts_bounces() {
+    // An elastic grain bouncing on the floor under gravity: period 2 v0 / g + t_c. Over 0.6 s the
+    // counter records exactly the predicted number of impacts.
+    let (v0, dt) = (0.3, 1e-5);
+    let mut t = run_header(dt, 1, [0.0, 0.0, -G], [-0.01, -0.01, -0.001], [0.01, 0.01, 0.02]);
+    t += "impact_speed_m_s = 0.3\n";
+    t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+    t += &wall([0.0; 3], [0.0, 0.0, 1.0], "grain");
+    t += &particle([0.0, 0.0, GRAIN_R], [0.0, 0.0, -v0], [0.0; 3]);
+    let s = scene(&t);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let w = sim.advance(60_000, 1000).unwrap().remove(0);
+    let count: f64 = w.iter().map(|s| s.get(field::FLOOR_COLLISIONS)).sum();
+    let tc = vibrodem::scenario::stability::hertz_contact_time(GRAIN_MASS, K_N, GRAIN_R, v0);
+    let period = 2.0 * v0 / G + tc;
+    // impacts at t = k period (k = 0 is the start, already touching: counted at the first step)
+    let expect = (0.6 / period).floor() + 1.0;
+    eprintln!("{count} impacts in 0.6 s; period {period:.5} s predicts {expect}; rate {:.3} /s", count / 0.6);
+    assert_eq!(count, expect);
+}
+
+#[test]
+fn block_average_error_of_a_correlated_series() {
+    // AR(1): x_k = phi x_(k-1) + e_k; the error of the mean is sigma_x / sqrt(N) sqrt((1+phi)/(1-phi)).
+    let (phi, n) = (0.9, 1 << 17);
+    let mut rng = Rng::new(11);
+    let mut x = 0.0;
+    let xs: Vec<f64> = (0..n).map(|_| {
+        let e = (12.0f64).sqrt() * (rng.uniform() - 0.5);
+        x = phi * x + e;
+        x
+    }).collect();
+    let m = analysis::block_mean(&xs);
+    let sx = (1.0 / (1.0 - phi * phi)).sqrt();
+    let exact = sx / (n as f64).sqrt() * ((1.0 + phi) / (1.0 - phi)).sqrt();
+    let naive = sx / (n as f64).sqrt();
+    eprintln!("block SE {:.4e}, exact {exact:.4e}, naive {naive:.4e}", m.se);
+    assert!((m.se / exact - 1.0).abs() < 0.15);
+}
+
+fn synthetic(truth: &Params, amp: f64, f: &[f64], seed: u64) -> Vec<f64> {
+    let mut rng = Rng::new(seed);
+    f.iter().map(|&x| model::kinetic(truth, amp, x) * (1.0 + 0.02 * (2.0 * rng.uniform() - 1.0))).collect()
+}
+
+/// Every free parameter within 4 sigma of the truth; those in `tight` also within 5% with an
+/// error below 10% (a and alpha trade off against each other when the noise is 2%).
+fn check(name: &str, p: [f64; 4], q: [f64; 4], e: [f64; 4], free: [bool; 4], tight: [bool; 4]) {
+    for i in (0..4).filter(|&i| free[i]) {
+        eprintln!("{name} parameter {i}: {:.5e} +- {:.1e} (true {:.5e})", p[i], e[i], q[i]);
+        assert!((p[i] - q[i]).abs() < 4.0 * e[i] + 1e-9 * q[i], "{name} parameter {i} is beyond 4 sigma");
+        if tight[i] {
+            assert!((p[i] / q[i] - 1.0).abs() < 0.05, "{name} parameter {i}: {} vs {}", p[i], q[i]);
+            assert!(e[i] < 0.1 * q[i], "{name} parameter {i} is poorly determined: +- {}", e[i]);
+        }
+    }
+}
+
+#[test]
+fn oscillator_fit_recovers_its_parameters() {
+    // Synthetic K(f) with 2% noise, 20 log-spaced frequencies, 20 Hz .. 4 kHz.
+    let amp = 2.6e-5;
+    let f: Vec<f64> = (0..20).map(|k| 20.0 * (200.0f64).powf(k as f64 / 19.0)).collect();
+    let arr = |p: &Params| [p.a, p.alpha, p.f_k_hz, p.m_eff_kg];
+    // (1) a resonance the data resolve: all four parameters free
+    let truth = Params { a: 3.0, alpha: 2.0 / 3.0, f_k_hz: 500.0, m_eff_kg: 0.9126 };
+    let k = synthetic(&truth, amp, &f, 5);
+    let r = model::fit(&f, &k, amp, Params { a: 1.0, alpha: 0.5, f_k_hz: 300.0, m_eff_kg: 0.3 }, [false; 4]).unwrap();
+    check("resolved", arr(&r.params), arr(&truth), r.errors, [true; 4], [false, false, true, true]);
+    assert!((r.peak_hz / model::peak_hz(&truth) - 1.0).abs() < 0.02);
+    // (2) the paper's overdamped regime (peak near 200 Hz, f_k = 1895 Hz): f_k fixed, the rest free
+    let truth = Params { a: 321.0, alpha: 2.0 / 3.0, f_k_hz: 1894.7, m_eff_kg: 0.9126 };
+    let k = synthetic(&truth, amp, &f[..16], 6);
+    let start = Params { a: 100.0, alpha: 0.5, f_k_hz: 1894.7, m_eff_kg: 0.5 };
+    let r = model::fit(&f[..16], &k, amp, start, [false, false, true, false]).unwrap();
+    check("paper", arr(&r.params), arr(&truth), r.errors, [true, true, false, true], [false, false, false, true]);
+    let mp = model::measured_peak_hz(&f[..16], &k).unwrap();
+    eprintln!("model peak {:.1} Hz (true {:.1} Hz), measured {mp:.1} Hz", r.peak_hz, model::peak_hz(&truth));
+    assert!((r.peak_hz / model::peak_hz(&truth) - 1.0).abs() < 0.03);
+    assert!((mp / model::peak_hz(&truth) - 1.0).abs() < 0.1);
+    // alpha held
+    let fixed = model::fit(&f[..16], &k, amp, start, [false, true, true, false]).unwrap();
+    assert_eq!((fixed.params.alpha, fixed.errors[1]), (0.5, 0.0));
+}
+
+const SWEEP_SCENE: &str = r#"
+[run]
+dt_s = 5e-6
+steps = 1
+sample_every = 20
+seed = 3
+[sweep]
+transient_s = 0.01
+window_s = 0.02
+tracers = 5
+batch = 3
+[domain]
+lo_m = [-0.011, -0.011, -0.001]
+hi_m = [0.011, 0.011, 0.04]
+[materials.grain]
+k_n = 6.1e7
+k_t = 1.3e8
+gamma_n = 2.9e7
+gamma_t = 2.3e5
+mu = 0.5
+[[walls]]
+kind = "plane"
+point_m = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+material = "grain"
+motion = { amplitude_m = 5e-5, frequency_hz = 100.0 }
+[particles.random]
+count = 24
+material = "grain"
+radius_m = 2e-3
+mass_kg = 2.7e-4
+box_lo_m = [-0.01, -0.01, 0.0]
+box_hi_m = [0.01, 0.01, 0.02]
+"#;
+
+#[test]
+fn sweep_batched_equals_sequential_and_resumes() {
+    use vibrodem::sweep::{self, SweepInput};
+    let axes = vec![sweep::parse_over("f=100..400:log:3").unwrap()];
+    assert_eq!(axes[0].values.len(), 3);
+    let root = std::env::temp_dir().join(format!("vibrodem-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let run = |dir: &str, batch: usize| {
+        let out = root.join(dir);
+        let r = sweep::run(gpu(), &SweepInput { text: SWEEP_SCENE, origin: "<sweep>", base_dir: std::path::Path::new("."), set: &[], axes: &axes, state: None, out_dir: &out, batch: Some(batch), progress: false }).unwrap();
+        (out, r)
+    };
+    let (_, batched) = run("batched", 3);
+    let (seq_dir, seq) = run("sequential", 1);
+    for (a, b) in batched.iter().zip(&seq) {
+        eprintln!("f = {} Hz: K = {:.6e} +- {:.1e} J (batched) / {:.6e} (one at a time); collisions {:.1} /s",
+            a.frequency_hz, a.k_j.mean, a.k_j.se, b.k_j.mean, a.floor_collisions_per_s.mean);
+        assert_eq!(a.k_j, b.k_j);
+        assert_eq!(a.floor_collisions_per_s, b.floor_collisions_per_s);
+        assert_eq!(a.s_c_m, b.s_c_m);
+    }
+    // interrupt after the first point: points 1 and 2 gone; the rerun keeps point 0 as it was
+    let p0 = seq_dir.join("points/p0000.json");
+    let before = std::fs::read(&p0).unwrap();
+    let mtime = std::fs::metadata(&p0).unwrap().modified().unwrap();
+    for i in [1, 2] {
+        std::fs::remove_file(seq_dir.join(format!("points/p000{i}.json"))).unwrap();
+    }
+    std::fs::remove_file(seq_dir.join("points.csv")).unwrap();
+    let (_, again) = run("sequential", 1);
+    assert_eq!(std::fs::metadata(&p0).unwrap().modified().unwrap(), mtime, "point 0 was recomputed");
+    assert_eq!(std::fs::read(&p0).unwrap(), before);
+    assert_eq!(again[2].k_j, seq[2].k_j, "a recomputed point differs");
+    let csv = std::fs::read_to_string(seq_dir.join("points.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    assert!(csv.starts_with("index,f,frequency_hz,amplitude_m,S,Gamma,K_J,K_J_se"));
+}
