@@ -82,6 +82,21 @@ enum Cmd {
         #[arg(long)]
         fix_fk_hz: Option<f64>,
     },
+    /// Run the paper's sweeps and write docs/reproduction.md (claims table, points, figures)
+    Report {
+        /// The reduced profile for a CPU adapter (about 30 minutes); the default is the paper's
+        #[arg(long)]
+        quick: bool,
+        /// Folder for states, sweeps and figures (resumable)
+        #[arg(long, default_value = "out/report")]
+        work: PathBuf,
+        #[arg(long, default_value = "docs/reproduction.md")]
+        out: PathBuf,
+    },
+    /// Draw a sweep's figures (PNG) into its folder
+    Plot {
+        dir: PathBuf,
+    },
     /// Validate a scenario and print its stability report, without running it
     Check {
         scenario: PathBuf,
@@ -161,6 +176,20 @@ fn real_main() -> Result<()> {
         Cmd::Fit { points, fix_alpha, fix_fk_hz } => {
             let report = vibrodem::model::fit_points_csv(&points, fix_alpha, fix_fk_hz)?;
             print!("{report}");
+        }
+        Cmd::Report { quick, work, out } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let p = vibrodem::report::profile(quick);
+            let work = work.join(p.name);
+            let r = vibrodem::report::run(&gpu, &p, &work)?;
+            let d = vibrodem::report::write_markdown(&p, &r, &work, &out, &gpu.describe())?;
+            println!("wrote {} in {:.0} s", d.display(), r.seconds);
+        }
+        Cmd::Plot { dir } => {
+            for p in vibrodem::plot::plot_dir(&dir)? {
+                println!("wrote {}", p.display());
+            }
         }
         Cmd::Check { scenario, set } => {
             let scene = scenario::load_file(&scenario, &set)?;

@@ -6,7 +6,7 @@
 
 use anyhow::{bail, Result};
 
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Params {
     pub a: f64,
     pub alpha: f64,

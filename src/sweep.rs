@@ -132,6 +132,9 @@ pub struct PointResult {
     pub v_xy_m_s: Option<f64>,
     pub samples: usize,
     pub window_s: f64,
+    /// The tracers' XY MSD: (lag in s, m^2)
+    #[serde(default)]
+    pub msd: Vec<(f64, f64)>,
 }
 
 pub struct Plan {
@@ -195,7 +198,8 @@ pub fn reduce(scene: &Scene, samples: &[Sample], index: usize, params: BTreeMap<
         let o = field::tracer(nw, nb, t);
         samples.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
     }).collect();
-    let cage = if nt > 0 { analysis::cage(&analysis::msd(&xy, dt_sample)) } else { None };
+    let msd = if nt > 0 { analysis::msd(&xy, dt_sample) } else { Vec::new() };
+    let cage = analysis::cage(&msd);
     let diss: Vec<f64> = samples.iter().map(|s| s.get(field::E_DAMP_N) + s.get(field::E_TANGENTIAL)).collect();
     let dm = analysis::block_mean(&diss);
     PointResult {
@@ -220,6 +224,7 @@ pub fn reduce(scene: &Scene, samples: &[Sample], index: usize, params: BTreeMap<
         v_xy_m_s: cage.map(|c| c.1 / c.0),
         samples: samples.len(),
         window_s: span,
+        msd,
     }
 }
 
@@ -288,10 +293,26 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
             eprintln!("points {:?}: {} replicas x ({transient} + {window}) steps", chunk, scenes.len());
         }
         let mut sim = Simulation::new(gpu, &scenes)?;
-        if transient > 0 {
-            sim.advance(transient, transient)?;
+        let mut bar = crate::progress::Progress::new(inp.progress, Some(transient + window), &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]));
+        let mut done = 0;
+        while done < transient {
+            let n = (transient - done).min(20_000);
+            sim.advance(n, n)?;
+            done += n;
+            bar.update(done, "transient");
         }
-        let got = sim.advance(window, every)?;
+        let mut got: Vec<Vec<Sample>> = vec![Vec::new(); scenes.len()];
+        let step = (20_000 / every).max(1) * every;
+        let mut w = 0;
+        while w < window {
+            let n = (window - w).min(step);
+            for (g, mut v) in got.iter_mut().zip(sim.advance(n, every)?) {
+                g.append(&mut v);
+            }
+            w += n;
+            bar.update(transient + w, "window");
+        }
+        bar.finish();
         for (k, &i) in chunk.iter().enumerate() {
             let params: BTreeMap<String, f64> = pts[i].iter().cloned().collect();
             let r = reduce(&scenes[k], &got[k], i, params);

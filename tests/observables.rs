@@ -258,3 +258,32 @@ fn sweep_batched_equals_sequential_and_resumes() {
     assert_eq!(csv.lines().count(), 4);
     assert!(csv.starts_with("index,f,frequency_hz,amplitude_m,S,Gamma,K_J,K_J_se"));
 }
+
+#[test]
+fn plots_of_a_sweep_are_drawn() {
+    use vibrodem::observe::analysis::Mean;
+    use vibrodem::sweep::PointResult;
+    let dir = std::env::temp_dir().join(format!("vibrodem-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let m = |v: f64| Mean { mean: v, se: 0.05 * v };
+    let pts: Vec<PointResult> = (0..6).map(|k| {
+        let f = 20.0 * 2f64.powi(k);
+        PointResult {
+            index: k as usize, params: [("f".to_string(), f)].into_iter().collect(), frequency_hz: f, amplitude_m: 2.6e-5,
+            s: 1e-3 * f / 20.0, gamma: 1.0, k_j: m(1e-4 * f / (1.0 + (f / 200.0).powi(2))), k_rot_j: m(1e-5), vane_omega_rad_s: Some(m(1.0)),
+            vane_k_v_j: Some(1e-7), floor_collisions_per_s: m(10.0 * f), power_in_w: m(1e-3), power_dissipated_w: m(1e-3), power_sliding_w: m(1e-4),
+            lid_z_m: Some(m(0.03)), lid_peaks: vec![(f, 1e-6)], tau_c_s: Some(1e-3), s_c_m: Some(1e-5), v_xy_m_s: Some(1e-2),
+            samples: 100, window_s: 0.1, msd: (1..20).map(|j| (j as f64 * 1e-4, 1e-12 * j as f64)).collect(),
+        }
+    }).collect();
+    std::fs::write(dir.join("points.json"), serde_json::to_vec(&pts).unwrap()).unwrap();
+    let files = vibrodem::plot::plot_dir(&dir).unwrap();
+    assert!(files.len() >= 9, "{files:?}");
+    for f in &files {
+        let img = image::open(f).unwrap().to_rgb8();
+        let dark = img.pixels().filter(|p| p.0.iter().all(|c| *c < 100)).count();
+        assert_eq!(img.dimensions(), (900, 640));
+        assert!(dark > 2000, "{} looks empty ({dark} dark pixels)", f.display());
+    }
+    eprintln!("{} figures drawn", files.len());
+}
