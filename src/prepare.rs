@@ -64,6 +64,15 @@ fn settle(sim: &mut Simulation, s: &Scene, bar: &mut Progress, phase: &str, step
 /// lets it (and the grains under it) settle; saves the state.
 pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<Prepared> {
     let t0 = Instant::now();
+    // the settling step is checked like run.dt_s (a sweep's points need not satisfy it)
+    let rep = crate::scenario::stability::check(&settling_scene(scene), scene.prepare.impact_speed_m_s);
+    if !rep.ok {
+        if scene.prepare.allow_large_dt {
+            eprintln!("warning: {}: prepare.dt_s: {}", scene.source, rep.message);
+        } else {
+            bail!("{}: key `prepare.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e})", scene.source, scene.prepare.dt_s, rep.message, rep.dt_max_s);
+        }
+    }
     let mut bar = Progress::new(progress, None, "prepare");
     let mut steps = 0;
     let mut held = settling_scene(scene);

@@ -246,7 +246,12 @@ fn point_path(dir: &Path, i: usize) -> PathBuf {
 
 /// Runs (or resumes) a sweep; returns every point's result in grid order.
 pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
-    let file: ScenarioFile = toml::from_str(inp.text).map_err(|e| anyhow!("{}: {e}", inp.origin))?;
+    // the plan and the alias expansion see the scenario with its --set overrides applied
+    let mut table: toml::Table = toml::from_str(inp.text).map_err(|e| anyhow!("{}: {e}", inp.origin))?;
+    for o in inp.set {
+        scenario::apply_override(&mut table, o).map_err(|e| anyhow!("{}: --set {o}: {e}", inp.origin))?;
+    }
+    let file: ScenarioFile = toml::from_str(&toml::to_string(&table)?).map_err(|e| anyhow!("{}: {e}", inp.origin))?;
     let pl = plan(&file, inp.origin)?;
     let batch = inp.batch.unwrap_or(pl.batch).max(1);
     let pts = grid(inp.axes);
@@ -259,7 +264,7 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
         match std::fs::read(point_path(inp.out_dir, i)) {
             Ok(bytes) => {
                 let v: serde_json::Value = serde_json::from_slice(&bytes).with_context(|| format!("{} is damaged: delete it to rerun the point", point_path(inp.out_dir, i).display()))?;
-                let same = v["params"].as_object().map(|o| o.len() == params.len() && params.iter().all(|(k, x)| o.get(k).and_then(|y| y.as_f64()) == Some(*x))).unwrap_or(false);
+                let same = v["params"].as_object().map(|o| o.len() == params.len() && params.iter().all(|(k, x)| o.get(k).and_then(|y| y.as_f64()).map(|y| (y - x).abs() <= 1e-12 * x.abs()).unwrap_or(false))).unwrap_or(false);
                 if !same {
                     bail!("{} holds another sweep's point {i}: use a new --out folder", point_path(inp.out_dir, i).display());
                 }

@@ -243,6 +243,8 @@ pub struct Prepare {
     pub check_every: u64,
     /// Settled when the kinetic energy of grains and bodies is below this (J).
     pub settled_ke_j: f64,
+    pub allow_large_dt: bool,
+    pub impact_speed_m_s: Option<f64>,
 }
 
 impl Scene {
@@ -670,7 +672,8 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
             let dt = p.dt_s.unwrap_or(run.dt_s);
             positive(file, "prepare.dt_s", dt, "s")?;
             let pr = Prepare { dt_s: dt, max_steps: p.max_steps.unwrap_or(2_000_000), check_every: p.check_every.unwrap_or(2000),
-                settled_ke_j: p.settled_ke_j.unwrap_or(1e-9 * n_grains_for_prepare as f64) };
+                settled_ke_j: p.settled_ke_j.unwrap_or(1e-9 * n_grains_for_prepare as f64), allow_large_dt: run.allow_large_dt,
+                impact_speed_m_s: run.impact_speed_m_s };
             if pr.check_every == 0 || pr.max_steps == 0 {
                 return Err(key_error(file, "prepare.check_every / prepare.max_steps", 0, "must be >= 1 (steps)"));
             }
@@ -678,14 +681,6 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
             pr
         },
     };
-    if scene.prepare.dt_s != scene.dt_s {
-        let mut settle = scene.clone();
-        settle.dt_s = scene.prepare.dt_s;
-        let rep = stability::check(&settle, run.impact_speed_m_s);
-        if !rep.ok && !run.allow_large_dt {
-            return Err(anyhow!("{file}: key `prepare.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e})", settle.dt_s, rep.message, rep.dt_max_s));
-        }
-    }
     let report = stability::check(&scene, run.impact_speed_m_s);
     if !report.ok {
         if run.allow_large_dt {
