@@ -200,6 +200,29 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
         put("vane_K_v_vs_f.png", Figure { title: "Vane: K_v = I (<Omega^2> - <Omega>^2) / 2", x_label: "f (Hz)", y_label: "K_v (J)", log_x: true, log_y: true,
             data: series(&rs, f, |r| r.vane_k_v_j.map(|v| (v, 0.0))), curves: vec![] })?;
     }
+    // lid spectra from the per-point series (column <lid>_z_m), one curve per point
+    let mut spectra = Vec::new();
+    for r in &rs {
+        let path = dir.join("series").join(format!("p{:04}.csv", r.index));
+        let Ok(text) = std::fs::read_to_string(&path) else { continue };
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+        let (Some(zc), Some(tc)) = (header.iter().position(|h| h.ends_with("_z_m") && !h.starts_with("tracer")), header.iter().position(|h| *h == "t_s")) else { continue };
+        let rows: Vec<(f64, f64)> = lines.filter_map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            Some((v.get(tc)?.parse().ok()?, v.get(zc)?.parse().ok()?))
+        }).collect();
+        if rows.len() < 8 {
+            continue;
+        }
+        let dt = rows[1].0 - rows[0].0;
+        let z: Vec<f64> = rows.iter().map(|p| p.1).collect();
+        let sp: Vec<(f64, f64)> = crate::observe::analysis::amplitude_spectrum(&z, dt).into_iter().filter(|p| p.1 > 0.0).collect();
+        spectra.push((format!("f = {:.0} Hz {}", r.frequency_hz, r.params.iter().filter(|(k, _)| k.as_str() != "f").map(|(k, v)| format!("{k}={v:.1e}")).collect::<Vec<_>>().join(" ")), sp));
+    }
+    if !spectra.is_empty() {
+        put("lid_spectra.png", Figure { title: "Lid height: amplitude spectra", x_label: "frequency (Hz)", y_label: "amplitude (m)", log_x: true, log_y: true, data: vec![], curves: spectra })?;
+    }
     if rs.iter().any(|r| !r.lid_peaks.is_empty()) {
         put("lid_peaks_vs_f.png", Figure { title: "Lid height spectrum: main peak against the drive", x_label: "f (Hz)", y_label: "lid spectral peak (Hz)", log_x: true, log_y: true,
             data: series(&rs, f, |r| r.lid_peaks.first().map(|p| (p.0, 0.0))), curves: vec![] })?;

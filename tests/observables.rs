@@ -277,8 +277,19 @@ fn plots_of_a_sweep_are_drawn() {
         }
     }).collect();
     std::fs::write(dir.join("points.json"), serde_json::to_vec(&pts).unwrap()).unwrap();
+    // a lid series for the spectra figure: z = 0.03 + 1e-6 sin(2 pi f t)
+    std::fs::create_dir_all(dir.join("series")).unwrap();
+    for p in &pts {
+        let mut csv = String::from("replica,step,t_s,lid_z_m\n");
+        for k in 0..256 {
+            let t = k as f64 * 1e-4;
+            csv += &format!("0,{k},{t},{}\n", 0.03 + 1e-6 * (2.0 * std::f64::consts::PI * p.frequency_hz * t).sin());
+        }
+        std::fs::write(dir.join("series").join(format!("p{:04}.csv", p.index)), csv).unwrap();
+    }
     let files = vibrodem::plot::plot_dir(&dir).unwrap();
-    assert!(files.len() >= 9, "{files:?}");
+    assert!(files.len() >= 12, "{files:?}");
+    assert!(files.iter().any(|f| f.ends_with("lid_spectra.png")));
     for f in &files {
         let img = image::open(f).unwrap().to_rgb8();
         let dark = img.pixels().filter(|p| p.0.iter().all(|c| *c < 100)).count();
