@@ -84,20 +84,6 @@ impl Wall {
             WallKind::Plane => unreachable!(),
         }
     }
-
-    /// Displacement (m) and velocity (m/s) of the wall at time t (s).
-    pub fn state_at(&self, t_s: f64) -> ([f64; 3], [f64; 3]) {
-        match &self.motion {
-            None => ([0.0; 3], [0.0; 3]),
-            Some(m) => {
-                let w = 2.0 * std::f64::consts::PI * m.frequency_hz;
-                let ph = w * t_s + m.phase_rad;
-                let d = m.amplitude_m * ph.sin();
-                let v = m.amplitude_m * w * ph.cos();
-                (m.axis.map(|a| a * d), m.axis.map(|a| a * v))
-            }
-        }
-    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
