@@ -106,10 +106,10 @@ fn peak(g: &[&PointResult]) -> f64 {
     model::measured_peak_hz(&f, &k).unwrap_or(f64::NAN)
 }
 
+/// Least-squares slope of ln y against ln x over the points where both are positive.
 fn slope(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
     let (lx, ly): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
-    let n = (lx.len() as f64).min(n);
+    let n = lx.len() as f64;
     let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
     lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum::<f64>() / lx.iter().map(|a| (a - mx).powi(2)).sum::<f64>()
 }
@@ -166,7 +166,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
     let tc: Vec<(f64, f64)> = g.iter().filter_map(|x| x.tau_c_s.map(|t| (x.frequency_hz, t))).collect();
     let s6 = if tc.len() >= 3 { Some(slope(&tc.iter().map(|a| a.0).collect::<Vec<_>>(), &tc.iter().map(|a| a.1).collect::<Vec<_>>())) } else { None };
     rows.push(("6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)".into(),
-        match s6 { Some(s) => format!("tau_c found at {} of {} points; log-log slope {s:.2}", tc.len(), g.len()), None => format!("cage resolved at {} of {} points (sampling {} too coarse or window too short)", tc.len(), g.len(), "may be") },
+        match s6 { Some(s) => format!("tau_c found at {} of {} points; log-log slope {s:.2}", tc.len(), g.len()), None => format!("cage resolved at {} of {} points (sampling too coarse or window too short)", tc.len(), g.len()) },
         match s6 { Some(s) => verdict((s + 0.67).abs() < 0.2), None => "not judged".into() }));
     // 7. collision rate ~ linear in f
     let fr: Vec<f64> = g.iter().map(|x| x.frequency_hz).collect();
