@@ -1,11 +1,11 @@
 // Grain-grain contacts, gathered per grain (no float atomics: deterministic sums).
 //
 // Every pair is evaluated by both of its grains, always in the canonical orientation
-// a = lower id, b = higher id, from the same inputs with the same instructions: both copies of
-// the history and both forces are bitwise equal, so f_b = -f_a exactly (Newton's third law) and
-// the history is antisymmetric by construction (stored as s_ab in both lists).
+// a = lower index, b = higher index, from the same inputs with the same instructions: both
+// copies of the history and both forces are bitwise equal, so f_b = -f_a exactly (Newton's third
+// law) and the history is antisymmetric by construction (stored as s_ab in both lists).
 //
-// Walls (walls.wgsl) are added in the same pass, for the same grain.
+// The walls (walls.wgsl) are added in the same pass, for the same grain.
 // Writes force/torque (overwriting the previous step's), and per-grain observables.
 
 @compute @workgroup_size(WG)
@@ -40,47 +40,35 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
             continue;
         }
         let dist = sqrt(rsq);
-        let n = d / dist;
-        let xi = rsum - dist;
-        let r_eff = ra * rb / rsum;
         let ma = props[ga].y;
         let mb = props[gb].y;
-        let m_eff = ma * mb / (ma + mb);
+        var c: Contact;
+        c.n = d / dist;
+        c.xi = rsum - dist;
+        c.r_eff = ra * rb / rsum;
+        c.m_eff = ma * mb / (ma + mb);
+        c.vr = vel[ga].xyz - vel[gb].xyz;
+        c.w_sum = vec3<f32>(0.0);
+        if (ROTATION) { c.w_sum = ra * omega[ga].xyz + rb * omega[gb].xyz; }
         let pp = pair_params(r, grain_type(ga), grain_type(gb));
-        let p = sqrt(r_eff * xi);
-        let vr = vel[ga].xyz - vel[gb].xyz;
-        let vn = dot(vr, n);
-        let fn_mag = hertz_normal(pp, xi, p, m_eff, vn);
-        var fab = fn_mag * n;
-        var ft = vec3<f32>(0.0);
-        var pt = 0.0;
-        var slide = false;
-        if (FRICTION) {
-            var vt = vr - vn * n;
-            if (ROTATION) { vt = vt - cross(ra * omega[ga].xyz + rb * omega[gb].xyz, n); }
-            var s = hist[list + k].xyz;
-            ft = tangential_history(pp, p, m_eff, abs(fn_mag), vt, n, &s, update, &slide);
-            hist[list + k] = vec4<f32>(s, 0.0);
-            fab = fab + ft;
-            pt = -dot(ft, vt);
-        }
-        if (i_is_a && update) {
-            let pn = p * m_eff * pp.gamma_n * vn * vn;
-            wk += sim.dt_s * vec4<f32>(0.0, pn, pt, select(0.0, pt, slide));
-        }
+        var s = vec3<f32>(0.0);
+        if (FRICTION) { s = hist[list + k].xyz; }
+        let cf = contact_force(pp, c, &s, update);
+        if (FRICTION) { hist[list + k] = vec4<f32>(s, 0.0); }
+        if (i_is_a && update) { wk += energy_terms(cf, 0.0); }
         // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
-        let nxft = cross(n, ft);
+        let nxft = cross(c.n, cf.ft);
         if (i_is_a) {
-            f = f + fab;
+            f = f + cf.f;
             tau = tau - ra * nxft;
             n_upper = n_upper + 1.0;
         } else {
-            f = f - fab;
+            f = f - cf.f;
             tau = tau - rb * nxft;
         }
-        max_xi = max(max_xi, xi);
-        energy = energy + 0.5 * hertz_energy(pp, xi, p);
-        if (xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
+        max_xi = max(max_xi, c.xi);
+        energy = energy + 0.5 * cf.energy_j;
+        if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
     var new_floor = 0.0;
     if (N_WALLS > 0u && !is_member(g)) { new_floor = wall_contacts(g, r, &f, &tau, &wk); }   // walls act on free grains

@@ -9,8 +9,6 @@
 // accumulates small kicks without rounding loss (measured: plain f32 omega lost 0.2% in 1e5 steps);
 // a member's position is recomputed from it every step, so the clump cannot deform.
 
-const TURN_UNIT: f32 = 2.3283064365386963e-10;   // 2^-32
-
 fn body_index(r: u32, g: u32) -> u32 { return r * N_BODIES + body_of[g]; }
 
 fn body_vz(b: Body) -> f32 { return f32(b.vz_int) * VZ_UNIT + b.vz_frac; }

@@ -4,7 +4,8 @@
 // the wall's velocity enters the relative velocity; one history vector per grain per wall.
 // Distances are exact: the cone is measured in the grain's meridian plane, to its surface line
 // or to the apex where the foot of the perpendicular falls beyond it.
-// Called by contact.pair_forces for its grain; with N_WALLS = 0 the loop is compiled out.
+// The contact law is contact_model.wgsl's. Called by contact.pair_forces for its grain; with
+// N_WALLS = 0 the loop is compiled out.
 
 // disp: displacement from the rest position w.point (m); vel: wall velocity (m/s).
 struct WallState { disp: vec3<f32>, vel: vec3<f32> }
@@ -48,14 +49,13 @@ fn wall_gap(wall: Wall, rel: vec3<f32>, ri: f32) -> WallGap {
     return WallGap(o * rho * sb + z * cb, normalize(o * sb * rho_hat + cb * a), ri);
 }
 
-// Adds the forces and torques of every wall of the grain's replica to *f and *tau.
-// Returns the number of contacts with wall 0 (the floor, by convention the first wall) that
-// began this step: the grain-floor collision count.
+// Adds the forces and torques of every wall of the grain's replica to *f and *tau, and the
+// contacts' energy terms to *wk. Returns the number of contacts with wall 0 (the floor, by
+// convention the first wall) that began this step: the grain-floor collision count.
 fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
     var new_floor = 0.0;
     let update = imm.update_history != 0u;
     let ri = radius(g);
-    let mi = props[g].y;
     let ti = grain_type(g);
     for (var w = 0u; w < N_WALLS; w++) {
         let wall = walls[r * N_WALLS + w];
@@ -64,7 +64,6 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
         // offset from the rest point with the integer part exact and the small displacement kept
         // apart, so a wall far from the origin does not round the overlap
         let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, ri);
-        let n = gap.n;
         let xi = ri - gap.h;
         if (xi <= 0.0) {
             wall_hist[slot] = vec4<f32>(0.0);
@@ -72,29 +71,27 @@ fn wall_contacts(g: u32, r: u32, f: ptr<function, vec3<f32>>, tau: ptr<function,
             continue;
         }
         if (w == 0u && update && wall_obs[slot].w == 0.0) { new_floor += 1.0; }
+        // the wall is a sphere of infinite radius (R_eff from the wall's shape) and mass
+        var c: Contact;
+        c.n = gap.n;
+        c.xi = xi;
+        c.r_eff = gap.r_eff;
+        c.m_eff = props[g].y;
+        c.vr = vel[g].xyz - ws.vel;
+        c.w_sum = vec3<f32>(0.0);
+        if (ROTATION) { c.w_sum = ri * omega[g].xyz; }
         let pp = pair_params(r, ti, wall.material);
-        let p = sqrt(gap.r_eff * xi);
-        let vr = vel[g].xyz - ws.vel;
-        let vn = dot(vr, n);
-        let fn_mag = hertz_normal(pp, xi, p, mi, vn);
-        var fw = fn_mag * n;
-        var pt = 0.0;
-        var slide = false;
+        var s = vec3<f32>(0.0);
+        if (FRICTION) { s = wall_hist[slot].xyz; }
+        let cf = contact_force(pp, c, &s, update);
         if (FRICTION) {
-            var vt = vr - vn * n;
-            if (ROTATION) { vt = vt - cross(ri * omega[g].xyz, n); }
-            var s = wall_hist[slot].xyz;
-            let ft = tangential_history(pp, p, mi, abs(fn_mag), vt, n, &s, update, &slide);
             wall_hist[slot] = vec4<f32>(s, 0.0);
-            fw = fw + ft;
-            *tau = *tau - ri * cross(n, ft);
-            pt = -dot(ft, vt);
+            *tau = *tau - ri * cross(c.n, cf.ft);
         }
         // power the moving wall puts into the grain, and what the contact dissipates
-        let pn = p * mi * pp.gamma_n * vn * vn;
-        *wk += sim.dt_s * vec4<f32>(dot(fw, ws.vel), pn, pt, select(0.0, pt, slide));
-        *f = *f + fw;
-        wall_obs[slot] = vec4<f32>(fw, hertz_energy(pp, xi, p));
+        *wk += energy_terms(cf, dot(cf.f, ws.vel));
+        *f = *f + cf.f;
+        wall_obs[slot] = vec4<f32>(cf.f, cf.energy_j);
         if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }
     }
     return new_floor;

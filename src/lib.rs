@@ -2,6 +2,8 @@
 //! See README.md for the map of the code.
 
 pub mod bench;
+pub mod drive;
+pub mod files;
 pub mod gpu;
 pub mod model;
 pub mod observe;

@@ -128,16 +128,20 @@ fn real_main() -> Result<()> {
                 set.push("run.allow_large_dt=true".into());
             }
             let mut scene = load(scenario.as_ref(), &set)?;
-            if let Some(p) = &state {
-                let st = vibrodem::state::State::load(p)?;
-                st.apply(&mut scene, &p.display().to_string())?;
-                eprintln!("state: {} ({})", p.display(), st.info);
-            }
+            let start = match &state {
+                Some(p) => {
+                    let st = vibrodem::state::State::load(p)?;
+                    st.apply(&mut scene, &p.display().to_string())?;
+                    eprintln!("state: {} ({})", p.display(), st.info);
+                    Some(st)
+                }
+                None => None,
+            };
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             eprintln!("scene: {} ({} grains, dt = {:e} s, {} steps)", scene.name, scene.particles.len(), scene.dt_s, steps.unwrap_or(scene.steps));
             let opt = run::RunOptions { out_dir: out.clone(), steps, dump_every, progress: true };
-            let r = run::run_scene(&gpu, &scene, &opt)?;
+            let r = run::run_scene(&gpu, &scene, start.as_ref(), &opt)?;
             let s = &r.summary;
             println!("{} grains + {} body spheres x {} steps in {:.2} s: {:.3e} particle-steps/s on {}", s["grains"], s["body_members"], s["steps"],
                 s["wall_time_s"].as_f64().unwrap_or(0.0), s["particle_steps_per_s"].as_f64().unwrap_or(0.0), gpu.info.name);

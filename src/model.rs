@@ -226,7 +226,7 @@ pub fn fit_points_csv(path: &std::path::Path, fix_alpha: Option<f64>, fix_fk_hz:
         js.push(serde_json::json!({ "group": g, "fit": r, "measured_peak_hz": mp, "amplitude_m": amp }));
     }
     let dest = path.with_file_name("fit.json");
-    crate::output::write_atomic(&dest, &serde_json::to_vec_pretty(&js)?)?;
+    crate::files::write_atomic(&dest, &serde_json::to_vec_pretty(&js)?)?;
     out += &format!("wrote {}\n", dest.display());
     Ok(out)
 }

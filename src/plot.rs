@@ -112,7 +112,7 @@ pub fn render(fig: &Figure, path: &Path) -> Result<()> {
     let img = image::RgbImage::from_raw(W, H, buf).ok_or_else(|| anyhow!("plot buffer"))?;
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    crate::output::write_atomic(path, &png)
+    crate::files::write_atomic(path, &png)
 }
 
 /// Groups points by the swept keys other than f (one curve per group), sorted by f.

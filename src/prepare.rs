@@ -94,7 +94,7 @@ pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<P
         }
         let mut free = settling_scene(scene);
         state.apply(&mut free, "<pouring>")?;
-        let mut sim = Simulation::new(gpu, std::slice::from_ref(&free))?;
+        let mut sim = Simulation::with_states(gpu, std::slice::from_ref(&free), &[&state])?;
         (ke, body_z) = settle(&mut sim, &free, &mut bar, "lowering the lid", &mut steps)?;
         state = sim.snapshot(&free, 0, "")?;
     }

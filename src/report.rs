@@ -214,6 +214,6 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     for (d, f) in figs {
         let _ = writeln!(s, "`{d}` sweep: ![{f}](figures/{f})\n");
     }
-    crate::output::write_atomic(dest, s.as_bytes())?;
+    crate::files::write_atomic(dest, s.as_bytes())?;
     Ok(dest.to_path_buf())
 }

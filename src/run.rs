@@ -9,9 +9,11 @@ use serde_json::json;
 
 use crate::gpu::Gpu;
 use crate::observe::{self, Sample};
+use crate::files;
 use crate::output;
 use crate::scenario::Scene;
 use crate::sim::Simulation;
+use crate::state::State;
 
 pub struct RunOptions {
     pub out_dir: PathBuf,
@@ -41,7 +43,8 @@ impl Drop for Staged {
     }
 }
 
-pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult> {
+/// Runs `scene`, continuing `start` (a saved state, already applied to the scene) if given.
+pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptions) -> Result<RunResult> {
     let steps = opt.steps.unwrap_or(scene.steps);
     anyhow::ensure!(steps >= 1, "--steps must be >= 1");
     if let Some(d) = opt.dump_every {
@@ -52,7 +55,7 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
     let mut staged = Staged { files: Vec::new(), committed: false };
 
     let t_setup = Instant::now();
-    let mut sim = Simulation::new(gpu, std::slice::from_ref(scene))?;
+    let mut sim = Simulation::with_states(gpu, std::slice::from_ref(scene), start.as_slice())?;
     let setup_s = t_setup.elapsed().as_secs_f64();
 
     let ids: Vec<u64> = sim.ids(0).to_vec();
@@ -66,7 +69,7 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
     let mut dump_file = None;
     if opt.dump_every.is_some() {
         let fin = path("dump.lammpstrj");
-        let tmp = output::tmp_path(&fin);
+        let tmp = files::tmp_path(&fin);
         dump_file = Some(std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?);
         staged.files.push((tmp, fin));
     }
@@ -136,7 +139,7 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, opt: &RunOptions) -> Result<RunResult
     let csv = output::series_csv(&fields, std::slice::from_ref(&series));
     for (name, bytes) in [("series.csv", csv.into_bytes()), ("summary.json", serde_json::to_vec_pretty(&summary)?)] {
         let fin = path(name);
-        let tmp = output::tmp_path(&fin);
+        let tmp = files::tmp_path(&fin);
         std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
         staged.files.push((tmp, fin));
     }

@@ -219,9 +219,10 @@ impl State {
         State::from_bytes(&bytes, &path.display().to_string())
     }
 
-    /// Puts this state into a scene: its grains replace the scene's, its bodies' motion and
-    /// the contact histories are carried. The scene must have the same bodies, walls and
-    /// materials, and (when it pours grains) the same number of grains.
+    /// Puts this state's grains into a scene, in place of the scene's; the simulation takes the
+    /// state itself for the bodies' motion and the contact histories
+    /// (`Simulation::with_states`). The scene must have the same bodies, walls and materials,
+    /// and (when it pours grains) the same number of grains.
     pub fn apply(&self, scene: &mut Scene, origin: &str) -> Result<()> {
         let e = |m: String| anyhow!("state {origin} does not fit scenario {}: {m}", scene.source);
         if let Some(n) = scene.expected_grains {
@@ -246,11 +247,10 @@ impl State {
             g.material = scene.materials.iter().position(|m| m == name).ok_or_else(|| e(format!("material {name:?} is not in the scenario")))?;
         }
         scene.particles = grains;
-        scene.restart = Some(self.clone());
         Ok(())
     }
 }
 
 pub fn save(path: &Path, state: &State) -> Result<()> {
-    crate::output::write_atomic(path, &state.to_bytes())
+    crate::files::write_atomic(path, &state.to_bytes())
 }

@@ -12,6 +12,7 @@ use serde::Serialize;
 use crate::gpu::Gpu;
 use crate::observe::analysis::{self, Mean};
 use crate::observe::{field, Sample};
+use crate::files;
 use crate::output;
 use crate::scenario::{self, schema::ScenarioFile, Dof, Scene};
 use crate::sim::Simulation;
@@ -297,7 +298,8 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
         if inp.progress {
             eprintln!("points {:?}: {} replicas x ({transient} + {window}) steps", chunk, scenes.len());
         }
-        let mut sim = Simulation::new(gpu, &scenes)?;
+        let states: Vec<&State> = inp.state.map(|st| vec![st; scenes.len()]).unwrap_or_default();
+        let mut sim = Simulation::with_states(gpu, &scenes, &states)?;
         let mut bar = crate::progress::Progress::new(inp.progress, Some(transient + window), &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]));
         let mut done = 0;
         while done < transient {
@@ -323,14 +325,14 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
             let r = reduce(&scenes[k], &got[k], i, params);
             let names: Vec<String> = scenes[k].bodies.iter().map(|b| b.name.clone()).collect();
             let fields = crate::observe::field_names(scenes[k].walls.len(), &names, scenes[k].tracers.len());
-            output::write_atomic(&inp.out_dir.join("series").join(format!("p{i:04}.csv")), output::series_csv(&fields, std::slice::from_ref(&got[k])).as_bytes())?;
-            output::write_atomic(&point_path(inp.out_dir, i), &serde_json::to_vec_pretty(&r)?)?;
+            files::write_atomic(&inp.out_dir.join("series").join(format!("p{i:04}.csv")), output::series_csv(&fields, std::slice::from_ref(&got[k])).as_bytes())?;
+            files::write_atomic(&point_path(inp.out_dir, i), &serde_json::to_vec_pretty(&r)?)?;
             results[i] = Some(r);
         }
     }
     let results: Vec<PointResult> = results.into_iter().map(|r| r.expect("every point ran")).collect();
-    output::write_atomic(&inp.out_dir.join("points.json"), &serde_json::to_vec_pretty(&results)?)?;
-    output::write_atomic(&inp.out_dir.join("points.csv"), points_csv(&results).as_bytes())?;
+    files::write_atomic(&inp.out_dir.join("points.json"), &serde_json::to_vec_pretty(&results)?)?;
+    files::write_atomic(&inp.out_dir.join("points.csv"), points_csv(&results).as_bytes())?;
     Ok(results)
 }
 

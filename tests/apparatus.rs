@@ -63,6 +63,11 @@ fn from_state(text: &str, set: &[&str], st: &State) -> vibrodem::scenario::Scene
     s
 }
 
+/// A simulation of `scenes`, each continuing `st`.
+fn continuing<'g>(scenes: &[vibrodem::scenario::Scene], st: &State) -> Simulation<'g> {
+    Simulation::with_states(gpu(), scenes, &vec![st; scenes.len()]).unwrap()
+}
+
 #[test]
 fn state_file_round_trips_and_rejects_damage() {
     let st = prepared(false);
@@ -90,7 +95,7 @@ fn statics_with_lid_on_the_cone() {
     // the settled bed on a static container: cone + cylinder vertical forces = grains + lid
     let st = prepared(false);
     let s = from_state(&small_apparatus(120, 0.0, 0.0, None), &[], &st);
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let mut sim = continuing(std::slice::from_ref(&s), &st);
     let w = sim.advance(20_000, 100).unwrap().remove(0);
     let mean = |f: usize| w.iter().map(|s| s.get(f)).sum::<f64>() / w.len() as f64;
     let fz = -mean(field::wall_force(0) + 2) - mean(field::wall_force(1) + 2);
@@ -130,7 +135,7 @@ fn containment_at_1000_hz_and_20_hz() {
     // the run stops by itself on NaN, a grain leaving the domain or an excessive overlap.
     let st = prepared(false);
     let scenes: Vec<_> = [1000.0, 20.0].iter().map(|f| from_state(&small_apparatus(120, 5.3e-5, *f, None), &[], &st)).collect();
-    let mut sim = Simulation::new(gpu(), &scenes).unwrap();
+    let mut sim = continuing(&scenes, &st);
     let series = sim.advance(100_000, 1000).unwrap();
     check_contained(&sim, &series, "1000 Hz / 20 Hz");
 }
@@ -141,7 +146,7 @@ fn energy_injected_by_the_container_is_dissipated_in_contacts() {
     // equals the energy lost in contacts plus the change of mechanical energy, within 5%.
     let st = prepared(false);
     let s = from_state(&small_apparatus(120, 2.6e-5, 100.0, None), &[], &st);
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let mut sim = continuing(std::slice::from_ref(&s), &st);
     sim.advance(37_000, 370).unwrap(); // 0.1 s transient
     let before = sim.sample_now().unwrap().remove(0);
     let w = sim.advance(74_000, 370).unwrap().remove(0); // 0.2 s = 20 periods
@@ -168,7 +173,7 @@ fn vane_torque_balance_in_the_bed() {
     let (tq, inertia) = (3e-3, 3.53e-7);
     let st = prepared(true);
     let s = from_state(&small_apparatus(120, 2.6e-5, 200.0, Some(tq)), &[], &st);
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let mut sim = continuing(std::slice::from_ref(&s), &st);
     let w0 = sim.sample_now().unwrap().remove(0);
     let w = sim.advance(60_000, 100).unwrap().remove(0);
     let om = |s: &Sample| s.get(field::body(2, 1, 2));
@@ -194,12 +199,12 @@ fn a_run_from_a_state_continues_the_packing() {
     let st = prepared(false);
     let text = small_apparatus(120, 0.0, 0.0, None);
     let s = from_state(&text, &[], &st);
-    let mut a = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let mut a = continuing(std::slice::from_ref(&s), &st);
     a.advance(1000, 1000).unwrap();
     let mid = a.snapshot(&s, 0, "mid").unwrap();
     a.advance(1000, 1000).unwrap();
     let s2 = from_state(&text, &[], &mid);
-    let mut b = Simulation::new(gpu(), std::slice::from_ref(&s2)).unwrap();
+    let mut b = continuing(std::slice::from_ref(&s2), &mid);
     b.advance(1000, 1000).unwrap();
     let (xa, xb) = (a.read_state().unwrap(), b.read_state().unwrap());
     let d = xa[0].iter().zip(&xb[0]).map(|(p, q)| (0..3).map(|k| (p.x_m[k] - q.x_m[k]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);

@@ -3,8 +3,8 @@
 mod common;
 use common::*;
 
-use vibrodem::gpu::kernels::{self, Specialisation};
-use vibrodem::sim::Simulation;
+use vibrodem::gpu::pipeline::{self, Specialisation};
+use vibrodem::sim::{self, Simulation};
 
 #[test]
 fn every_effect_combination_compiles() {
@@ -25,13 +25,13 @@ fn every_effect_combination_compiles() {
             max_nbr: 24,
             cell_cap: 8,
         };
-        for def in kernels::ALL {
-            kernels::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
+        for def in sim::all_kernels() {
+            pipeline::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
             n += 1;
         }
     }
     eprintln!("{n} pipelines compiled");
-    assert_eq!(n, 64 * kernels::ALL.len());
+    assert_eq!(n, 64 * sim::all_kernels().len());
 }
 
 #[test]

@@ -5,7 +5,8 @@
 //! the best kind (discrete > integrated > virtual > CPU), ties broken by name. `WGPU_BACKEND`
 //! restricts the backends as usual.
 
-pub mod kernels;
+pub mod abi;
+pub mod pipeline;
 
 use std::sync::{Arc, Mutex};
 
@@ -17,8 +18,7 @@ pub const INSTALL_HINT: &str = "no usable GPU adapter (Vulkan/Metal/DX12) was fo
 software Vulkan driver with `apt-get install -y --no-install-recommends mesa-vulkan-drivers libvulkan1` \
 (Mesa lavapipe), or install your GPU vendor's Vulkan driver";
 
-/// Immediate data size used by every kernel (see `Immediates` in shaders/common.wgsl).
-pub const IMMEDIATE_BYTES: u32 = 16;
+use abi::IMMEDIATE_BYTES;
 
 pub struct Gpu {
     pub device: wgpu::Device,
@@ -123,6 +123,24 @@ impl Gpu {
             label: Some(label),
             contents: data,
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        })
+    }
+
+    pub fn uniform(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        })
+    }
+
+    /// Dispatch arguments that kernels write (STORAGE) and dispatches read (INDIRECT).
+    pub fn indirect(&self, label: &str, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
         })
     }
 

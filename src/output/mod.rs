@@ -1,30 +1,8 @@
-//! Result files: written to a temporary name and renamed into place, so an aborted run
-//! never leaves a half-written file.
-
-use std::io::Write;
-use std::path::{Path, PathBuf};
-
-use anyhow::{Context, Result};
+//! Result file formats: the sampled series (CSV) and LAMMPS text dumps. Files are written
+//! atomically (crate::files).
 
 use crate::observe::Sample;
 use crate::sim::GrainState;
-
-/// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = tmp_path(path);
-    {
-        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-        f.sync_all().ok();
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
-}
-
-pub fn tmp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(".tmp");
-    path.with_file_name(name)
-}
 
 /// series.csv: one row per sample and replica. Numbers are written with Rust's shortest
 /// round-trip format, so the file is bitwise reproducible for identical runs.

@@ -2,13 +2,16 @@
 //! plain loops over all pairs (O(N^2), no neighbour list, no shortcuts). Tests use it as the
 //! oracle for the GPU kernels; keep it simple rather than fast.
 
+pub mod contact;
+
 use std::collections::HashMap;
 
 use glam::DVec3;
 
-use crate::observe::{self, Sample};
-use crate::scenario::{PairCoeffs, Scene};
-use crate::sim::layout::DrivePhase;
+use crate::drive::DrivePhase;
+use crate::observe::{self, field, Sample};
+use crate::scenario::Scene;
+use contact::{contact_force, energy_terms, Contact};
 
 pub struct Reference {
     pub scene: Scene,
@@ -31,45 +34,15 @@ pub struct Reference {
     u_elastic: f64,
     wall_contacts: usize,
     wall_force: Vec<DVec3>,
+    /// Energy since the start (J), as the GPU's `work`: injected by moving walls, normal
+    /// damping, tangential forces, of which Coulomb sliding.
+    pub work_j: [f64; 4],
+    /// Grain-floor (wall 0) contacts begun since the start.
+    pub floor_collisions: u64,
 }
 
 fn v3(a: [f64; 3]) -> DVec3 {
     DVec3::from_array(a)
-}
-
-/// Hertz normal force magnitude along n (PHYSICS.md §1), not clamped.
-pub fn hertz_normal(pc: &PairCoeffs, xi: f64, p: f64, m_eff: f64, vn: f64) -> f64 {
-    p * (pc.k_n * xi - m_eff * pc.gamma_n * vn)
-}
-
-/// Tangential history update and force, in LAMMPS's order (PHYSICS.md §1).
-pub fn tangential(pc: &PairCoeffs, p: f64, m_eff: f64, fn_abs: f64, vt: DVec3, n: DVec3, s: &mut DVec3, dt: f64, update: bool) -> DVec3 {
-    let mut sh = *s;
-    if update {
-        sh += vt * dt;
-    }
-    let shrmag = sh.length();
-    if update {
-        sh -= sh.dot(n) * n;
-    }
-    let damp = m_eff * pc.gamma_t;
-    let mut ft = -p * (pc.k_t * sh + damp * vt);
-    let fs = ft.length();
-    let fmax = pc.mu * fn_abs;
-    if fs > fmax {
-        if shrmag != 0.0 {
-            let ratio = fmax / fs;
-            let c = damp / pc.k_t;
-            if update {
-                sh = ratio * (sh + c * vt) - c * vt;
-            }
-            ft *= ratio;
-        } else {
-            ft = DVec3::ZERO;
-        }
-    }
-    *s = sh;
-    ft
 }
 
 impl Reference {
@@ -84,7 +57,7 @@ impl Reference {
             .iter()
             .map(|w| match &w.motion {
                 Some(m) => DrivePhase::new(m.frequency_hz, m.phase_rad, s.dt_s),
-                None => DrivePhase { phase0: 0, phase_inc: 0 },
+                None => DrivePhase::REST,
             })
             .collect();
         let mut r = Reference {
@@ -105,6 +78,8 @@ impl Reference {
             u_elastic: 0.0,
             wall_contacts: 0,
             wall_force: vec![DVec3::ZERO; s.walls.len()],
+            work_j: [0.0; 4],
+            floor_collisions: 0,
             scene: s,
         };
         r.forces(false);
@@ -123,10 +98,17 @@ impl Reference {
         }
     }
 
+    fn add_work(&mut self, terms: [f64; 4], update: bool) {
+        if update {
+            for (w, t) in self.work_j.iter_mut().zip(terms) {
+                *w += t;
+            }
+        }
+    }
+
     fn forces(&mut self, update: bool) {
         let n = self.x.len();
-        let s = &self.scene;
-        let (fric, rot, dt) = (s.effects.friction, s.effects.rotation, s.dt_s);
+        let (fric, rot, dt) = (self.scene.effects.friction, self.scene.effects.rotation, self.scene.dt_s);
         self.f.iter_mut().for_each(|f| *f = DVec3::ZERO);
         self.tau.iter_mut().for_each(|t| *t = DVec3::ZERO);
         self.contacts = 0;
@@ -142,69 +124,53 @@ impl Reference {
                     self.hist.remove(&(a, b));
                     continue;
                 }
-                let nrm = d / dist;
-                let xi = rsum - dist;
-                let r_eff = self.rad[a] * self.rad[b] / rsum;
-                let m_eff = self.m[a] * self.m[b] / (self.m[a] + self.m[b]);
-                let pc = s.pair(s.particles[a].material, s.particles[b].material);
-                let p = (r_eff * xi).sqrt();
-                let vr = self.v[a] - self.v[b];
-                let vn = vr.dot(nrm);
-                let fnm = hertz_normal(&pc, xi, p, m_eff, vn);
-                let mut fab = fnm * nrm;
-                let mut ft = DVec3::ZERO;
-                if fric {
-                    let mut vt = vr - vn * nrm;
-                    if rot {
-                        vt -= (self.rad[a] * self.w[a] + self.rad[b] * self.w[b]).cross(nrm);
-                    }
-                    let sh = self.hist.entry((a, b)).or_insert(DVec3::ZERO);
-                    ft = tangential(&pc, p, m_eff, fnm.abs(), vt, nrm, sh, dt, update);
-                    fab += ft;
-                }
-                let nxft = nrm.cross(ft);
-                self.f[a] += fab;
-                self.f[b] -= fab;
+                let c = Contact {
+                    n: d / dist,
+                    xi: rsum - dist,
+                    r_eff: self.rad[a] * self.rad[b] / rsum,
+                    m_eff: self.m[a] * self.m[b] / (self.m[a] + self.m[b]),
+                    vr: self.v[a] - self.v[b],
+                    w_sum: self.rad[a] * self.w[a] + self.rad[b] * self.w[b],
+                };
+                let pc = self.scene.pair(self.scene.particles[a].material, self.scene.particles[b].material);
+                let sh = self.hist.entry((a, b)).or_insert(DVec3::ZERO);
+                let cf = contact_force(&pc, &c, sh, dt, update, fric, rot);
+                let nxft = c.n.cross(cf.ft);
+                self.f[a] += cf.f;
+                self.f[b] -= cf.f;
                 self.tau[a] -= self.rad[a] * nxft;
                 self.tau[b] -= self.rad[b] * nxft;
                 self.contacts += 1;
-                self.max_overlap = self.max_overlap.max(xi);
-                self.u_elastic += 0.4 * pc.k_n * p * xi * xi;
+                self.max_overlap = self.max_overlap.max(c.xi);
+                self.u_elastic += cf.energy_j;
+                self.add_work(energy_terms(&cf, 0.0, dt), update);
             }
         }
         let level = self.step;
         self.wall_force.iter_mut().for_each(|f| *f = DVec3::ZERO);
-        for k in 0..s.walls.len() {
+        for k in 0..self.scene.walls.len() {
             let (disp, wv) = self.wall_state(k, level);
-            let wall = &s.walls[k];
             for i in 0..n {
+                let wall = &self.scene.walls[k];
                 let (h, nrm, r_eff) = wall.gap((self.x[i] - v3(wall.point_m) - disp).to_array(), self.rad[i]);
-                let nrm = v3(nrm);
                 let xi = self.rad[i] - h;
                 if xi <= 0.0 {
                     self.wall_hist.remove(&(i, k));
                     continue;
                 }
-                let pc = s.pair(s.particles[i].material, wall.material);
-                let p = (r_eff * xi).sqrt();
-                let vr = self.v[i] - wv;
-                let vn = vr.dot(nrm);
-                let fnm = hertz_normal(&pc, xi, p, self.m[i], vn);
-                let mut fw = fnm * nrm;
-                if fric {
-                    let mut vt = vr - vn * nrm;
-                    if rot {
-                        vt -= (self.rad[i] * self.w[i]).cross(nrm);
-                    }
-                    let sh = self.wall_hist.entry((i, k)).or_insert(DVec3::ZERO);
-                    let ft = tangential(&pc, p, self.m[i], fnm.abs(), vt, nrm, sh, dt, update);
-                    fw += ft;
-                    self.tau[i] -= self.rad[i] * nrm.cross(ft);
+                let c = Contact { n: v3(nrm), xi, r_eff, m_eff: self.m[i], vr: self.v[i] - wv, w_sum: self.rad[i] * self.w[i] };
+                let pc = self.scene.pair(self.scene.particles[i].material, wall.material);
+                if k == 0 && update && !self.wall_hist.contains_key(&(i, k)) {
+                    self.floor_collisions += 1;
                 }
-                self.f[i] += fw;
-                self.wall_force[k] -= fw;
+                let sh = self.wall_hist.entry((i, k)).or_insert(DVec3::ZERO);
+                let cf = contact_force(&pc, &c, sh, dt, update, fric, rot);
+                self.tau[i] -= self.rad[i] * c.n.cross(cf.ft);
+                self.f[i] += cf.f;
+                self.wall_force[k] -= cf.f;
                 self.wall_contacts += 1;
-                self.u_elastic += 0.4 * pc.k_n * p * xi * xi;
+                self.u_elastic += cf.energy_j;
+                self.add_work(energy_terms(&cf, cf.f.dot(wv), dt), update);
             }
         }
     }
@@ -249,19 +215,19 @@ impl Reference {
         let g = if self.scene.effects.gravity { v3(self.scene.gravity_m_s2) } else { DVec3::ZERO };
         for i in 0..self.x.len() {
             let (m, vi, wi) = (self.m[i], self.v[i], self.w[i]);
-            v[0] += 0.5 * m * vi.length_squared();
+            v[field::K] += 0.5 * m * vi.length_squared();
             let inertia = if self.inv_i[i] > 0.0 { 1.0 / self.inv_i[i] } else { 0.0 };
-            v[1] += 0.5 * inertia * wi.length_squared();
+            v[field::K_ROT] += 0.5 * inertia * wi.length_squared();
             for a in 0..3 {
-                v[2 + a] += m * vi[a];
-                v[5 + a] += inertia * wi[a];
+                v[field::PX + a] += m * vi[a];
+                v[field::SPIN_X + a] += inertia * wi[a];
             }
-            v[11] -= m * g.dot(self.x[i]);
+            v[field::U_GRAV] -= m * g.dot(self.x[i]);
         }
-        v[8] = self.contacts as f64;
-        v[9] = self.max_overlap;
-        v[10] = self.u_elastic;
-        v[12] = self.wall_contacts as f64;
+        v[field::CONTACTS] = self.contacts as f64;
+        v[field::MAX_OVERLAP] = self.max_overlap;
+        v[field::U_ELASTIC] = self.u_elastic;
+        v[field::WALL_CONTACTS] = self.wall_contacts as f64;
         for (k, f) in self.wall_force.iter().enumerate() {
             for a in 0..3 {
                 v[observe::field::wall_force(k) + a] = f[a];

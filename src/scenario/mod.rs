@@ -199,8 +199,6 @@ pub struct Scene {
     pub bodies: Vec<Body>,
     /// Grains the scenario pours (particles.random.count), checked against a loaded state.
     pub expected_grains: Option<usize>,
-    /// Motion of bodies and contact histories carried from a saved state.
-    pub restart: Option<crate::state::State>,
     pub prepare: Prepare,
     /// Local indices of the grains whose xy positions each sample records (MSD).
     pub tracers: Vec<u32>,
@@ -651,7 +649,6 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         expected_grains: f.particles.random.as_ref().map(|r| r.count as usize),
         particles,
         bodies,
-        restart: None,
         tracers: Vec::new(),
         prepare: {
             let p = f.prepare.clone().unwrap_or_default();

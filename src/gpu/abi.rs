@@ -1,0 +1,421 @@
+//! The kernel interface, written once.
+//!
+//! Every kernel's WGSL starts with the header that [`header`] generates from this module: the
+//! structs (from their Rust mirrors below), the constants (status words, flags, wall kinds,
+//! sample-record fields), the override constants and every binding. A kernel then declares which
+//! bindings it uses and whether it writes them (`src/gpu/pipeline.rs`); the pipeline builder
+//! checks that declaration against what naga finds the entry point touching, and gives the
+//! pipeline exactly those bindings, read-only where the kernel only reads. The unit tests check
+//! every struct's size and field offsets against naga's layout of the generated WGSL.
+
+use bytemuck::{Pod, Zeroable};
+
+/// A struct shared by the host and the kernels.
+pub trait GpuStruct: Pod {
+    const NAME: &'static str;
+    /// Its WGSL declaration.
+    const WGSL: &'static str;
+    /// (field, byte offset, byte size) of the Rust layout.
+    fn fields() -> Vec<(&'static str, usize, usize)>;
+}
+
+/// Declares a `#[repr(C)]` Pod struct and its WGSL twin from one field list
+/// (`name: RustType => "WgslType"`); doc comments become WGSL comments.
+macro_rules! gpu_struct {
+    ($(#[doc = $sd:literal])* $name:ident { $( $(#[doc = $d:literal])* $f:ident : $rt:ty => $wt:literal ),* $(,)? }) => {
+        $(#[doc = $sd])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+        pub struct $name { $( $(#[doc = $d])* pub $f: $rt ),* }
+        impl GpuStruct for $name {
+            const NAME: &'static str = stringify!($name);
+            const WGSL: &'static str = concat!(
+                "struct ", stringify!($name), " {\n",
+                $( "    ", stringify!($f), ": ", $wt, ",", $(" //", $d,)* "\n", )*
+                "}\n");
+            fn fields() -> Vec<(&'static str, usize, usize)> {
+                vec![ $( (stringify!($f), std::mem::offset_of!($name, $f), std::mem::size_of::<$rt>()) ),* ]
+            }
+        }
+    };
+}
+
+gpu_struct! {
+    /// Constants of a run (uniform).
+    SimParams {
+        /// xyz: lower corner of the cell grid (m)
+        grid_lo: [f32; 4] => "vec4<f32>",
+        /// xyz: a grain outside [domain_lo, domain_hi] stops the run (m)
+        domain_lo: [f32; 4] => "vec4<f32>",
+        domain_hi: [f32; 4] => "vec4<f32>",
+        /// xyz: cell counts; w: cells per replica
+        grid_dims: [u32; 4] => "vec4<u32>",
+        cell_size_m: f32 => "f32",
+        skin_m: f32 => "f32",
+        dt_s: f32 => "f32",
+        /// xi / min(R_i, R_j) above this stops the run
+        max_overlap_ratio: f32 => "f32",
+        /// length of one integer position unit (a power of two, m)
+        unit_m: f32 => "f32",
+        _p0: f32 => "f32",
+        _p1: f32 => "f32",
+        _p2: f32 => "f32",
+    }
+}
+
+gpu_struct! {
+    /// Contact parameters of one ordered pair of material types (a symmetric table per replica).
+    PairParams {
+        /// Pa
+        k_n: f32 => "f32",
+        /// Pa
+        k_t: f32 => "f32",
+        /// 1/(m s)
+        gamma_n: f32 => "f32",
+        /// 1/(m s)
+        gamma_t: f32 => "f32",
+        mu: f32 => "f32",
+        _p0: f32 => "f32",
+        _p1: f32 => "f32",
+        _p2: f32 => "f32",
+    }
+}
+
+gpu_struct! {
+    /// Per-replica constants.
+    ReplicaParams {
+        /// m/s^2
+        gravity: [f32; 4] => "vec4<f32>",
+    }
+}
+
+gpu_struct! {
+    /// A wall of one replica, moving rigidly by axis * amplitude_m * sin(phase), with
+    /// phase = 2 pi (phase0 + step * phase_inc) / 2^32: an exact integer phase, so long runs keep
+    /// their phase to 1e-9 of a cycle (see crate::drive).
+    Wall {
+        /// rest point, integer position units
+        point_int: [i32; 4] => "vec4<i32>",
+        /// rest point, remainder (m)
+        point: [f32; 4] => "vec4<f32>",
+        /// plane: unit normal into the grains' side; cylinder, cone: unit axis
+        normal: [f32; 4] => "vec4<f32>",
+        /// unit direction of the prescribed motion
+        axis: [f32; 4] => "vec4<f32>",
+        /// cylinder: (radius_m, ..); cone: (sin b, cos b, +1 apex up / -1 down, ..), b = slope
+        shape: [f32; 4] => "vec4<f32>",
+        /// WALL_PLANE, WALL_CYLINDER, WALL_CONE
+        kind: u32 => "u32",
+        material: u32 => "u32",
+        phase0: u32 => "u32",
+        phase_inc: u32 => "u32",
+        amplitude_m: f32 => "f32",
+        /// 2 pi f
+        omega_rad_s: f32 => "f32",
+        _p0: f32 => "f32",
+        _p1: f32 => "f32",
+    }
+}
+
+gpu_struct! {
+    /// A rigid body of glued spheres (rigid.wgsl): its members are the spheres
+    /// [first, first + count) of each replica; their positions and velocities follow the body.
+    Body {
+        /// reference point, fixed point like grain positions
+        pos_int: [i32; 4] => "vec4<i32>",
+        pos_frac: [f32; 4] => "vec4<f32>",
+        /// xyz: total force of the members' contacts (N); w: their torque about +z (N m)
+        force: [f32; 4] => "vec4<f32>",
+        mass_kg: f32 => "f32",
+        inertia_kg_m2: f32 => "f32",
+        drive_torque_n_m: f32 => "f32",
+        /// v_z = vz_int * VZ_UNIT + vz_frac (m/s): accumulated without rounding loss
+        vz_int: i32 => "i32",
+        vz_frac: f32 => "f32",
+        /// omega_z = omega_int * OMEGA_UNIT + omega_frac (rad/s)
+        omega_int: i32 => "i32",
+        omega_frac: f32 => "f32",
+        /// rotation about +z in units of 2^-32 turn (exact, wrapping)
+        angle_turns: u32 => "u32",
+        /// remainder (turns)
+        angle_frac_turns: f32 => "f32",
+        /// DOF_Z, DOF_RZ or 0 (held)
+        dof: u32 => "u32",
+        first: u32 => "u32",
+        count: u32 => "u32",
+        /// work of the driving torque since the last sample (J)
+        drive_work_j: f32 => "f32",
+        _p1: u32 => "u32",
+        _p2: u32 => "u32",
+        _p3: u32 => "u32",
+        _p4: u32 => "u32",
+        _p5: u32 => "u32",
+        _p6: u32 => "u32",
+        _p7: u32 => "u32",
+    }
+}
+
+gpu_struct! {
+    /// Immediate data of every dispatch.
+    Immediates {
+        /// time level of the positions being acted on: t = step * dt
+        step: u32 => "u32",
+        /// slot in the series buffer for observe.reduce
+        sample: u32 => "u32",
+        /// 1: rebuild the neighbour list this step regardless of motion
+        force_rebuild: u32 => "u32",
+        /// 0 while priming forces (LAMMPS setup: no history update, no energy accounting)
+        update_history: u32 => "u32",
+    }
+}
+
+/// Bytes of immediate data every pipeline layout reserves.
+pub const IMMEDIATE_BYTES: u32 = std::mem::size_of::<Immediates>() as u32;
+
+/// Declares `u32` constants on both sides: Rust `pub const` and WGSL `const NAME: u32 = Vu;`.
+macro_rules! gpu_consts {
+    ($table:ident; $( $(#[doc = $d:literal])* $name:ident = $v:expr; )*) => {
+        $( $(#[doc = $d])* pub const $name: u32 = $v; )*
+        const $table: &[(&str, u32)] = &[ $( (stringify!($name), $name) ),* ];
+    };
+}
+
+gpu_consts! { STATUS_CONSTS;
+    /// status word: OR of the FLAG_* bits raised
+    ST_FLAGS = 0;
+    /// status word: smallest global sphere index that raised a flag
+    ST_FIRST_BAD = 1;
+    /// status word: set by integrate when a grain moved more than skin/2 since the last build
+    ST_REBUILD = 2;
+    ST_N_REBUILDS = 3;
+    /// status word: the longest neighbour list needed (only raised on overflow)
+    ST_MAX_NBR_SEEN = 4;
+    ST_MAX_CELL_SEEN = 5;
+    /// status word: smallest step at which a flag was raised
+    ST_BAD_STEP = 6;
+    STATUS_WORDS = 8;
+    /// a grain left the domain, or a position became non-finite
+    FLAG_DOMAIN = 1;
+    FLAG_OVERLAP = 2;
+    FLAG_NBR_OVERFLOW = 4;
+    FLAG_CELL_OVERFLOW = 8;
+}
+
+gpu_consts! { SHAPE_CONSTS;
+    WALL_PLANE = 0;
+    /// the inside of a cylinder
+    WALL_CYLINDER = 1;
+    /// the upper side of a cone (a conical floor)
+    WALL_CONE = 2;
+    /// a body free along z
+    DOF_Z = 1;
+    /// a body turning about z
+    DOF_RZ = 2;
+    /// body_of[] of a free grain
+    NO_BODY = 0xffff_ffff;
+}
+
+gpu_consts! { RECORD_CONSTS;
+    F_K = 0;
+    F_K_ROT = 1;
+    F_PX = 2;
+    F_PY = 3;
+    F_PZ = 4;
+    F_SPIN_X = 5;
+    F_SPIN_Y = 6;
+    F_SPIN_Z = 7;
+    F_CONTACTS = 8;
+    F_MAX_OVERLAP = 9;
+    F_U_ELASTIC = 10;
+    F_U_GRAV = 11;
+    F_WALL_CONTACTS = 12;
+    F_E_IN = 13;
+    F_E_DAMP_N = 14;
+    F_E_TANGENTIAL = 15;
+    F_E_SLIDING = 16;
+    F_FLOOR_COLLISIONS = 17;
+    /// scalars of every record; then 3 per wall, BODY_FIELDS per body, TRACER_FIELDS per tracer
+    FIELDS_BASE = 18;
+    BODY_FIELDS = 5;
+    TRACER_FIELDS = 4;
+}
+
+/// Units of the bodies' fixed-point v_z (m/s) and omega_z (rad/s), and of a body's angle (turns):
+/// powers of two, so that renormalising the remainder is exact.
+pub const VZ_UNIT: f64 = 5.960_464_477_539_063e-8; // 2^-24
+pub const OMEGA_UNIT: f64 = 1.525_878_906_25e-5; // 2^-16
+pub const TURN_UNIT: f64 = 2.328_306_436_538_696_3e-10; // 2^-32
+const F32_CONSTS: &[(&str, f64)] = &[("VZ_UNIT", VZ_UNIT), ("OMEGA_UNIT", OMEGA_UNIT), ("TURN_UNIT", TURN_UNIT)];
+
+/// The override constants every kernel sees (values per run: `pipeline::Specialisation`).
+/// (name, WGSL type, default, meaning)
+pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
+    ("ROTATION", "bool", "true", "integrate angular velocity, apply torques"),
+    ("FRICTION", "bool", "true", "tangential spring with history + Coulomb limit"),
+    ("GRAVITY", "bool", "true", "body force g"),
+    ("COMPENSATED", "bool", "true", "positions as integer units + f32 remainder (integrate.wgsl)"),
+    ("N_PER_REPLICA", "u32", "1u", "spheres per replica (grains, then body members)"),
+    ("N_REPLICAS", "u32", "1u", ""),
+    ("N_TYPES", "u32", "1u", "material types"),
+    ("N_WALLS", "u32", "0u", "walls per replica"),
+    ("N_BODIES", "u32", "0u", "rigid bodies (clumps) per replica"),
+    ("N_TRACERS", "u32", "0u", "grains whose xy positions every sample records (MSD)"),
+    ("MAX_NBR", "u32", "32u", "neighbour-list capacity per sphere"),
+    ("CELL_CAP", "u32", "16u", "spheres per grid cell"),
+    ("WG", "u32", "64u", "workgroup size of the per-sphere kernels"),
+];
+
+/// One binding of group 0.
+pub struct Binding {
+    pub slot: u32,
+    pub name: &'static str,
+    /// WGSL type of the variable
+    pub ty: &'static str,
+    pub doc: &'static str,
+}
+
+impl Binding {
+    pub fn is_uniform(&self) -> bool {
+        self.slot == slot::SIM
+    }
+    /// Atomic arrays must be bound read-write whatever a kernel does with them.
+    pub fn is_atomic(&self) -> bool {
+        self.ty.contains("atomic")
+    }
+}
+
+/// Declares the binding slots (`slot::NAME`) and the table [`BINDINGS`] in slot order.
+macro_rules! bindings {
+    ($( $slot:ident = $n:literal, $name:literal, $ty:literal, $doc:literal; )*) => {
+        /// Binding numbers of group 0.
+        pub mod slot { $( pub const $slot: u32 = $n; )* }
+        pub const BINDINGS: &[Binding] = &[ $( Binding { slot: $n, name: $name, ty: $ty, doc: $doc } ),* ];
+    };
+}
+
+bindings! {
+    SIM = 0, "sim", "SimParams", "";
+    POS_FRAC = 1, "pos_frac", "array<vec4<f32>>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
+    POS_INT = 2, "pos_int", "array<vec4<i32>>", "xyz: position in integer units of sim.unit_m";
+    VEL = 3, "vel", "array<vec4<f32>>", "m/s";
+    OMEGA = 4, "omega", "array<vec4<f32>>", "rad/s";
+    PROPS = 5, "props", "array<vec4<f32>>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: material type (bits)";
+    FORCE = 6, "force", "array<vec4<f32>>", "N";
+    TORQUE = 7, "torque", "array<vec4<f32>>", "N m";
+    X_BUILD = 8, "x_build", "array<vec4<f32>>", "position at the last list build (m)";
+    PAIR_OBS = 9, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pair elastic energy (J), w: new floor contacts since the last sample";
+    WALL_OBS = 10, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
+    NBR = 11, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
+    NBR_COUNT = 12, "nbr_count", "array<u32>", "";
+    HIST = 13, "hist", "array<vec4<f32>>", "[g * MAX_NBR + k]: tangential history s of the (lower, higher) pair (m)";
+    NBR_TMP = 14, "nbr_tmp", "array<u32>", "the list being built";
+    NBR_COUNT_TMP = 15, "nbr_count_tmp", "array<u32>", "";
+    HIST_TMP = 16, "hist_tmp", "array<vec4<f32>>", "";
+    WALL_HIST = 17, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_COUNT = 18, "cell_count", "array<atomic<u32>>", "spheres binned per cell";
+    CELL_ITEMS = 19, "cell_items", "array<u32>", "[c * CELL_CAP + k]: local index";
+    PAIRS = 20, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 21, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 22, "replicas", "array<ReplicaParams>", "";
+    STATUS = 23, "status", "array<atomic<u32>>", "ST_* words";
+    INDIRECT = 24, "indirect", "array<u32>", "[0..3]: rebuild dispatch over spheres, [3..6]: over spheres and cells";
+    SERIES = 25, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 26, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
+    LOCAL = 27, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
+    BODIES = 28, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 29, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, z tangential forces, w of which Coulomb sliding";
+    TRACERS = 30, "tracers", "array<u32>", "local indices of the tracer grains";
+}
+
+/// The WGSL every kernel starts with.
+pub fn header() -> String {
+    use std::fmt::Write;
+    let mut s = String::from("// Generated by src/gpu/abi.rs: the kernel interface. Do not edit in a shader.\n\n");
+    for (name, ty, default, doc) in OVERRIDES {
+        let _ = writeln!(s, "override {name}: {ty} = {default};{}", if doc.is_empty() { String::new() } else { format!(" // {doc}") });
+    }
+    s.push('\n');
+    for table in [STATUS_CONSTS, SHAPE_CONSTS, RECORD_CONSTS] {
+        for (name, v) in table {
+            let _ = writeln!(s, "const {name}: u32 = {v}u;");
+        }
+    }
+    for (name, v) in F32_CONSTS {
+        let _ = writeln!(s, "const {name}: f32 = {v:e};");
+    }
+    s.push('\n');
+    for w in [SimParams::WGSL, PairParams::WGSL, ReplicaParams::WGSL, Wall::WGSL, Body::WGSL, Immediates::WGSL] {
+        s.push_str(w);
+        s.push('\n');
+    }
+    for b in BINDINGS {
+        let space = if b.is_uniform() { "uniform" } else { "storage, read_write" };
+        let doc = if b.doc.is_empty() { String::new() } else { format!(" // {}", b.doc) };
+        let _ = writeln!(s, "@group(0) @binding({}) var<{space}> {}: {};{doc}", b.slot, b.name, b.ty);
+    }
+    s.push_str("var<immediate> imm: Immediates;\n");
+    s
+}
+
+pub fn binding(slot: u32) -> &'static Binding {
+    &BINDINGS[slot as usize]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout_of<T: GpuStruct>(module: &naga::Module) -> (u32, Vec<(String, u32)>) {
+        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(T::NAME)).expect("struct in header");
+        match &ty.inner {
+            naga::TypeInner::Struct { members, span } => {
+                (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect())
+            }
+            _ => panic!("{} is not a struct", T::NAME),
+        }
+    }
+
+    fn check<T: GpuStruct>(module: &naga::Module) {
+        let (span, members) = layout_of::<T>(module);
+        assert_eq!(span as usize, std::mem::size_of::<T>(), "size of {}", T::NAME);
+        let rust = T::fields();
+        assert_eq!(members.len(), rust.len(), "fields of {}", T::NAME);
+        for ((wn, wo), (rn, ro, _)) in members.iter().zip(&rust) {
+            assert_eq!(wn, rn, "field order of {}", T::NAME);
+            assert_eq!(*wo as usize, *ro, "offset of {}.{}", T::NAME, rn);
+        }
+    }
+
+    #[test]
+    fn every_struct_matches_its_wgsl_layout() {
+        let src = header();
+        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+        check::<SimParams>(&module);
+        check::<PairParams>(&module);
+        check::<ReplicaParams>(&module);
+        check::<Wall>(&module);
+        check::<Body>(&module);
+        check::<Immediates>(&module);
+    }
+
+    #[test]
+    fn bindings_are_numbered_in_order_and_named_once() {
+        for (k, b) in BINDINGS.iter().enumerate() {
+            assert_eq!(b.slot as usize, k, "{}", b.name);
+        }
+        let mut names: Vec<&str> = BINDINGS.iter().map(|b| b.name).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), BINDINGS.len());
+    }
+
+    #[test]
+    fn f32_constants_are_exact_powers_of_two() {
+        for (name, v) in F32_CONSTS {
+            assert_eq!(v.log2().fract(), 0.0, "{name}");
+            assert_eq!((*v as f32) as f64, *v, "{name}");
+            let text: f64 = format!("{v:e}").parse().unwrap();
+            assert_eq!(text, *v, "{name} is written exactly");
+        }
+    }
+}

@@ -1,0 +1,282 @@
+//! Pipeline builder: composes a kernel's WGSL (the generated interface header of [`abi`], then
+//! its modules: WGSL has no `#include`), specialises it with override constants so that an
+//! effect a scene does not use is compiled out, and checks the kernel's declared bindings.
+//!
+//! Each kernel lists the bindings it uses and whether it writes them. naga parses the composed
+//! source, keeps the kernel's entry point and what it reaches, and reports which bindings that
+//! code reads and writes; a kernel that uses an undeclared binding, declares one it never
+//! touches, or declares read-write what it only reads is refused with a message naming both.
+//! The pipeline then gets exactly the declared bindings, read-only where declared so.
+
+use std::borrow::Cow;
+
+use anyhow::{anyhow, bail, Result};
+
+use super::abi::{self, IMMEDIATE_BYTES};
+use super::Gpu;
+
+/// How a kernel uses a binding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    Read,
+    ReadWrite,
+}
+pub use Access::{Read as R, ReadWrite as RW};
+
+/// One compute entry point: its source modules (after the header) and the bindings it uses.
+pub struct KernelDef {
+    pub name: &'static str,
+    pub modules: &'static [&'static str],
+    pub entry: &'static str,
+    pub uses: &'static [(u32, Access)],
+}
+
+/// Values of the override constants (abi::OVERRIDES) for one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Specialisation {
+    pub rotation: bool,
+    pub friction: bool,
+    pub gravity: bool,
+    pub compensated: bool,
+    pub n_per_replica: u32,
+    pub n_replicas: u32,
+    pub n_types: u32,
+    pub n_walls: u32,
+    pub n_bodies: u32,
+    pub n_tracers: u32,
+    pub max_nbr: u32,
+    pub cell_cap: u32,
+}
+
+/// Workgroup size of the per-sphere kernels.
+pub const WG: u32 = 64;
+
+impl Specialisation {
+    pub fn constants(&self) -> Vec<(&'static str, f64)> {
+        let b = |x: bool| if x { 1.0 } else { 0.0 };
+        vec![
+            ("ROTATION", b(self.rotation)),
+            ("FRICTION", b(self.friction)),
+            ("GRAVITY", b(self.gravity)),
+            ("COMPENSATED", b(self.compensated)),
+            ("N_PER_REPLICA", self.n_per_replica as f64),
+            ("N_REPLICAS", self.n_replicas as f64),
+            ("N_TYPES", self.n_types as f64),
+            ("N_WALLS", self.n_walls as f64),
+            ("N_BODIES", self.n_bodies as f64),
+            ("N_TRACERS", self.n_tracers as f64),
+            ("MAX_NBR", self.max_nbr as f64),
+            ("CELL_CAP", self.cell_cap as f64),
+            ("WG", WG as f64),
+        ]
+    }
+}
+
+/// The kernel's full WGSL source.
+pub fn source_of(def: &KernelDef) -> String {
+    let mut s = abi::header();
+    for m in def.modules {
+        s.push('\n');
+        s.push_str(m);
+    }
+    s
+}
+
+fn validate(module: &naga::Module, what: &str) -> Result<naga::valid::ModuleInfo> {
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(module)
+        .map_err(|e| anyhow!("{what}: {}", e.emit_to_string("")))
+}
+
+/// Parses the kernel, keeps its entry point, checks its declared bindings against its use, and
+/// marks the read-only ones. Returns the module to hand to wgpu.
+pub fn checked_module(def: &KernelDef) -> Result<naga::Module> {
+    let src = source_of(def);
+    let mut module = naga::front::wgsl::parse_str(&src).map_err(|e| anyhow!("kernel {}: {}", def.name, e.emit_to_string(&src)))?;
+    validate(&module, &format!("kernel {}", def.name))?;
+    module.entry_points.retain(|ep| ep.name == def.entry);
+    if module.entry_points.len() != 1 {
+        bail!("kernel {}: no entry point `{}` in its modules", def.name, def.entry);
+    }
+    naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
+    let info = validate(&module, &format!("kernel {}", def.name))?;
+    let ep = info.get_entry_point(0);
+    let mut seen = Vec::new();
+    for (h, gv) in module.global_variables.iter_mut() {
+        let Some(rb) = gv.binding else { continue };
+        let b = abi::binding(rb.binding);
+        let used = ep[h];
+        if used.is_empty() {
+            continue;
+        }
+        let writes = used.intersects(naga::valid::GlobalUse::WRITE | naga::valid::GlobalUse::ATOMIC);
+        let declared = def.uses.iter().find(|(s, _)| *s == rb.binding).map(|(_, a)| *a);
+        match declared {
+            None => bail!("kernel {} uses binding `{}` without declaring it", def.name, b.name),
+            Some(R) if writes => bail!("kernel {} writes binding `{}`, declared read-only", def.name, b.name),
+            Some(R) if b.is_atomic() => bail!("kernel {}: binding `{}` holds atomics and must be declared read-write", def.name, b.name),
+            Some(RW) if b.is_uniform() => bail!("kernel {}: binding `{}` is a uniform, declare it read-only", def.name, b.name),
+            Some(RW) if !writes && !b.is_atomic() => {
+                bail!("kernel {} only reads binding `{}`, declared read-write", def.name, b.name)
+            }
+            Some(R) if !b.is_uniform() => {
+                gv.space = naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD };
+            }
+            _ => {}
+        }
+        seen.push(rb.binding);
+    }
+    for (s, _) in def.uses {
+        if !seen.contains(s) {
+            bail!("kernel {} declares binding `{}` but never uses it", def.name, abi::binding(*s).name);
+        }
+    }
+    validate(&module, &format!("kernel {} (read-only bindings)", def.name))?;
+    Ok(module)
+}
+
+pub struct Kernel {
+    pub name: &'static str,
+    pub pipeline: wgpu::ComputePipeline,
+    pub layout: wgpu::BindGroupLayout,
+    pub uses: &'static [(u32, Access)],
+}
+
+pub fn build(gpu: &Gpu, def: &KernelDef, spec: &Specialisation) -> Result<Kernel> {
+    let dev = &gpu.device;
+    let module = checked_module(def)?;
+    // only the overrides the entry point kept (wgpu refuses values for absent ones)
+    let kept: Vec<String> = module.overrides.iter().filter_map(|(_, o)| o.name.clone()).collect();
+    let constants: Vec<(&str, f64)> = spec.constants().into_iter().filter(|(n, _)| kept.iter().any(|k| k == n)).collect();
+    let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+    let shader = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(def.name),
+        source: wgpu::ShaderSource::Naga(Cow::Owned(module)),
+    });
+    let entries: Vec<wgpu::BindGroupLayoutEntry> = def
+        .uses
+        .iter()
+        .map(|&(slot, access)| wgpu::BindGroupLayoutEntry {
+            binding: slot,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: if abi::binding(slot).is_uniform() {
+                    wgpu::BufferBindingType::Uniform
+                } else {
+                    wgpu::BufferBindingType::Storage { read_only: access == R }
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect();
+    let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(def.name), entries: &entries });
+    let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(def.name),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: IMMEDIATE_BYTES,
+    });
+    let pipeline = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(def.name),
+        layout: Some(&pl),
+        module: &shader,
+        entry_point: Some(def.entry),
+        compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, zero_initialize_workgroup_memory: false },
+        cache: None,
+    });
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        bail!("kernel {} failed to compile for {:?}: {e}", def.name, spec);
+    }
+    Ok(Kernel { name: def.name, pipeline, layout, uses: def.uses })
+}
+
+impl Kernel {
+    /// A bind group of this kernel's bindings, taken from `buffers` (indexed by slot).
+    pub fn bind_group(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = self
+            .uses
+            .iter()
+            .map(|&(slot, _)| wgpu::BindGroupEntry { binding: slot, resource: buffers[slot as usize].as_entire_binding() })
+            .collect();
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.layout, entries: &entries })
+    }
+}
+
+/// A kernel with its bind group, ready to dispatch.
+pub struct Bound {
+    pub kernel: Kernel,
+    pub group: wgpu::BindGroup,
+}
+
+impl Bound {
+    pub fn new(gpu: &Gpu, def: &KernelDef, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
+        let kernel = build(gpu, def, spec)?;
+        let group = kernel.bind_group(gpu, buffers);
+        Ok(Bound { kernel, group })
+    }
+
+    fn bind(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates) {
+        pass.set_pipeline(&self.kernel.pipeline);
+        pass.set_bind_group(0, &self.group, &[]);
+        pass.set_immediates(0, bytemuck::bytes_of(imm));
+    }
+
+    pub fn dispatch(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates, groups: u32) {
+        self.bind(pass, imm);
+        pass.dispatch_workgroups(groups, 1, 1);
+    }
+
+    pub fn dispatch_indirect(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates, args: &wgpu::Buffer, offset: u64) {
+        self.bind(pass, imm);
+        pass.dispatch_workgroups_indirect(args, offset);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn override_values_cover_the_header() {
+        let spec = Specialisation {
+            rotation: true,
+            friction: true,
+            gravity: true,
+            compensated: true,
+            n_per_replica: 1,
+            n_replicas: 1,
+            n_types: 1,
+            n_walls: 0,
+            n_bodies: 0,
+            n_tracers: 0,
+            max_nbr: 1,
+            cell_cap: 1,
+        };
+        let given: Vec<&str> = spec.constants().iter().map(|c| c.0).collect();
+        let declared: Vec<&str> = abi::OVERRIDES.iter().map(|o| o.0).collect();
+        assert_eq!(given, declared);
+    }
+
+    const PROBE: &str = "@compute @workgroup_size(1) fn probe() { vel[0] = pos_frac[0]; }\n\
+                         @compute @workgroup_size(1) fn other() { pos_frac[0] = vel[0]; }";
+
+    #[test]
+    fn declarations_are_checked_against_use() {
+        use abi::slot::*;
+        let ok = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses: &[(POS_FRAC, R), (VEL, RW)] };
+        let m = checked_module(&ok).unwrap();
+        assert_eq!(m.entry_points.len(), 1);
+        let cases: [(&[(u32, Access)], &str); 4] = [
+            (&[(VEL, RW)], "without declaring"),
+            (&[(POS_FRAC, R), (VEL, R)], "declared read-only"),
+            (&[(POS_FRAC, RW), (VEL, RW)], "declared read-write"),
+            (&[(POS_FRAC, R), (VEL, RW), (OMEGA, R)], "never uses"),
+        ];
+        for (uses, why) in cases {
+            let def = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses };
+            let e = checked_module(&def).unwrap_err().to_string();
+            assert!(e.contains(why), "{e}");
+        }
+    }
+}

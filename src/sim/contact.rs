@@ -1,0 +1,85 @@
+//! Grain-grain contacts (shaders/contact.wgsl with the contact model of contact_model.wgsl and
+//! its sub-models contact_normal_hertz, contact_damping_viscous, contact_tangential_history);
+//! the same pass adds the walls of walls.wgsl.
+
+use anyhow::Result;
+
+use super::wgsl;
+use crate::gpu::abi::{slot::*, Immediates, PairParams};
+use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
+use crate::gpu::Gpu;
+use crate::scenario::Scene;
+
+/// The contact model and its sub-models, in the order they build on each other.
+pub const MODEL: [&str; 4] = [wgsl::NORMAL_HERTZ, wgsl::DAMPING_VISCOUS, wgsl::TANGENTIAL_HISTORY, wgsl::CONTACT_MODEL];
+
+pub const PAIR_FORCES: KernelDef = KernelDef {
+    name: "contact.pair_forces",
+    modules: &[
+        wgsl::COMMON,
+        wgsl::NORMAL_HERTZ,
+        wgsl::DAMPING_VISCOUS,
+        wgsl::TANGENTIAL_HISTORY,
+        wgsl::CONTACT_MODEL,
+        wgsl::WALLS,
+        wgsl::CONTACT,
+    ],
+    entry: "pair_forces",
+    uses: &[
+        (SIM, R),
+        (POS_FRAC, R),
+        (POS_INT, R),
+        (VEL, R),
+        (OMEGA, R),
+        (PROPS, R),
+        (FORCE, RW),
+        (TORQUE, RW),
+        (PAIR_OBS, RW),
+        (WALL_OBS, RW),
+        (NBR, R),
+        (NBR_COUNT, R),
+        (HIST, RW),
+        (WALL_HIST, RW),
+        (PAIRS, R),
+        (WALLS, R),
+        (STATUS, RW),
+        (BODY_OF, R),
+        (WORK, RW),
+    ],
+};
+
+pub const KERNELS: &[&KernelDef] = &[&PAIR_FORCES];
+
+/// The pair table of each replica, [r * T * T + a * T + b].
+pub fn pack_pairs(scenes: &[Scene]) -> Vec<PairParams> {
+    let mut out = Vec::new();
+    for s in scenes {
+        for pc in &s.pairs {
+            out.push(PairParams {
+                k_n: pc.k_n as f32,
+                k_t: pc.k_t as f32,
+                gamma_n: pc.gamma_n as f32,
+                gamma_t: pc.gamma_t as f32,
+                mu: pc.mu as f32,
+                _p0: 0.0,
+                _p1: 0.0,
+                _p2: 0.0,
+            });
+        }
+    }
+    out
+}
+
+pub struct ContactPass {
+    pair_forces: Bound,
+}
+
+impl ContactPass {
+    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
+        Ok(ContactPass { pair_forces: Bound::new(gpu, &PAIR_FORCES, spec, buffers)? })
+    }
+
+    pub fn pair_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: u32) {
+        self.pair_forces.dispatch(pass, imm, groups);
+    }
+}

@@ -1,0 +1,130 @@
+//! Rigid bodies of glued spheres (shaders/rigid.wgsl): a lid free along z, a vane turning about z
+//! under a constant torque. The body's half-kicks and the fixed-order reduction of its members'
+//! forces run here; members are placed from their body in integrate.first_half.
+
+use anyhow::Result;
+
+use super::fixed::{join, split_position, split_scalar};
+use super::pack::Spheres;
+use super::wgsl;
+use crate::gpu::abi::{self, slot::*, Body, Immediates};
+use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
+use crate::gpu::Gpu;
+use crate::scenario::{self, Dof, Scene};
+use crate::state::BodyState;
+
+pub const BODY_FIRST_HALF: KernelDef = KernelDef {
+    name: "rigid.body_first_half",
+    modules: &[wgsl::COMMON, wgsl::RIGID],
+    entry: "body_first_half",
+    uses: &[(SIM, R), (REPLICAS, R), (BODIES, RW)],
+};
+
+pub const BODY_REDUCE: KernelDef = KernelDef {
+    name: "rigid.body_reduce",
+    modules: &[wgsl::COMMON, wgsl::RIGID],
+    entry: "body_reduce",
+    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (FORCE, R), (TORQUE, R), (REPLICAS, R), (BODIES, RW)],
+};
+
+pub const KERNELS: &[&KernelDef] = &[&BODY_FIRST_HALF, &BODY_REDUCE];
+
+fn dof_code(d: Dof) -> u32 {
+    match d {
+        Dof::TranslateZ => abi::DOF_Z,
+        Dof::RotateZ => abi::DOF_RZ,
+        Dof::Fixed => 0,
+    }
+}
+
+/// Appends the member spheres of the scene's bodies to `spheres` (after its grains) and returns
+/// the bodies; a restored body continues its motion.
+pub fn pack_bodies(s: &Scene, state: Option<&crate::state::State>, unit_m: f64, compensated: bool, spheres: &mut Spheres) -> Vec<Body> {
+    let n_grains = s.particles.len();
+    let id0 = s.particles.iter().map(|p| p.id).max().unwrap_or(0);
+    let mut first = n_grains as u32;
+    let mut next_id = id0 + 1; // members are numbered after the largest grain id
+    let mut out = Vec::new();
+    for (bi, b) in s.bodies.iter().enumerate() {
+        let rs = state.map(|st| &st.bodies[bi]);
+        let center = rs.map(|x| x.center_m).unwrap_or(b.center_m);
+        let (ci, cf) = split_position(center, unit_m, compensated);
+        let (vzi, vzf) = split_scalar(rs.map(|x| x.vz_m_s).unwrap_or(0.0), abi::VZ_UNIT);
+        let (wi, wf) = split_scalar(rs.map(|x| x.omega_rad_s).unwrap_or(0.0), abi::OMEGA_UNIT);
+        let (at, af) = rs.map(|x| (x.angle_turns, x.angle_frac_turns as f32)).unwrap_or((0, 0.0));
+        let angle = 2.0 * std::f64::consts::PI * (at as f64 / 4294967296.0 + af as f64);
+        out.push(Body {
+            pos_int: [ci[0], ci[1], ci[2], 0],
+            pos_frac: [cf[0], cf[1], cf[2], 0.0],
+            mass_kg: b.mass_kg as f32,
+            inertia_kg_m2: b.inertia_kg_m2 as f32,
+            drive_torque_n_m: b.torque_n_m as f32,
+            vz_int: vzi,
+            vz_frac: vzf,
+            omega_int: wi,
+            omega_frac: wf,
+            angle_turns: at,
+            angle_frac_turns: af,
+            dof: dof_code(b.dof),
+            first,
+            count: b.members.len() as u32,
+            ..bytemuck::Zeroable::zeroed()
+        });
+        first += b.members.len() as u32;
+        let share = b.mass_kg / b.members.len() as f64;
+        for (off, rad) in &b.members {
+            let off32 = off.map(|x| x as f32);
+            // the member starts where place_member will put it: centre + rotated f32 offset
+            let (c, sn) = if b.dof == Dof::RotateZ { (angle.cos(), angle.sin()) } else { (1.0, 0.0) };
+            let o = off32.map(|x| x as f64);
+            let rot = [c * o[0] - sn * o[1], sn * o[0] + c * o[1], o[2]];
+            let x = [0, 1, 2].map(|a| center[a] + rot[a]);
+            let props = [share as f32, b.mass_kg as f32, 0.0, f32::from_bits(b.material as u32)];
+            spheres.push(next_id, split_position(x, unit_m, compensated), [0.0; 3], [0.0; 3], *rad as f32, props);
+            spheres.body_of.push(bi as u32);
+            spheres.local.push([off32[0], off32[1], off32[2], 0.0]);
+            next_id += 1;
+        }
+    }
+    out
+}
+
+/// A body's state as saved in a state file.
+pub fn body_state(sb: &scenario::Body, gb: &Body, unit_m: f64) -> BodyState {
+    BodyState {
+        name: sb.name.clone(),
+        members: sb.members.len(),
+        center_m: [0, 1, 2].map(|a| join(gb.pos_int[a], gb.pos_frac[a], unit_m)),
+        vz_m_s: join(gb.vz_int, gb.vz_frac, abi::VZ_UNIT),
+        omega_rad_s: join(gb.omega_int, gb.omega_frac, abi::OMEGA_UNIT),
+        angle_turns: gb.angle_turns,
+        angle_frac_turns: gb.angle_frac_turns as f64,
+    }
+}
+
+pub struct Rigid {
+    body_first_half: Bound,
+    body_reduce: Bound,
+    /// bodies in all replicas
+    bodies: u32,
+}
+
+impl Rigid {
+    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
+        Ok(Rigid {
+            body_first_half: Bound::new(gpu, &BODY_FIRST_HALF, spec, buffers)?,
+            body_reduce: Bound::new(gpu, &BODY_REDUCE, spec, buffers)?,
+            bodies: spec.n_bodies * spec.n_replicas,
+        })
+    }
+
+    /// One invocation per body.
+    pub fn body_first_half(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
+        self.body_first_half.dispatch(pass, imm, self.bodies.div_ceil(crate::gpu::pipeline::WG));
+    }
+
+    /// One workgroup per body.
+    pub fn body_reduce(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
+        self.body_reduce.dispatch(pass, imm, self.bodies);
+    }
+}
