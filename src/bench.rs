@@ -37,25 +37,52 @@ pub fn run(gpu: &Gpu, steps: u64) -> Result<Vec<Row>> {
     let mut add = |name: &str, scenes: Vec<Scene>| -> Result<()> {
         let sps = time_steps(gpu, &scenes, warmup, steps)?;
         let n = scenes[0].particles.len() + scenes[0].n_members();
-        rows.push(Row { name: name.into(), spheres: n, replicas: scenes.len(), steps_per_s: sps, particle_steps_per_s: sps * (n * scenes.len()) as f64 });
+        rows.push(Row {
+            name: name.into(),
+            spheres: n,
+            replicas: scenes.len(),
+            steps_per_s: sps,
+            particle_steps_per_s: sps * (n * scenes.len()) as f64,
+        });
         Ok(())
     };
     let base = default_with(&[])?;
     add("default: 400 grains, friction + rotation, 5 walls", vec![base.clone()])?;
-    add("  frictionless (history and rotation compiled out)", vec![default_with(&["materials.grain.mu=0", "materials.wall.mu=0", "pairs.grain:wall.mu=0"])?])?;
+    add(
+        "  frictionless (history and rotation compiled out)",
+        vec![default_with(&["materials.grain.mu=0", "materials.wall.mu=0", "pairs.grain:wall.mu=0"])?],
+    )?;
     add("  no gravity", vec![default_with(&["run.gravity_m_s2=[0.0, 0.0, 0.0]", "run.impact_speed_m_s=0.5"])?])?;
     add("  plain f32 positions", vec![default_with(&["run.positions=plain"])?])?;
     add("  8 replicas in one batch", vec![base.clone(); 8])?;
-    add("  2000 grains", vec![default_with(&["particles.random.count=2000", "particles.random.box_hi_m=[0.02, 0.02, 0.18]", "domain.hi_m=[0.021, 0.021, 0.19]"])?])?;
+    add(
+        "  2000 grains",
+        vec![default_with(&[
+            "particles.random.count=2000",
+            "particles.random.box_hi_m=[0.02, 0.02, 0.18]",
+            "domain.hi_m=[0.021, 0.021, 0.19]",
+        ])?],
+    )?;
     Ok(rows)
 }
 
 pub fn table(gpu: &Gpu, rows: &[Row]) -> String {
     let base = rows.first().map(|r| r.particle_steps_per_s).unwrap_or(1.0);
     let mut s = format!("adapter: {}\n", gpu.describe());
-    s += &format!("{:<52} {:>8} {:>8} {:>10} {:>16} {:>8}\n", "scene", "spheres", "replicas", "steps/s", "particle-steps/s", "ratio");
+    s += &format!(
+        "{:<52} {:>8} {:>8} {:>10} {:>16} {:>8}\n",
+        "scene", "spheres", "replicas", "steps/s", "particle-steps/s", "ratio"
+    );
     for r in rows {
-        s += &format!("{:<52} {:>8} {:>8} {:>10.0} {:>16.3e} {:>8.2}\n", r.name, r.spheres, r.replicas, r.steps_per_s, r.particle_steps_per_s, r.particle_steps_per_s / base);
+        s += &format!(
+            "{:<52} {:>8} {:>8} {:>10.0} {:>16.3e} {:>8.2}\n",
+            r.name,
+            r.spheres,
+            r.replicas,
+            r.steps_per_s,
+            r.particle_steps_per_s,
+            r.particle_steps_per_s / base
+        );
     }
     s
 }

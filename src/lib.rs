@@ -1,6 +1,9 @@
 //! vibrodem: a GPU discrete-element engine (wgpu/WGSL) for dense vibrated granular matter.
 //! See README.md for the map of the code.
 
+// Validation writes `!(x > 0.0)` on purpose: NaN fails it, where `x <= 0.0` would let NaN through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bench;
 pub mod drive;
 pub mod files;

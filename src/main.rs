@@ -94,9 +94,7 @@ enum Cmd {
         out: PathBuf,
     },
     /// Draw a sweep's figures (PNG) into its folder
-    Plot {
-        dir: PathBuf,
-    },
+    Plot { dir: PathBuf },
     /// Validate a scenario and print its stability report, without running it
     Check {
         scenario: PathBuf,
@@ -116,7 +114,12 @@ enum Cmd {
 fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
     match path {
         Some(p) => scenario::load_file(p, set),
-        None => scenario::load_str(scenario::DEFAULT_SCENARIO, "<embedded default scenario>", std::path::Path::new("."), set),
+        None => scenario::load_str(
+            scenario::DEFAULT_SCENARIO,
+            "<embedded default scenario>",
+            std::path::Path::new("."),
+            set,
+        ),
     }
 }
 
@@ -139,42 +142,91 @@ fn real_main() -> Result<()> {
             };
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
-            eprintln!("scene: {} ({} grains, dt = {:e} s, {} steps)", scene.name, scene.particles.len(), scene.dt_s, steps.unwrap_or(scene.steps));
+            eprintln!(
+                "scene: {} ({} grains, dt = {:e} s, {} steps)",
+                scene.name,
+                scene.particles.len(),
+                scene.dt_s,
+                steps.unwrap_or(scene.steps)
+            );
             let opt = run::RunOptions { out_dir: out.clone(), steps, dump_every, progress: true };
             let r = run::run_scene(&gpu, &scene, start.as_ref(), &opt)?;
             let s = &r.summary;
-            println!("{} grains + {} body spheres x {} steps in {:.2} s: {:.3e} particle-steps/s on {}", s["grains"], s["body_members"], s["steps"],
-                s["wall_time_s"].as_f64().unwrap_or(0.0), s["particle_steps_per_s"].as_f64().unwrap_or(0.0), gpu.info.name);
+            println!(
+                "{} grains + {} body spheres x {} steps in {:.2} s: {:.3e} particle-steps/s on {}",
+                s["grains"],
+                s["body_members"],
+                s["steps"],
+                s["wall_time_s"].as_f64().unwrap_or(0.0),
+                s["particle_steps_per_s"].as_f64().unwrap_or(0.0),
+                gpu.info.name
+            );
             if let Some(f) = s.get("final") {
-                println!("final: K = {:.4e} J, K_rot = {:.4e} J, contacts = {}", f["K_J"].as_f64().unwrap_or(0.0), f["K_rot_J"].as_f64().unwrap_or(0.0), f["contacts"]);
+                println!(
+                    "final: K = {:.4e} J, K_rot = {:.4e} J, contacts = {}",
+                    f["K_J"].as_f64().unwrap_or(0.0),
+                    f["K_rot_J"].as_f64().unwrap_or(0.0),
+                    f["contacts"]
+                );
             }
-            println!("wrote {}/series.csv, {}/summary.json{}", out.display(), out.display(),
-                if dump_every.is_some() { format!(", {}/dump.lammpstrj", out.display()) } else { String::new() });
+            println!(
+                "wrote {}/series.csv, {}/summary.json{}",
+                out.display(),
+                out.display(),
+                if dump_every.is_some() { format!(", {}/dump.lammpstrj", out.display()) } else { String::new() }
+            );
         }
         Cmd::Prepare { scenario, out, set } => {
             let scene = scenario::load_file(&scenario, &set)?;
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             let r = vibrodem::prepare::prepare(&gpu, &scene, &out, true)?;
-            println!("settled {} grains{} in {} steps ({:.1} s); kinetic energy {:.3e} J; bodies at z = {:?} m; wrote {}",
-                r.grains, if scene.bodies.is_empty() { String::new() } else { format!(" and {} bodies", scene.bodies.len()) },
-                r.steps, r.wall_time_s, r.kinetic_j, r.body_z_m, out.display());
+            println!(
+                "settled {} grains{} in {} steps ({:.1} s); kinetic energy {:.3e} J; bodies at z = {:?} m; wrote {}",
+                r.grains,
+                if scene.bodies.is_empty() { String::new() } else { format!(" and {} bodies", scene.bodies.len()) },
+                r.steps,
+                r.wall_time_s,
+                r.kinetic_j,
+                r.body_z_m,
+                out.display()
+            );
         }
         Cmd::Sweep { scenario, over, out, state, set, batch } => {
             let axes = over.iter().map(|o| vibrodem::sweep::parse_over(o)).collect::<Result<Vec<_>>>()?;
-            let text = std::fs::read_to_string(&scenario).map_err(|e| anyhow::anyhow!("cannot read scenario file {}: {e}", scenario.display()))?;
+            let text = std::fs::read_to_string(&scenario)
+                .map_err(|e| anyhow::anyhow!("cannot read scenario file {}: {e}", scenario.display()))?;
             let st = state.as_ref().map(|p| vibrodem::state::State::load(p)).transpose()?;
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             let origin = scenario.display().to_string();
             let base = scenario.parent().map(|p| p.to_path_buf()).unwrap_or_else(|| PathBuf::from("."));
             let t0 = std::time::Instant::now();
-            let rs = vibrodem::sweep::run(&gpu, &vibrodem::sweep::SweepInput {
-                text: &text, origin: &origin, base_dir: &base, set: &set, axes: &axes, state: st.as_ref(), out_dir: &out, batch, progress: true,
-            })?;
-            println!("{} points in {:.1} s; wrote {}/points.csv, points.json, points/, series/", rs.len(), t0.elapsed().as_secs_f64(), out.display());
+            let rs = vibrodem::sweep::run(
+                &gpu,
+                &vibrodem::sweep::SweepInput {
+                    text: &text,
+                    origin: &origin,
+                    base_dir: &base,
+                    set: &set,
+                    axes: &axes,
+                    state: st.as_ref(),
+                    out_dir: &out,
+                    batch,
+                    progress: true,
+                },
+            )?;
+            println!(
+                "{} points in {:.1} s; wrote {}/points.csv, points.json, points/, series/",
+                rs.len(),
+                t0.elapsed().as_secs_f64(),
+                out.display()
+            );
             for r in &rs {
-                println!("  {:?}: S = {:.3e}, K = {:.4e} +- {:.1e} J, collisions {:.3e} /s", r.params, r.s, r.k_j.mean, r.k_j.se, r.floor_collisions_per_s.mean);
+                println!(
+                    "  {:?}: S = {:.3e}, K = {:.4e} +- {:.1e} J, collisions {:.3e} /s",
+                    r.params, r.s, r.k_j.mean, r.k_j.se, r.floor_collisions_per_s.mean
+                );
             }
         }
         Cmd::Fit { points, fix_alpha, fix_fk_hz } => {
@@ -198,7 +250,14 @@ fn real_main() -> Result<()> {
         Cmd::Check { scenario, set } => {
             let scene = scenario::load_file(&scenario, &set)?;
             let rep = scenario::stability::check(&scene, None);
-            println!("{}: {} grains, {} materials, {} walls; effects {:?}", scene.source, scene.particles.len(), scene.n_types(), scene.walls.len(), scene.effects);
+            println!(
+                "{}: {} grains, {} materials, {} walls; effects {:?}",
+                scene.source,
+                scene.particles.len(),
+                scene.n_types(),
+                scene.walls.len(),
+                scene.effects
+            );
             println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
         }
         Cmd::Bench { steps } => {

@@ -27,7 +27,11 @@ pub fn peak_hz(p: &Params) -> f64 {
     let (mut lo, mut hi) = (0.0, p.f_k_hz);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if g(mid) > 0.0 { lo = mid } else { hi = mid }
+        if g(mid) > 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     0.5 * (lo + hi)
 }
@@ -72,13 +76,15 @@ pub fn fit(f_hz: &[f64], k_j: &[f64], amplitude_m: f64, start: Params, fixed: [b
     let mut it = 0;
     let m = free.len();
     let jac = |q: &[f64; 4], r: &[f64]| -> Vec<Vec<f64>> {
-        free.iter().map(|&j| {
-            let mut qq = *q;
-            let h = 1e-6 * q[j].abs().max(1.0);
-            qq[j] += h;
-            let r2 = resid(&qq);
-            (0..n).map(|i| (r2[i] - r[i]) / h).collect()
-        }).collect()
+        free.iter()
+            .map(|&j| {
+                let mut qq = *q;
+                let h = 1e-6 * q[j].abs().max(1.0);
+                qq[j] += h;
+                let r2 = resid(&qq);
+                (0..n).map(|i| (r2[i] - r[i]) / h).collect()
+            })
+            .collect()
     };
     while it < 500 {
         it += 1;
@@ -94,10 +100,13 @@ pub fn fit(f_hz: &[f64], k_j: &[f64], amplitude_m: f64, start: Params, fixed: [b
         let mut improved = false;
         for _ in 0..30 {
             let mut aa = a.clone();
-            for x in 0..m {
-                aa[x][x] *= 1.0 + lambda;
+            for (x, row) in aa.iter_mut().enumerate() {
+                row[x] *= 1.0 + lambda;
             }
-            let Some(step) = solve(aa, g.clone()) else { lambda *= 10.0; continue };
+            let Some(step) = solve(aa, g.clone()) else {
+                lambda *= 10.0;
+                continue;
+            };
             let mut qn = q;
             for (x, &j) in free.iter().enumerate() {
                 qn[j] += step[x];
@@ -155,8 +164,9 @@ fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
         b.swap(c, p);
         for r in c + 1..n {
             let f = a[r][c] / a[c][c];
-            for k in c..n {
-                a[r][k] -= f * a[c][k];
+            let (top, rest) = a.split_at_mut(r);
+            for (x, y) in rest[0][c..n].iter_mut().zip(&top[c][c..n]) {
+                *x -= f * y;
             }
             b[r] -= f * b[c];
         }
@@ -187,23 +197,44 @@ pub fn measured_peak_hz(f_hz: &[f64], k_j: &[f64]) -> Option<f64> {
 
 /// Fits every group of rows of a sweep's points.csv (grouped by the swept keys other than `f`)
 /// and writes fit.json beside it; returns a table for the terminal.
-pub fn fit_points_csv(path: &std::path::Path, fix_alpha: Option<f64>, fix_fk_hz: Option<f64>) -> Result<String> {
-    use anyhow::Context;
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or_else(|| anyhow::anyhow!("{} is empty", path.display()))?.split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| anyhow::anyhow!("{}: no column {name}", path.display()));
+/// (f_hz, amplitude_m, K_J) rows by group of the other swept keys.
+pub type KGroups = std::collections::BTreeMap<String, Vec<(f64, f64, f64)>>;
+
+/// K(f) rows (f, A, K) of a sweep's points.csv, grouped by the other swept keys (the columns
+/// between `index` and `frequency_hz`). Columns are found by name; a short or bad row is an
+/// error naming the file, line and column.
+pub fn read_k_of_f(path: &std::path::Path) -> Result<KGroups> {
+    let mut rd = csv::Reader::from_path(path).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+    let header: Vec<String> =
+        rd.headers().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?.iter().map(str::to_string).collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| anyhow::anyhow!("{}: no column `{name}` (a sweep's points.csv has it)", path.display()))
+    };
     let (cf, ca, ck) = (col("frequency_hz")?, col("amplitude_m")?, col("K_J")?);
-    let first_fixed = col("frequency_hz")?;
     // swept keys: the columns between index and frequency_hz
-    let keys: Vec<usize> = (1..first_fixed).filter(|&i| header[i] != "f").collect();
-    let mut groups: std::collections::BTreeMap<String, Vec<(f64, f64, f64)>> = Default::default();
-    for l in lines {
-        let v: Vec<&str> = l.split(',').collect();
-        let num = |i: usize| v[i].parse::<f64>().map_err(|_| anyhow::anyhow!("{}: bad number {:?}", path.display(), v[i]));
-        let g = keys.iter().map(|&i| format!("{}={}", header[i], v[i])).collect::<Vec<_>>().join(" ");
+    let keys: Vec<usize> = (1..cf).filter(|&i| header[i] != "f").collect();
+    let mut groups: KGroups = Default::default();
+    for rec in rd.records() {
+        let rec = rec.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let num = |i: usize| -> Result<f64> {
+            let v = rec.get(i).unwrap_or("");
+            v.parse::<f64>().map_err(|_| {
+                anyhow::anyhow!("{}:{line}: column `{}` = {v:?} is not a number", path.display(), header[i])
+            })
+        };
+        let g =
+            keys.iter().map(|&i| format!("{}={}", header[i], rec.get(i).unwrap_or(""))).collect::<Vec<_>>().join(" ");
         groups.entry(g).or_default().push((num(cf)?, num(ca)?, num(ck)?));
     }
+    Ok(groups)
+}
+
+pub fn fit_points_csv(path: &std::path::Path, fix_alpha: Option<f64>, fix_fk_hz: Option<f64>) -> Result<String> {
+    let groups = read_k_of_f(path)?;
     let mut out = String::new();
     let mut js = Vec::new();
     for (g, mut rows) in groups {
@@ -216,17 +247,112 @@ pub fn fit_points_csv(path: &std::path::Path, fix_alpha: Option<f64>, fix_fk_hz:
         let k: Vec<f64> = rows.iter().map(|r| r.2).collect();
         let mp = measured_peak_hz(&f, &k).unwrap_or(f64::NAN);
         // start from the paper's fit, with m_eff scaled to the data's peak
-        let mut start = Params { a: 100.0, alpha: fix_alpha.unwrap_or(2.0 / 3.0), f_k_hz: fix_fk_hz.unwrap_or(11905.0 / (2.0 * std::f64::consts::PI)), m_eff_kg: 0.9126 };
+        let mut start = Params {
+            a: 100.0,
+            alpha: fix_alpha.unwrap_or(2.0 / 3.0),
+            f_k_hz: fix_fk_hz.unwrap_or(11905.0 / (2.0 * std::f64::consts::PI)),
+            m_eff_kg: 0.9126,
+        };
         let kmax = k.iter().cloned().fold(0.0, f64::max);
         let kmodel = kinetic(&start, amp, mp);
         start.m_eff_kg *= kmax / kmodel.max(1e-300);
         let r = fit(&f, &k, amp, start, [false, fix_alpha.is_some(), fix_fk_hz.is_some(), false])?;
-        out += &format!("{g}: a = {:.4e} +- {:.1e}, alpha = {:.4} +- {:.2}, f_k = {:.1} +- {:.1} Hz, m_eff = {:.4e} +- {:.1e} kg; model peak {:.1} Hz, measured peak {:.1} Hz; chi2/dof (ln K) {:.3e}\n",
-            r.params.a, r.errors[0], r.params.alpha, r.errors[1], r.params.f_k_hz, r.errors[2], r.params.m_eff_kg, r.errors[3], r.peak_hz, mp, r.chi2_per_dof);
+        let (p, e) = (&r.params, &r.errors);
+        out += &format!(
+            "{g}: a = {:.4e} +- {:.1e}, alpha = {:.4} +- {:.2}, f_k = {:.1} +- {:.1} Hz, m_eff = {:.4e} +- {:.1e} kg; ",
+            p.a, e[0], p.alpha, e[1], p.f_k_hz, e[2], p.m_eff_kg, e[3]
+        );
+        out += &format!(
+            "model peak {:.1} Hz, measured peak {mp:.1} Hz; chi2/dof (ln K) {:.3e}\n",
+            r.peak_hz, r.chi2_per_dof
+        );
         js.push(serde_json::json!({ "group": g, "fit": r, "measured_peak_hz": mp, "amplitude_m": amp }));
     }
     let dest = path.with_file_name("fit.json");
     crate::files::write_atomic(&dest, &serde_json::to_vec_pretty(&js)?)?;
     out += &format!("wrote {}\n", dest.display());
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::insert::Rng;
+
+    fn synthetic(truth: &Params, amp: f64, f: &[f64], seed: u64) -> Vec<f64> {
+        let mut rng = Rng::new(seed);
+        f.iter().map(|&x| kinetic(truth, amp, x) * (1.0 + 0.02 * (2.0 * rng.uniform() - 1.0))).collect()
+    }
+
+    /// Every free parameter within 4 sigma of the truth; those in `tight` also within 5% with an
+    /// error below 10% (a and alpha trade off against each other when the noise is 2%).
+    fn check(name: &str, p: [f64; 4], q: [f64; 4], e: [f64; 4], free: [bool; 4], tight: [bool; 4]) {
+        for i in (0..4).filter(|&i| free[i]) {
+            eprintln!("{name} parameter {i}: {:.5e} +- {:.1e} (true {:.5e})", p[i], e[i], q[i]);
+            assert!((p[i] - q[i]).abs() < 4.0 * e[i] + 1e-9 * q[i], "{name} parameter {i} is beyond 4 sigma");
+            if tight[i] {
+                assert!((p[i] / q[i] - 1.0).abs() < 0.05, "{name} parameter {i}: {} vs {}", p[i], q[i]);
+                assert!(e[i] < 0.1 * q[i], "{name} parameter {i} is poorly determined: +- {}", e[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn oscillator_fit_recovers_its_parameters() {
+        // Synthetic K(f) with 2% noise, 20 log-spaced frequencies, 20 Hz .. 4 kHz.
+        let amp = 2.6e-5;
+        let f: Vec<f64> = (0..20).map(|k| 20.0 * (200.0f64).powf(k as f64 / 19.0)).collect();
+        let arr = |p: &Params| [p.a, p.alpha, p.f_k_hz, p.m_eff_kg];
+        // (1) a resonance the data resolve: all four parameters free
+        let truth = Params { a: 3.0, alpha: 2.0 / 3.0, f_k_hz: 500.0, m_eff_kg: 0.9126 };
+        let k = synthetic(&truth, amp, &f, 5);
+        let r = fit(&f, &k, amp, Params { a: 1.0, alpha: 0.5, f_k_hz: 300.0, m_eff_kg: 0.3 }, [false; 4]).unwrap();
+        check("resolved", arr(&r.params), arr(&truth), r.errors, [true; 4], [false, false, true, true]);
+        assert!((r.peak_hz / peak_hz(&truth) - 1.0).abs() < 0.02);
+        // (2) the paper's overdamped regime (peak near 200 Hz, f_k = 1895 Hz): f_k fixed, the rest free
+        let truth = Params { a: 321.0, alpha: 2.0 / 3.0, f_k_hz: 1894.7, m_eff_kg: 0.9126 };
+        let k = synthetic(&truth, amp, &f[..16], 6);
+        let start = Params { a: 100.0, alpha: 0.5, f_k_hz: 1894.7, m_eff_kg: 0.5 };
+        let r = fit(&f[..16], &k, amp, start, [false, false, true, false]).unwrap();
+        check("paper", arr(&r.params), arr(&truth), r.errors, [true, true, false, true], [false, false, false, true]);
+        let mp = measured_peak_hz(&f[..16], &k).unwrap();
+        eprintln!("model peak {:.1} Hz (true {:.1} Hz), measured {mp:.1} Hz", r.peak_hz, peak_hz(&truth));
+        assert!((r.peak_hz / peak_hz(&truth) - 1.0).abs() < 0.03);
+        assert!((mp / peak_hz(&truth) - 1.0).abs() < 0.1);
+        // alpha held
+        let fixed = fit(&f[..16], &k, amp, start, [false, true, true, false]).unwrap();
+        assert_eq!((fixed.params.alpha, fixed.errors[1]), (0.5, 0.0));
+    }
+
+    #[test]
+    fn points_csv_is_read_by_column_name_and_a_short_row_is_an_error() {
+        let p = std::env::temp_dir().join(format!("vibrodem-points-{}.csv", std::process::id()));
+        std::fs::write(
+            &p,
+            "index,gamma_n,frequency_hz,amplitude_m,S,K_J
+0,2.9e7,100,2.6e-5,0.1,1e-4
+1,2.9e7,200,2.6e-5,0.2,2e-4
+",
+        )
+        .unwrap();
+        let g = read_k_of_f(&p).unwrap();
+        assert_eq!(g["gamma_n=2.9e7"], vec![(100.0, 2.6e-5, 1e-4), (200.0, 2.6e-5, 2e-4)]);
+        std::fs::write(
+            &p,
+            "index,frequency_hz,amplitude_m,K_J
+0,100,2.6e-5
+",
+        )
+        .unwrap();
+        let e = read_k_of_f(&p).unwrap_err().to_string();
+        assert!(e.contains("vibrodem-points") && e.contains("fields"), "{e}");
+        std::fs::write(
+            &p,
+            "index,frequency_hz,K_J
+",
+        )
+        .unwrap();
+        assert!(read_k_of_f(&p).unwrap_err().to_string().contains("no column `amplitude_m`"));
+        let _ = std::fs::remove_file(&p);
+    }
 }

@@ -9,8 +9,8 @@ use anyhow::{bail, Result};
 
 use crate::gpu::Gpu;
 use crate::observe::field;
-use crate::scenario::{Dof, Scene};
 use crate::progress::Progress;
+use crate::scenario::{Dof, Scene};
 use crate::sim::Simulation;
 
 pub struct Prepared {
@@ -35,7 +35,13 @@ pub fn settling_scene(scene: &Scene) -> Scene {
 }
 
 /// Steps until grains and bodies hold less kinetic energy than prepare.settled_ke_j.
-fn settle(sim: &mut Simulation, s: &Scene, bar: &mut Progress, phase: &str, steps: &mut u64) -> Result<(f64, Vec<f64>)> {
+fn settle(
+    sim: &mut Simulation,
+    s: &Scene,
+    bar: &mut Progress,
+    phase: &str,
+    steps: &mut u64,
+) -> Result<(f64, Vec<f64>)> {
     let p = &s.prepare;
     let nw = s.walls.len();
     let start = *steps;
@@ -54,8 +60,13 @@ fn settle(sim: &mut Simulation, s: &Scene, bar: &mut Progress, phase: &str, step
             return Ok((ke, (0..s.bodies.len()).map(|bi| smp.get(field::body(nw, bi, 0))).collect()));
         }
         if *steps >= p.max_steps {
-            bail!("{}: the bed did not settle ({phase}) within prepare.max_steps = {} steps: kinetic energy {ke:.3e} J, target prepare.settled_ke_j = {:.3e} J",
-                s.source, p.max_steps, p.settled_ke_j);
+            bail!(
+                "{}: the bed did not settle ({phase}) within prepare.max_steps = {} steps: kinetic energy {ke:.3e} J, \
+                 target prepare.settled_ke_j = {:.3e} J",
+                s.source,
+                p.max_steps,
+                p.settled_ke_j
+            );
         }
     }
 }
@@ -70,7 +81,13 @@ pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<P
         if scene.prepare.allow_large_dt {
             eprintln!("warning: {}: prepare.dt_s: {}", scene.source, rep.message);
         } else {
-            bail!("{}: key `prepare.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e})", scene.source, scene.prepare.dt_s, rep.message, rep.dt_max_s);
+            bail!(
+                "{}: key `prepare.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e})",
+                scene.source,
+                scene.prepare.dt_s,
+                rep.message,
+                rep.dt_max_s
+            );
         }
     }
     let mut bar = Progress::new(progress, None, "prepare");
@@ -98,8 +115,17 @@ pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<P
         (ke, body_z) = settle(&mut sim, &free, &mut bar, "lowering the lid", &mut steps)?;
         state = sim.snapshot(&free, 0, "")?;
     }
-    state.info = format!("prepared from {} ({}) in {steps} steps of {:e} s; kinetic energy {ke:.3e} J", scene.source, scene.name, scene.prepare.dt_s);
+    state.info = format!(
+        "prepared from {} ({}) in {steps} steps of {:e} s; kinetic energy {ke:.3e} J",
+        scene.source, scene.name, scene.prepare.dt_s
+    );
     crate::state::save(out, &state)?;
     bar.finish();
-    Ok(Prepared { steps, wall_time_s: t0.elapsed().as_secs_f64(), kinetic_j: ke, body_z_m: body_z, grains: scene.particles.len() })
+    Ok(Prepared {
+        steps,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        kinetic_j: ke,
+        body_z_m: body_z,
+        grains: scene.particles.len(),
+    })
 }

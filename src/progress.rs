@@ -21,12 +21,25 @@ impl Progress {
             indicatif::ProgressBar::hidden()
         } else if let Some(n) = total {
             let b = indicatif::ProgressBar::new(n);
-            b.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps, {per_sec}, ETA {eta} {msg}").unwrap().progress_chars("=> "));
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40}] {pos}/{len} steps, {per_sec}, ETA {eta} {msg}",
+                )
+                .unwrap()
+                .progress_chars("=> "),
+            );
             b
         } else {
             indicatif::ProgressBar::new_spinner()
         };
-        Progress { bar, plain: enabled && !term, last: Instant::now(), start: Instant::now(), total, label: label.to_string() }
+        Progress {
+            bar,
+            plain: enabled && !term,
+            last: Instant::now(),
+            start: Instant::now(),
+            total,
+            label: label.to_string(),
+        }
     }
 
     pub fn update(&mut self, done: u64, msg: &str) {
@@ -36,7 +49,11 @@ impl Progress {
             self.last = Instant::now();
             let el = self.start.elapsed().as_secs_f64();
             match self.total {
-                Some(n) if done > 0 => eprintln!("{}: {done}/{n} steps, {el:.0} s, ETA {:.0} s {msg}", self.label, el * (n - done) as f64 / done as f64),
+                Some(n) if done > 0 => eprintln!(
+                    "{}: {done}/{n} steps, {el:.0} s, ETA {:.0} s {msg}",
+                    self.label,
+                    el * (n - done) as f64 / done as f64
+                ),
                 _ => eprintln!("{}: {done} steps, {el:.0} s {msg}", self.label),
             }
         }

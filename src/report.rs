@@ -27,7 +27,8 @@ pub struct Profile {
 }
 
 pub fn profile(quick: bool) -> Profile {
-    let logspace = |a: f64, b: f64, n: usize| (0..n).map(|k| a * (b / a).powf(k as f64 / (n - 1) as f64)).collect::<Vec<_>>();
+    let logspace =
+        |a: f64, b: f64, n: usize| (0..n).map(|k| a * (b / a).powf(k as f64 / (n - 1) as f64)).collect::<Vec<_>>();
     if quick {
         Profile {
             name: "quick",
@@ -39,9 +40,13 @@ pub fn profile(quick: bool) -> Profile {
             amp_freqs: vec![200.0, 800.0],
             set: vec!["sweep.transient_s=0.03".into(), "sweep.window_s=0.08".into()],
             notes: vec![
-                "bed: half the paper's diameter (45 mm), 650 grains instead of 2600, lid 54.5 g instead of 218 g (the same bed height and lid pressure); no vane".into(),
+                "bed: half the paper's diameter (45 mm), 650 grains instead of 2600, lid 54.5 g instead of 218 g \
+                 (the same bed height and lid pressure); no vane"
+                    .into(),
                 "each point: 0.03 s transient, 0.08 s average (the paper: 3e7 steps, 78 s)".into(),
-                "f: 8 points 25..1000 Hz (log); gamma_n: 2.9e6, 2.9e7, 2.9e8; k_n: 3e7, 1.2e8 (at gamma_n = 2.9e7); A: 0.014, 0.026, 0.053 mm at 200 and 800 Hz".into(),
+                "f: 8 points 25..1000 Hz (log); gamma_n: 2.9e6, 2.9e7, 2.9e8; k_n: 3e7, 1.2e8 (at gamma_n = 2.9e7); \
+                 A: 0.014, 0.026, 0.053 mm at 200 and 800 Hz"
+                    .into(),
             ],
         }
     } else {
@@ -68,9 +73,30 @@ pub struct Results {
     pub seconds: f64,
 }
 
-fn run_sweep(gpu: &Gpu, text: &str, origin: &str, set: &[String], axes: &[Axis], state: &State, out: &Path) -> Result<Vec<PointResult>> {
+fn run_sweep(
+    gpu: &Gpu,
+    text: &str,
+    origin: &str,
+    set: &[String],
+    axes: &[Axis],
+    state: &State,
+    out: &Path,
+) -> Result<Vec<PointResult>> {
     let base = Path::new(origin).parent().unwrap_or(Path::new(".")).to_path_buf();
-    sweep::run(gpu, &SweepInput { text, origin, base_dir: &base, set, axes, state: Some(state), out_dir: out, batch: None, progress: true })
+    sweep::run(
+        gpu,
+        &SweepInput {
+            text,
+            origin,
+            base_dir: &base,
+            set,
+            axes,
+            state: Some(state),
+            out_dir: out,
+            batch: None,
+            progress: true,
+        },
+    )
 }
 
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
@@ -84,10 +110,24 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
     }
     let state = State::load(&state_path)?;
     let ax = |k: &str, v: &[f64]| Axis { key: k.into(), values: v.to_vec() };
-    let gamma_sweep = run_sweep(gpu, &text, p.scenario, &p.set, &[ax("gamma_n", &p.gammas), ax("f", &p.freqs)], &state, &work.join("gamma_n"))?;
-    let kn_sweep = run_sweep(gpu, &text, p.scenario, &p.set, &[ax("k_n", &p.k_ns), ax("f", &p.freqs)], &state, &work.join("k_n"))?;
-    let amp_sweep = run_sweep(gpu, &text, p.scenario, &p.set, &[ax("f", &p.amp_freqs), ax("A", &p.amps)], &state, &work.join("A"))?;
-    let fits = model::fit_points_csv(&work.join("gamma_n").join("points.csv"), Some(2.0 / 3.0), Some(11905.0 / (2.0 * std::f64::consts::PI)))?;
+    let gamma_sweep = run_sweep(
+        gpu,
+        &text,
+        p.scenario,
+        &p.set,
+        &[ax("gamma_n", &p.gammas), ax("f", &p.freqs)],
+        &state,
+        &work.join("gamma_n"),
+    )?;
+    let kn_sweep =
+        run_sweep(gpu, &text, p.scenario, &p.set, &[ax("k_n", &p.k_ns), ax("f", &p.freqs)], &state, &work.join("k_n"))?;
+    let amp_sweep =
+        run_sweep(gpu, &text, p.scenario, &p.set, &[ax("f", &p.amp_freqs), ax("A", &p.amps)], &state, &work.join("A"))?;
+    let fits = model::fit_points_csv(
+        &work.join("gamma_n").join("points.csv"),
+        Some(2.0 / 3.0),
+        Some(11905.0 / (2.0 * std::f64::consts::PI)),
+    )?;
     for d in ["gamma_n", "k_n", "A"] {
         crate::plot::plot_dir(&work.join(d))?;
     }
@@ -95,7 +135,8 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
 }
 
 fn group<'a>(rs: &'a [PointResult], key: &str, v: f64) -> Vec<&'a PointResult> {
-    let mut g: Vec<&PointResult> = rs.iter().filter(|r| r.params.get(key).map(|x| (x / v - 1.0).abs() < 1e-9).unwrap_or(false)).collect();
+    let mut g: Vec<&PointResult> =
+        rs.iter().filter(|r| r.params.get(key).map(|x| (x / v - 1.0).abs() < 1e-9).unwrap_or(false)).collect();
     g.sort_by(|a, b| a.frequency_hz.partial_cmp(&b.frequency_hz).unwrap());
     g
 }
@@ -108,7 +149,8 @@ fn peak(g: &[&PointResult]) -> f64 {
 
 /// Least-squares slope of ln y against ln x over the points where both are positive.
 fn slope(x: &[f64], y: &[f64]) -> f64 {
-    let (lx, ly): (Vec<f64>, Vec<f64>) = x.iter().zip(y).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
+    let (lx, ly): (Vec<f64>, Vec<f64>) =
+        x.iter().zip(y).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
     let n = lx.len() as f64;
     let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
     lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum::<f64>() / lx.iter().map(|a| (a - mx).powi(2)).sum::<f64>()
@@ -125,25 +167,44 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
     let imax = (0..k.len()).max_by(|&a, &b| k[a].partial_cmp(&k[b]).unwrap()).unwrap_or(0);
     let se = g.get(imax).map(|x| x.k_j.se).unwrap_or(0.0);
     let interior = imax > 0 && imax + 1 < k.len() && k[imax] - 2.0 * se > k[0] && k[imax] - 2.0 * se > k[k.len() - 1];
-    rows.push(("1. K(f) at fixed A rises, peaks, falls".into(),
-        format!("gamma_n = 2.9e7: K from {:.3e} J at {:.0} Hz to a maximum {:.3e} J at {:.0} Hz, {:.3e} J at {:.0} Hz", k[0], g[0].frequency_hz, k[imax], g[imax].frequency_hz, k[k.len() - 1], g[k.len() - 1].frequency_hz),
-        verdict(interior)));
+    rows.push((
+        "1. K(f) at fixed A rises, peaks, falls".into(),
+        format!(
+            "gamma_n = 2.9e7: K from {:.3e} J at {:.0} Hz to a maximum {:.3e} J at {:.0} Hz, {:.3e} J at {:.0} Hz",
+            k[0],
+            g[0].frequency_hz,
+            k[imax],
+            g[imax].frequency_hz,
+            k[k.len() - 1],
+            g[k.len() - 1].frequency_hz
+        ),
+        verdict(interior),
+    ));
     // 2. peak vs gamma_n, not k_n
     let peaks: Vec<(f64, f64)> = p.gammas.iter().map(|&gm| (gm, peak(&group(&r.gamma_sweep, "gamma_n", gm)))).collect();
-    let falls = peaks.windows(2).all(|w| w[1].1 <= w[0].1 * 1.05) && peaks.first().map(|a| a.1).unwrap_or(0.0) > peaks.last().map(|a| a.1).unwrap_or(0.0);
-    let kp: Vec<(f64, f64, f64)> = p.k_ns.iter().map(|&kn| {
-        let gk = group(&r.kn_sweep, "k_n", kn);
-        (kn, peak(&gk), gk.iter().map(|x| x.k_j.mean).fold(0.0, f64::max))
-    }).collect();
+    let falls = peaks.windows(2).all(|w| w[1].1 <= w[0].1 * 1.05)
+        && peaks.first().map(|a| a.1).unwrap_or(0.0) > peaks.last().map(|a| a.1).unwrap_or(0.0);
+    let kp: Vec<(f64, f64, f64)> = p
+        .k_ns
+        .iter()
+        .map(|&kn| {
+            let gk = group(&r.kn_sweep, "k_n", kn);
+            (kn, peak(&gk), gk.iter().map(|x| x.k_j.mean).fold(0.0, f64::max))
+        })
+        .collect();
     let step = (p.freqs[1] / p.freqs[0]).ln();
     let kn_still = kp.windows(2).all(|w| (w[1].1 / w[0].1).ln().abs() < step);
     let kn_scales = kp.windows(2).all(|w| w[1].2 > w[0].2);
-    rows.push(("2. the peak moves to lower f as gamma_n grows; k_n does not move it, only scales K".into(),
-        format!("peak f by gamma_n: {}; by k_n: {} (max K {})",
+    rows.push((
+        "2. the peak moves to lower f as gamma_n grows; k_n does not move it, only scales K".into(),
+        format!(
+            "peak f by gamma_n: {}; by k_n: {} (max K {})",
             peaks.iter().map(|(g, f)| format!("{g:.1e}: {f:.0} Hz")).collect::<Vec<_>>().join(", "),
             kp.iter().map(|(k, f, _)| format!("{k:.1e}: {f:.0} Hz")).collect::<Vec<_>>().join(", "),
-            kp.iter().map(|(_, _, m)| format!("{m:.2e} J")).collect::<Vec<_>>().join(", ")),
-        format!("gamma_n: {}; k_n: {}", verdict(falls), verdict(kn_still && kn_scales))));
+            kp.iter().map(|(_, _, m)| format!("{m:.2e} J")).collect::<Vec<_>>().join(", ")
+        ),
+        format!("gamma_n: {}; k_n: {}", verdict(falls), verdict(kn_still && kn_scales)),
+    ));
     // 3. K grows with A at fixed f
     let mut mono = true;
     let mut txt = Vec::new();
@@ -151,29 +212,77 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
         let mut ga: Vec<&PointResult> = group(&r.amp_sweep, "f", f);
         ga.sort_by(|a, b| a.amplitude_m.partial_cmp(&b.amplitude_m).unwrap());
         mono &= ga.windows(2).all(|w| w[1].k_j.mean > w[0].k_j.mean);
-        txt.push(format!("{f:.0} Hz: {}", ga.iter().map(|x| format!("{:.2e}", x.k_j.mean)).collect::<Vec<_>>().join(" < ")));
+        txt.push(format!(
+            "{f:.0} Hz: {}",
+            ga.iter().map(|x| format!("{:.2e}", x.k_j.mean)).collect::<Vec<_>>().join(" < ")
+        ));
     }
-    rows.push(("3. at fixed f, K grows monotonically with A".into(), format!("K (J) for A = {:?} mm: {}", p.amps.iter().map(|a| a * 1e3).collect::<Vec<_>>(), txt.join("; ")), verdict(mono)));
+    rows.push((
+        "3. at fixed f, K grows monotonically with A".into(),
+        format!("K (J) for A = {:?} mm: {}", p.amps.iter().map(|a| a * 1e3).collect::<Vec<_>>(), txt.join("; ")),
+        verdict(mono),
+    ));
     // 4. K_rot << K, same shape
     let ratio = g.iter().map(|x| x.k_rot_j.mean / x.k_j.mean).fold(0.0, f64::max);
     let kr: Vec<f64> = g.iter().map(|x| x.k_rot_j.mean).collect();
     let irmax = (0..kr.len()).max_by(|&a, &b| kr[a].partial_cmp(&kr[b]).unwrap()).unwrap_or(0);
-    rows.push(("4. K_rot << K, with the same shape".into(), format!("largest K_rot / K = {ratio:.3}; K_rot peaks at {:.0} Hz, K at {:.0} Hz", g[irmax].frequency_hz, g[imax].frequency_hz),
-        verdict(ratio < 0.5 && (irmax as i64 - imax as i64).abs() <= 1)));
-    rows.push(("5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n".into(),
-        if p.name == "quick" { "not run in the quick profile (no vane; see scenarios/paper/lid_vane.toml)".into() } else { "not yet evaluated by the report".into() }, "not judged".into()));
+    rows.push((
+        "4. K_rot << K, with the same shape".into(),
+        format!(
+            "largest K_rot / K = {ratio:.3}; K_rot peaks at {:.0} Hz, K at {:.0} Hz",
+            g[irmax].frequency_hz, g[imax].frequency_hz
+        ),
+        verdict(ratio < 0.5 && (irmax as i64 - imax as i64).abs() <= 1),
+    ));
+    rows.push((
+        "5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n".into(),
+        if p.name == "quick" {
+            "not run in the quick profile (no vane; see scenarios/paper/lid_vane.toml)".into()
+        } else {
+            "not yet evaluated by the report".into()
+        },
+        "not judged".into(),
+    ));
     // 6. tau_c ~ f^-0.67
     let tc: Vec<(f64, f64)> = g.iter().filter_map(|x| x.tau_c_s.map(|t| (x.frequency_hz, t))).collect();
-    let s6 = if tc.len() >= 3 { Some(slope(&tc.iter().map(|a| a.0).collect::<Vec<_>>(), &tc.iter().map(|a| a.1).collect::<Vec<_>>())) } else { None };
-    rows.push(("6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)".into(),
-        match s6 { Some(s) => format!("tau_c found at {} of {} points; log-log slope {s:.2}", tc.len(), g.len()), None => format!("cage resolved at {} of {} points (sampling too coarse or window too short)", tc.len(), g.len()) },
-        match s6 { Some(s) => verdict((s + 0.67).abs() < 0.2), None => "not judged".into() }));
+    let s6 = if tc.len() >= 3 {
+        Some(slope(&tc.iter().map(|a| a.0).collect::<Vec<_>>(), &tc.iter().map(|a| a.1).collect::<Vec<_>>()))
+    } else {
+        None
+    };
+    rows.push((
+        "6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)".into(),
+        match s6 {
+            Some(s) => format!("tau_c found at {} of {} points; log-log slope {s:.2}", tc.len(), g.len()),
+            None => {
+                format!("cage resolved at {} of {} points (sampling too coarse or window too short)", tc.len(), g.len())
+            }
+        },
+        match s6 {
+            Some(s) => verdict((s + 0.67).abs() < 0.2),
+            None => "not judged".into(),
+        },
+    ));
     // 7. collision rate ~ linear in f
     let fr: Vec<f64> = g.iter().map(|x| x.frequency_hz).collect();
     let cr: Vec<f64> = g.iter().map(|x| x.floor_collisions_per_s.mean).collect();
     let s7 = slope(&fr, &cr);
-    rows.push(("7. the grain-floor collision rate grows almost linearly with f".into(), format!("rate from {:.3e} /s at {:.0} Hz to {:.3e} /s at {:.0} Hz; log-log slope {s7:.2}", cr[0], fr[0], cr[cr.len() - 1], fr[fr.len() - 1]), verdict(s7 > 0.7 && s7 < 1.3)));
-    rows.push(("8. the driven-damped oscillator fits K(f) and its peak".into(), r.fits.lines().filter(|l| !l.starts_with("wrote")).collect::<Vec<_>>().join("<br>"), "see fit".into()));
+    rows.push((
+        "7. the grain-floor collision rate grows almost linearly with f".into(),
+        format!(
+            "rate from {:.3e} /s at {:.0} Hz to {:.3e} /s at {:.0} Hz; log-log slope {s7:.2}",
+            cr[0],
+            fr[0],
+            cr[cr.len() - 1],
+            fr[fr.len() - 1]
+        ),
+        verdict(s7 > 0.7 && s7 < 1.3),
+    ));
+    rows.push((
+        "8. the driven-damped oscillator fits K(f) and its peak".into(),
+        r.fits.lines().filter(|l| !l.starts_with("wrote")).collect::<Vec<_>>().join("<br>"),
+        "see fit".into(),
+    ));
     rows
 }
 
@@ -194,9 +303,20 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     }
     let mut s = String::new();
     let _ = writeln!(s, "# Reproduction report ({} profile)\n", p.name);
-    let _ = writeln!(s, "Generated by `vibrodem report{}` on {adapter}. This invocation took {:.0} s of wall time; points already \
-        finished in `{}` from earlier (interrupted) invocations were reused, as a sweep resumes.\n", if p.name == "quick" { " --quick" } else { "" }, r.seconds, work.display());
-    let _ = writeln!(s, "Reference: Plati et al., PRR 3, 013011 (2021); claims as listed in `../shared/PHYSICS.md` §5. Scenario: `{}`.\n", p.scenario);
+    let _ = writeln!(
+        s,
+        "Generated by `vibrodem report{}` on {adapter}. This invocation took {:.0} s of wall time; points already \
+        finished in `{}` from earlier (interrupted) invocations were reused, as a sweep resumes.\n",
+        if p.name == "quick" { " --quick" } else { "" },
+        r.seconds,
+        work.display()
+    );
+    let _ = writeln!(
+        s,
+        "Reference: Plati et al., PRR 3, 013011 (2021); claims as listed in `../shared/PHYSICS.md` §5. \
+         Scenario: `{}`.\n",
+        p.scenario
+    );
     let _ = writeln!(s, "Reductions from the paper in this profile:\n");
     for n in &p.notes {
         let _ = writeln!(s, "- {n}");
@@ -206,9 +326,23 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
         let _ = writeln!(s, "| {c} | {m} | {v} |");
     }
     let _ = writeln!(s, "\nPoints (K with one standard error from block averaging):\n");
-    let _ = writeln!(s, "| gamma_n (1/(m s)) | f (Hz) | S | Gamma | K (J) | K_rot (J) | floor collisions (1/s) | P_in (W) | P_diss (W) |\n|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| gamma_n (1/(m s)) | f (Hz) | S | Gamma | K (J) | K_rot (J) | floor collisions (1/s) | P_in (W) | P_diss (W) |\n\
+         |---|---|---|---|---|---|---|---|---|");
     for x in &r.gamma_sweep {
-        let _ = writeln!(s, "| {:.1e} | {:.0} | {:.2e} | {:.2} | {:.3e} +- {:.1e} | {:.2e} | {:.3e} | {:.2e} | {:.2e} |", x.params["gamma_n"], x.frequency_hz, x.s, x.gamma, x.k_j.mean, x.k_j.se, x.k_rot_j.mean, x.floor_collisions_per_s.mean, x.power_in_w.mean, x.power_dissipated_w.mean);
+        let _ = writeln!(
+            s,
+            "| {:.1e} | {:.0} | {:.2e} | {:.2} | {:.3e} +- {:.1e} | {:.2e} | {:.3e} | {:.2e} | {:.2e} |",
+            x.params["gamma_n"],
+            x.frequency_hz,
+            x.s,
+            x.gamma,
+            x.k_j.mean,
+            x.k_j.se,
+            x.k_rot_j.mean,
+            x.floor_collisions_per_s.mean,
+            x.power_in_w.mean,
+            x.power_dissipated_w.mean
+        );
     }
     let _ = writeln!(s, "\n## Figures\n");
     for (d, f) in figs {

@@ -7,9 +7,9 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde_json::json;
 
+use crate::files;
 use crate::gpu::Gpu;
 use crate::observe::{self, Sample};
-use crate::files;
 use crate::output;
 use crate::scenario::Scene;
 use crate::sim::Simulation;
@@ -50,7 +50,8 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptio
     if let Some(d) = opt.dump_every {
         anyhow::ensure!(d >= 1, "--dump-every must be >= 1");
     }
-    std::fs::create_dir_all(&opt.out_dir).with_context(|| format!("cannot create output folder {}", opt.out_dir.display()))?;
+    std::fs::create_dir_all(&opt.out_dir)
+        .with_context(|| format!("cannot create output folder {}", opt.out_dir.display()))?;
     let path = |name: &str| opt.out_dir.join(name);
     let mut staged = Staged { files: Vec::new(), committed: false };
 
@@ -77,7 +78,14 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptio
         if let Some(f) = file {
             use std::io::Write;
             let st = sim.read_state()?;
-            output::dump_frame(dump, sim.step, scene.domain_lo_m, scene.domain_hi_m, &ids, &types, &radii, &st[0]);
+            let layout = output::DumpLayout {
+                lo: scene.domain_lo_m,
+                hi: scene.domain_hi_m,
+                ids: &ids,
+                types: &types,
+                radii: &radii,
+            };
+            output::dump_frame(dump, sim.step, &layout, &st[0]);
             f.write_all(dump.as_bytes())?;
             dump.clear();
         }
@@ -149,4 +157,3 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptio
     staged.committed = true;
     Ok(RunResult { series, summary })
 }
-

@@ -176,7 +176,11 @@ impl State {
         let h: Header = serde_json::from_slice(&rest[..nl2]).map_err(|x| e(format!("bad header: {x}")))?;
         let payload = &rest[nl2 + 1..];
         if payload.len() != h.payload_bytes + 11 {
-            return Err(e(format!("the file is truncated or padded: {} payload bytes, the header says {}", payload.len().saturating_sub(11), h.payload_bytes)));
+            return Err(e(format!(
+                "the file is truncated or padded: {} payload bytes, the header says {}",
+                payload.len().saturating_sub(11),
+                h.payload_bytes
+            )));
         }
         let (p, tail) = payload.split_at(h.payload_bytes);
         if &tail[..3] != b"END" || u64::from_le_bytes(tail[3..11].try_into().unwrap()) != fnv1a(p) {
@@ -196,8 +200,13 @@ impl State {
         let mut bodies = Vec::new();
         for (name, members) in &h.bodies {
             bodies.push(BodyState {
-                name: name.clone(), members: *members, center_m: r.v3()?, vz_m_s: r.f64()?, omega_rad_s: r.f64()?,
-                angle_turns: r.u32()?, angle_frac_turns: r.f64()?,
+                name: name.clone(),
+                members: *members,
+                center_m: r.v3()?,
+                vz_m_s: r.f64()?,
+                omega_rad_s: r.f64()?,
+                angle_turns: r.u32()?,
+                angle_frac_turns: r.f64()?,
             });
         }
         let mut pairs = Vec::with_capacity(h.pairs);
@@ -231,20 +240,34 @@ impl State {
             }
         }
         if self.n_walls != scene.walls.len() {
-            return Err(e(format!("the state was made with {} walls, the scenario has {}", self.n_walls, scene.walls.len())));
+            return Err(e(format!(
+                "the state was made with {} walls, the scenario has {}",
+                self.n_walls,
+                scene.walls.len()
+            )));
         }
         if self.bodies.len() != scene.bodies.len() {
             return Err(e(format!("the state has {} bodies, the scenario {}", self.bodies.len(), scene.bodies.len())));
         }
         for (a, b) in self.bodies.iter().zip(&scene.bodies) {
             if a.name != b.name || a.members != b.members.len() {
-                return Err(e(format!("body {:?} with {} spheres in the state, {:?} with {} in the scenario", a.name, a.members, b.name, b.members.len())));
+                return Err(e(format!(
+                    "body {:?} with {} spheres in the state, {:?} with {} in the scenario",
+                    a.name,
+                    a.members,
+                    b.name,
+                    b.members.len()
+                )));
             }
         }
         let mut grains = self.grains.clone();
         for g in &mut grains {
             let name = &self.materials[g.material];
-            g.material = scene.materials.iter().position(|m| m == name).ok_or_else(|| e(format!("material {name:?} is not in the scenario")))?;
+            g.material = scene
+                .materials
+                .iter()
+                .position(|m| m == name)
+                .ok_or_else(|| e(format!("material {name:?} is not in the scenario")))?;
         }
         scene.particles = grains;
         Ok(())
@@ -253,4 +276,51 @@ impl State {
 
 pub fn save(path: &Path, state: &State) -> Result<()> {
     crate::files::write_atomic(path, &state.to_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> State {
+        let g = |id: u64, x: f64| Particle {
+            id,
+            material: 1,
+            x_m: [x, -x, 0.5 * x],
+            v_m_s: [0.1, 0.2, -0.3],
+            w_rad_s: [1.0, -2.0, 3.0],
+            radius_m: 2e-3,
+            mass_kg: 2.7e-4,
+        };
+        State {
+            materials: vec!["grain".into(), "wall".into()],
+            grains: vec![g(1, 0.01), g(5, 0.0123456789012345)],
+            bodies: vec![BodyState {
+                name: "lid".into(),
+                members: 3,
+                center_m: [0.0, 0.0, 0.03],
+                vz_m_s: -1e-4,
+                omega_rad_s: 0.0,
+                angle_turns: 123,
+                angle_frac_turns: 1e-12,
+            }],
+            pairs: vec![PairHistory { a: 0, b: 1, s_m: [1e-7, -2e-7, 3e-9] }],
+            walls: vec![WallHistory { grain: 1, wall: 0, s_m: [4e-8, 0.0, 0.0] }],
+            n_walls: 2,
+            info: "test".into(),
+        }
+    }
+
+    #[test]
+    fn a_state_round_trips_exactly_and_damage_is_refused() {
+        let st = sample();
+        let bytes = st.to_bytes();
+        assert_eq!(State::from_bytes(&bytes, "x").unwrap(), st);
+        let e = State::from_bytes(&bytes[..bytes.len() - 5], "bed.state").unwrap_err().to_string();
+        assert!(e.contains("bed.state") && e.contains("truncated"), "{e}");
+        let mut bad = bytes.clone();
+        let k = bad.len() - 30;
+        bad[k] ^= 1;
+        assert!(State::from_bytes(&bad, "bed.state").unwrap_err().to_string().contains("checksum"));
+    }
 }

@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
 
+use crate::files;
 use crate::gpu::Gpu;
 use crate::observe::analysis::{self, Mean};
 use crate::observe::{field, Sample};
-use crate::files;
 use crate::output;
 use crate::scenario::{self, schema::ScenarioFile, Dof, Scene};
 use crate::sim::Simulation;
@@ -71,8 +71,9 @@ pub fn grid(axes: &[Axis]) -> Vec<Vec<(String, f64)>> {
 /// it as in the paper), `k_n` (every material and pair not used by a wall: contact set (a));
 /// any other key is a scenario key path.
 pub fn overrides_for(file: &ScenarioFile, key: &str, v: f64) -> Vec<String> {
-    let moving: Vec<usize> = file.walls.iter().enumerate().filter(|(_, w)| w.motion.is_some()).map(|(i, _)| i).collect();
-    let wall_mats: Vec<&str> = file.walls.iter().map(|w| w.material.as_str()).collect();
+    let moving: Vec<usize> =
+        file.walls.iter().enumerate().filter(|(_, w)| w.motion().is_some()).map(|(i, _)| i).collect();
+    let wall_mats: Vec<&str> = file.walls.iter().map(|w| w.material()).collect();
     match key {
         "f" => moving.iter().map(|i| format!("walls.{i}.motion.frequency_hz={v:e}")).collect(),
         "A" => moving.iter().map(|i| format!("walls.{i}.motion.amplitude_m={v:e}")).collect(),
@@ -147,7 +148,12 @@ pub struct Plan {
 
 pub fn plan(file: &ScenarioFile, origin: &str) -> Result<Plan> {
     let s = file.sweep.clone().unwrap_or_default();
-    let p = Plan { transient_s: s.transient_s.unwrap_or(0.1), window_s: s.window_s.unwrap_or(0.5), tracers: s.tracers.unwrap_or(20), batch: s.batch.unwrap_or(16) };
+    let p = Plan {
+        transient_s: s.transient_s.unwrap_or(0.1),
+        window_s: s.window_s.unwrap_or(0.5),
+        tracers: s.tracers.unwrap_or(20),
+        batch: s.batch.unwrap_or(16),
+    };
     if !(p.transient_s >= 0.0) {
         return Err(scenario::key_error(origin, "sweep.transient_s", p.transient_s, "must be >= 0 (s)"));
     }
@@ -195,10 +201,12 @@ pub fn reduce(scene: &Scene, samples: &[Sample], index: usize, params: BTreeMap<
         None => (None, Vec::new()),
     };
     let nt = scene.tracers.len();
-    let xy: Vec<Vec<[f64; 2]>> = (0..nt).map(|t| {
-        let o = field::tracer(nw, nb, t);
-        samples.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
-    }).collect();
+    let xy: Vec<Vec<[f64; 2]>> = (0..nt)
+        .map(|t| {
+            let o = field::tracer(nw, nb, t);
+            samples.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
+        })
+        .collect();
     let msd = if nt > 0 { analysis::msd(&xy, dt_sample) } else { Vec::new() };
     let cage = analysis::cage(&msd);
     let diss: Vec<f64> = samples.iter().map(|s| s.get(field::E_DAMP_N) + s.get(field::E_TANGENTIAL)).collect();
@@ -256,7 +264,8 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
     let pl = plan(&file, inp.origin)?;
     let batch = inp.batch.unwrap_or(pl.batch).max(1);
     let pts = grid(inp.axes);
-    std::fs::create_dir_all(inp.out_dir.join("points")).with_context(|| format!("cannot create {}", inp.out_dir.display()))?;
+    std::fs::create_dir_all(inp.out_dir.join("points"))
+        .with_context(|| format!("cannot create {}", inp.out_dir.display()))?;
     std::fs::create_dir_all(inp.out_dir.join("series"))?;
     let mut results: Vec<Option<PointResult>> = vec![None; pts.len()];
     let mut todo = Vec::new();
@@ -264,12 +273,30 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
         let params: BTreeMap<String, f64> = p.iter().cloned().collect();
         match std::fs::read(point_path(inp.out_dir, i)) {
             Ok(bytes) => {
-                let v: serde_json::Value = serde_json::from_slice(&bytes).with_context(|| format!("{} is damaged: delete it to rerun the point", point_path(inp.out_dir, i).display()))?;
-                let same = v["params"].as_object().map(|o| o.len() == params.len() && params.iter().all(|(k, x)| o.get(k).and_then(|y| y.as_f64()).map(|y| (y - x).abs() <= 1e-12 * x.abs()).unwrap_or(false))).unwrap_or(false);
+                let v: serde_json::Value = serde_json::from_slice(&bytes).with_context(|| {
+                    format!("{} is damaged: delete it to rerun the point", point_path(inp.out_dir, i).display())
+                })?;
+                let same = v["params"]
+                    .as_object()
+                    .map(|o| {
+                        o.len() == params.len()
+                            && params.iter().all(|(k, x)| {
+                                o.get(k)
+                                    .and_then(|y| y.as_f64())
+                                    .map(|y| (y - x).abs() <= 1e-12 * x.abs())
+                                    .unwrap_or(false)
+                            })
+                    })
+                    .unwrap_or(false);
                 if !same {
-                    bail!("{} holds another sweep's point {i}: use a new --out folder", point_path(inp.out_dir, i).display());
+                    bail!(
+                        "{} holds another sweep's point {i}: use a new --out folder",
+                        point_path(inp.out_dir, i).display()
+                    );
                 }
-                results[i] = Some(serde_json::from_value(v).map_err(|e| anyhow!("{}: {e}", point_path(inp.out_dir, i).display()))?);
+                results[i] = Some(
+                    serde_json::from_value(v).map_err(|e| anyhow!("{}: {e}", point_path(inp.out_dir, i).display()))?,
+                );
             }
             Err(_) => todo.push(i),
         }
@@ -300,7 +327,11 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
         }
         let states: Vec<&State> = inp.state.map(|st| vec![st; scenes.len()]).unwrap_or_default();
         let mut sim = Simulation::with_states(gpu, &scenes, &states)?;
-        let mut bar = crate::progress::Progress::new(inp.progress, Some(transient + window), &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]));
+        let mut bar = crate::progress::Progress::new(
+            inp.progress,
+            Some(transient + window),
+            &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]),
+        );
         let mut done = 0;
         while done < transient {
             let n = (transient - done).min(20_000);
@@ -325,7 +356,10 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
             let r = reduce(&scenes[k], &got[k], i, params);
             let names: Vec<String> = scenes[k].bodies.iter().map(|b| b.name.clone()).collect();
             let fields = crate::observe::field_names(scenes[k].walls.len(), &names, scenes[k].tracers.len());
-            files::write_atomic(&inp.out_dir.join("series").join(format!("p{i:04}.csv")), output::series_csv(&fields, std::slice::from_ref(&got[k])).as_bytes())?;
+            files::write_atomic(
+                &inp.out_dir.join("series").join(format!("p{i:04}.csv")),
+                output::series_csv(&fields, std::slice::from_ref(&got[k])).as_bytes(),
+            )?;
             files::write_atomic(&point_path(inp.out_dir, i), &serde_json::to_vec_pretty(&r)?)?;
             results[i] = Some(r);
         }
@@ -342,20 +376,43 @@ pub fn points_csv(rs: &[PointResult]) -> String {
     for k in &keys {
         s += &format!(",{k}");
     }
-    s += ",frequency_hz,amplitude_m,S,Gamma,K_J,K_J_se,K_rot_J,K_rot_J_se,vane_omega_rad_s,vane_omega_rad_s_se,vane_K_v_J,floor_collisions_per_s,floor_collisions_per_s_se,P_in_W,P_in_W_se,P_dissipated_W,P_dissipated_W_se,P_sliding_W,lid_z_m,lid_peak_hz,tau_c_s,S_c_m,v_xy_m_s,samples,window_s\n";
+    s += ",frequency_hz,amplitude_m,S,Gamma,K_J,K_J_se,K_rot_J,K_rot_J_se,vane_omega_rad_s,vane_omega_rad_s_se,\
+          vane_K_v_J,floor_collisions_per_s,floor_collisions_per_s_se,P_in_W,P_in_W_se,P_dissipated_W,\
+          P_dissipated_W_se,P_sliding_W,lid_z_m,lid_peak_hz,tau_c_s,S_c_m,v_xy_m_s,samples,window_s\n";
     let o = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
     for r in rs {
         s += &format!("{}", r.index);
         for k in &keys {
             s += &format!(",{}", r.params[k]);
         }
-        s += &format!(",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.frequency_hz, r.amplitude_m, r.s, r.gamma, r.k_j.mean, r.k_j.se, r.k_rot_j.mean, r.k_rot_j.se,
-            o(r.vane_omega_rad_s.map(|m| m.mean)), o(r.vane_omega_rad_s.map(|m| m.se)), o(r.vane_k_v_j),
-            r.floor_collisions_per_s.mean, r.floor_collisions_per_s.se, r.power_in_w.mean, r.power_in_w.se,
-            r.power_dissipated_w.mean, r.power_dissipated_w.se, r.power_sliding_w.mean,
-            o(r.lid_z_m.map(|m| m.mean)), o(r.lid_peaks.first().map(|p| p.0)), o(r.tau_c_s), o(r.s_c_m), o(r.v_xy_m_s),
-            r.samples, r.window_s);
+        s += &format!(
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.frequency_hz,
+            r.amplitude_m,
+            r.s,
+            r.gamma,
+            r.k_j.mean,
+            r.k_j.se,
+            r.k_rot_j.mean,
+            r.k_rot_j.se,
+            o(r.vane_omega_rad_s.map(|m| m.mean)),
+            o(r.vane_omega_rad_s.map(|m| m.se)),
+            o(r.vane_k_v_j),
+            r.floor_collisions_per_s.mean,
+            r.floor_collisions_per_s.se,
+            r.power_in_w.mean,
+            r.power_in_w.se,
+            r.power_dissipated_w.mean,
+            r.power_dissipated_w.se,
+            r.power_sliding_w.mean,
+            o(r.lid_z_m.map(|m| m.mean)),
+            o(r.lid_peaks.first().map(|p| p.0)),
+            o(r.tau_c_s),
+            o(r.s_c_m),
+            o(r.v_xy_m_s),
+            r.samples,
+            r.window_s
+        );
     }
     s
 }

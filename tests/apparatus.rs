@@ -5,6 +5,7 @@ mod common;
 use common::*;
 
 use vibrodem::observe::{field, Sample};
+use vibrodem::scenario::Scene;
 use vibrodem::sim::Simulation;
 use vibrodem::state::State;
 
@@ -14,30 +15,22 @@ const RC: f64 = 0.015;
 const RISE: f64 = 0.019 / 3.0;
 const LID_KG: f64 = 0.02;
 
-/// `n` grains poured on the cone, a lid of 1 mm spheres above them, optional vane; the container
-/// vibrates at (amplitude, frequency).
-fn small_apparatus(n: usize, amp: f64, freq: f64, vane_torque: Option<f64>) -> String {
-    let half_angle = 90.0 - (0.019f64 / 0.045).atan().to_degrees();
-    let mut t = run_header(2.7e-6, 1, [0.0, 0.0, -G], [-0.016, -0.016, -0.001], [0.016, 0.016, 0.06]);
-    t += "sample_every = 370\nseed = 21\nmax_overlap_ratio = 0.1\n";
-    t += "[prepare]\ndt_s = 1e-5\ncheck_every = 2000\nsettled_ke_j = 1e-7\nmax_steps = 200000\n";
-    for m in ["grain", "lid", "vane"] {
-        t += &material(m, K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+/// `n` grains poured on the cone, a lid of 1 mm spheres above them, optional vane
+/// (tests/data/small_apparatus.toml, vane_body.toml); the container vibrates at
+/// (amplitude, frequency).
+fn small_apparatus(n: usize, amp: f64, freq: f64, vane_torque: Option<f64>) -> Scene {
+    let mut text = include_str!("data/small_apparatus.toml").to_string();
+    let mut set = vec![format!("particles.random.count={n}")];
+    for w in 0..2 {
+        set.push(format!("walls.{w}.motion.amplitude_m={amp:e}"));
+        set.push(format!("walls.{w}.motion.frequency_hz={freq:e}"));
     }
-    t += &material("wall", 6e7, 1.3e8, 2.9e7, 2.3e5, 0.5);
-    for p in ["grain:wall", "grain:lid", "grain:vane", "lid:vane"] {
-        let k = if p == "grain:wall" { 6e7 } else { K_N };
-        t += &format!("[pairs.\"{p}\"]\nk_n = {k:e}\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n");
-    }
-    let motion = format!("motion = {{ amplitude_m = {amp:e}, frequency_hz = {freq} }}\n");
-    t += &format!("[[walls]]\nkind = \"cone\"\npoint_m = [0.0, 0.0, {RISE}]\nhalf_angle_deg = {half_angle}\nmaterial = \"wall\"\n{motion}");
-    t += &format!("[[walls]]\nkind = \"cylinder\"\npoint_m = [0.0, 0.0, 0.0]\nradius_m = {RC}\nmaterial = \"wall\"\n{motion}");
-    t += &format!("[[bodies]]\nname = \"lid\"\nkind = \"disc\"\ncenter_m = [0.0, 0.0, 0.056]\nsphere_radius_m = 0.001\ndisc_radius_m = {RC}\nmass_kg = {LID_KG}\ndof = \"z\"\nmaterial = \"lid\"\n");
     if let Some(tq) = vane_torque {
-        t += &format!("[[bodies]]\nname = \"vane\"\nkind = \"vane\"\ncenter_m = [0.0, 0.0, {}]\nsphere_radius_m = 0.00225\nrows = 2\ncolumns = 6\nmass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = 3.53e-7\ntorque_n_m = {tq:e}\nmaterial = \"vane\"\n", RISE + 0.0065);
+        text += include_str!("data/vane_body.toml");
+        set.push(format!("bodies.1.torque_n_m={tq:e}"));
     }
-    t += &format!("[particles.random]\ncount = {n}\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = [-0.0105, -0.0105, {}]\nbox_hi_m = [0.0105, 0.0105, 0.05]\nmin_gap_m = 1e-4\n", RISE + 0.0005);
-    t
+    let set: Vec<&str> = set.iter().map(String::as_str).collect();
+    scene_with(&text, &set)
 }
 
 /// A settled state of the small apparatus, prepared once per test binary.
@@ -47,24 +40,30 @@ fn prepared(vane: bool) -> State {
     static VANE: OnceLock<State> = OnceLock::new();
     let cell = if vane { &VANE } else { &LID };
     cell.get_or_init(|| {
-        let s = scene(&small_apparatus(120, 0.0, 0.0, vane.then_some(2e-5)));
+        let s = small_apparatus(120, 0.0, 0.0, vane.then_some(2e-5));
         let path = std::env::temp_dir().join(format!("vibrodem-test-{}-{vane}.state", std::process::id()));
         let t0 = std::time::Instant::now();
         let r = vibrodem::prepare::prepare(gpu(), &s, &path, false).unwrap_or_else(|e| panic!("{e:#}"));
-        eprintln!("prepared 120 grains + lid{}: {} steps in {:.1} s, K = {:.2e} J, bodies at z = {:?}",
-            if vane { " + vane" } else { "" }, r.steps, t0.elapsed().as_secs_f64(), r.kinetic_j, r.body_z_m);
+        eprintln!(
+            "prepared 120 grains + lid{}: {} steps in {:.1} s, K = {:.2e} J, bodies at z = {:?}",
+            if vane { " + vane" } else { "" },
+            r.steps,
+            t0.elapsed().as_secs_f64(),
+            r.kinetic_j,
+            r.body_z_m
+        );
         State::load(&path).unwrap()
-    }).clone()
+    })
+    .clone()
 }
 
-fn from_state(text: &str, set: &[&str], st: &State) -> vibrodem::scenario::Scene {
-    let mut s = scene_with(text, set);
+fn from_state(mut s: Scene, st: &State) -> Scene {
     st.apply(&mut s, "<prepared>").unwrap();
     s
 }
 
 /// A simulation of `scenes`, each continuing `st`.
-fn continuing<'g>(scenes: &[vibrodem::scenario::Scene], st: &State) -> Simulation<'g> {
+fn continuing<'g>(scenes: &[Scene], st: &State) -> Simulation<'g> {
     Simulation::with_states(gpu(), scenes, &vec![st; scenes.len()]).unwrap()
 }
 
@@ -83,10 +82,16 @@ fn state_file_round_trips_and_rejects_damage() {
     let e = State::from_bytes(v2.as_bytes(), "bed.state").unwrap_err().to_string();
     assert!(e.contains("version 9"), "{e}");
     // a scenario pouring another number of grains does not take this state
-    let mut other = scene(&small_apparatus(119, 0.0, 0.0, None));
+    let mut other = small_apparatus(119, 0.0, 0.0, None);
     let e = st.apply(&mut other, "bed.state").unwrap_err().to_string();
     assert!(e.contains("120 grains") && e.contains("119"), "{e}");
-    eprintln!("state: {} grains, {} pair and {} wall histories, {} bytes", st.grains.len(), st.pairs.len(), st.walls.len(), bytes.len());
+    eprintln!(
+        "state: {} grains, {} pair and {} wall histories, {} bytes",
+        st.grains.len(),
+        st.pairs.len(),
+        st.walls.len(),
+        bytes.len()
+    );
     assert!(st.pairs.len() > 100, "a settled bed carries its contact histories");
 }
 
@@ -94,14 +99,18 @@ fn state_file_round_trips_and_rejects_damage() {
 fn statics_with_lid_on_the_cone() {
     // the settled bed on a static container: cone + cylinder vertical forces = grains + lid
     let st = prepared(false);
-    let s = from_state(&small_apparatus(120, 0.0, 0.0, None), &[], &st);
+    let s = from_state(small_apparatus(120, 0.0, 0.0, None), &st);
     let mut sim = continuing(std::slice::from_ref(&s), &st);
     let w = sim.advance(20_000, 100).unwrap().remove(0);
     let mean = |f: usize| w.iter().map(|s| s.get(f)).sum::<f64>() / w.len() as f64;
     let fz = -mean(field::wall_force(0) + 2) - mean(field::wall_force(1) + 2);
     let weight = (120.0 * GRAIN_MASS + LID_KG) * G;
-    eprintln!("cone {:.5} N + cylinder {:.5} N = {fz:.5} N; weight {weight:.5} N ({:+.3}%)",
-        -mean(field::wall_force(0) + 2), -mean(field::wall_force(1) + 2), 100.0 * (fz / weight - 1.0));
+    eprintln!(
+        "cone {:.5} N + cylinder {:.5} N = {fz:.5} N; weight {weight:.5} N ({:+.3}%)",
+        -mean(field::wall_force(0) + 2),
+        -mean(field::wall_force(1) + 2),
+        100.0 * (fz / weight - 1.0)
+    );
     assert!((fz / weight - 1.0).abs() < 0.005);
 }
 
@@ -134,7 +143,8 @@ fn containment_at_1000_hz_and_20_hz() {
     // A = 0.053 mm at 1000 Hz (Gamma ~ 213) and at 20 Hz, as two replicas of one run, 1e5 steps:
     // the run stops by itself on NaN, a grain leaving the domain or an excessive overlap.
     let st = prepared(false);
-    let scenes: Vec<_> = [1000.0, 20.0].iter().map(|f| from_state(&small_apparatus(120, 5.3e-5, *f, None), &[], &st)).collect();
+    let scenes: Vec<_> =
+        [1000.0, 20.0].iter().map(|f| from_state(small_apparatus(120, 5.3e-5, *f, None), &st)).collect();
     let mut sim = continuing(&scenes, &st);
     let series = sim.advance(100_000, 1000).unwrap();
     check_contained(&sim, &series, "1000 Hz / 20 Hz");
@@ -145,7 +155,7 @@ fn energy_injected_by_the_container_is_dissipated_in_contacts() {
     // A = 0.026 mm, f = 100 Hz: after a transient, the work of the container over 20 periods
     // equals the energy lost in contacts plus the change of mechanical energy, within 5%.
     let st = prepared(false);
-    let s = from_state(&small_apparatus(120, 2.6e-5, 100.0, None), &[], &st);
+    let s = from_state(small_apparatus(120, 2.6e-5, 100.0, None), &st);
     let mut sim = continuing(std::slice::from_ref(&s), &st);
     sim.advance(37_000, 370).unwrap(); // 0.1 s transient
     let before = sim.sample_now().unwrap().remove(0);
@@ -172,7 +182,7 @@ fn vane_torque_balance_in_the_bed() {
     // T (sampled every 100 steps through stick-slip), and it turns, held far below free spin-up.
     let (tq, inertia) = (3e-3, 3.53e-7);
     let st = prepared(true);
-    let s = from_state(&small_apparatus(120, 2.6e-5, 200.0, Some(tq)), &[], &st);
+    let s = from_state(small_apparatus(120, 2.6e-5, 200.0, Some(tq)), &st);
     let mut sim = continuing(std::slice::from_ref(&s), &st);
     let w0 = sim.sample_now().unwrap().remove(0);
     let w = sim.advance(60_000, 100).unwrap().remove(0);
@@ -197,18 +207,20 @@ fn a_run_from_a_state_continues_the_packing() {
     // state, lands within 1e-8 m (forces are recomputed at the restart from full-step
     // velocities, as in a LAMMPS restart, so it is close but not bitwise).
     let st = prepared(false);
-    let text = small_apparatus(120, 0.0, 0.0, None);
-    let s = from_state(&text, &[], &st);
+    let s = from_state(small_apparatus(120, 0.0, 0.0, None), &st);
     let mut a = continuing(std::slice::from_ref(&s), &st);
     a.advance(1000, 1000).unwrap();
     let mid = a.snapshot(&s, 0, "mid").unwrap();
     a.advance(1000, 1000).unwrap();
-    let s2 = from_state(&text, &[], &mid);
+    let s2 = from_state(small_apparatus(120, 0.0, 0.0, None), &mid);
     let mut b = continuing(std::slice::from_ref(&s2), &mid);
     b.advance(1000, 1000).unwrap();
     let (xa, xb) = (a.read_state().unwrap(), b.read_state().unwrap());
-    let d = xa[0].iter().zip(&xb[0]).map(|(p, q)| (0..3).map(|k| (p.x_m[k] - q.x_m[k]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let d = xa[0]
+        .iter()
+        .zip(&xb[0])
+        .map(|(p, q)| (0..3).map(|k| (p.x_m[k] - q.x_m[k]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
     eprintln!("restart: largest position difference after 1000 steps {d:.3e} m");
     assert!(d < 1e-8);
 }
-

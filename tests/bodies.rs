@@ -38,7 +38,9 @@ fn vane_spins_up_as_torque_over_inertia_and_stays_rigid() {
     let mut rig: f64 = 0.0;
     for i in 0..x0.len() {
         for j in i + 1..x0.len() {
-            let d = |x: &[vibrodem::sim::GrainState]| (0..3).map(|a| (x[i].x_m[a] - x[j].x_m[a]).powi(2)).sum::<f64>().sqrt();
+            let d = |x: &[vibrodem::sim::GrainState]| {
+                (0..3).map(|a| (x[i].x_m[a] - x[j].x_m[a]).powi(2)).sum::<f64>().sqrt()
+            };
             rig = rig.max((d(&x1) / d(&x0) - 1.0).abs());
         }
     }

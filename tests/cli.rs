@@ -22,36 +22,7 @@ fn files_in(d: &Path) -> Vec<String> {
     }
 }
 
-const SMALL: &str = r#"
-[run]
-dt_s = 5e-6
-steps = 400
-sample_every = 50
-seed = 9
-[domain]
-lo_m = [-0.011, -0.011, -0.001]
-hi_m = [0.011, 0.011, 0.03]
-[materials.grain]
-k_n = 6.1e7
-k_t = 1.3e8
-gamma_n = 2.9e7
-gamma_t = 2.3e5
-mu = 0.5
-[[walls]]
-kind = "plane"
-point_m = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-material = "grain"
-motion = { amplitude_m = 2.6e-5, frequency_hz = 200.0 }
-[particles.random]
-count = 30
-material = "grain"
-radius_m = 2e-3
-mass_kg = 2.7e-4
-box_lo_m = [-0.01, -0.01, 0.0]
-box_hi_m = [0.01, 0.01, 0.02]
-speed_m_s = 0.1
-"#;
+const SMALL: &str = include_str!("data/small_bed.toml");
 
 /// Runs `vibrodem run` on `text`, expecting failure; returns stderr and checks nothing was written.
 fn expect_error(name: &str, text: &str, extra: &[&str]) -> String {
@@ -82,7 +53,8 @@ fn same_scenario_and_seed_give_identical_series() {
         let dump = std::fs::read_to_string(out.join("dump.lammpstrj")).unwrap();
         assert_eq!(dump.matches("ITEM: TIMESTEP").count(), 3, "dumps at steps 0, 200, 400");
         assert!(dump.contains("ITEM: ATOMS id type x y z vx vy vz wx wy wz fx fy fz"));
-        let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
         assert_eq!(summary["steps"], 400);
         assert!(summary["particle_steps_per_s"].as_f64().unwrap() > 0.0);
         assert!(files_in(&out).iter().all(|f| !f.ends_with(".tmp")), "temporary files left: {:?}", files_in(&out));
@@ -97,8 +69,14 @@ fn set_overrides_reach_the_scene() {
     let scen = d.join("scene.toml");
     std::fs::write(&scen, SMALL).unwrap();
     let out = d.join("out");
-    let o = bin().arg("run").arg(&scen).arg("--out").arg(&out)
-        .args(["--set", "particles.random.count=12", "--set", "walls.0.motion.frequency_hz=50", "--steps", "100"]).output().unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&scen)
+        .arg("--out")
+        .arg(&out)
+        .args(["--set", "particles.random.count=12", "--set", "walls.0.motion.frequency_hz=50", "--steps", "100"])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["grains"], 12);
@@ -114,12 +92,16 @@ fn unknown_key_is_a_clear_error() {
 #[test]
 fn negative_radius_is_a_clear_error() {
     let err = expect_error("negative-radius", &SMALL.replace("radius_m = 2e-3", "radius_m = -2e-3"), &[]);
-    assert!(err.contains("particles.random.radius_m") && err.contains("> 0"), "message must name the key and the range");
+    assert!(
+        err.contains("particles.random.radius_m") && err.contains("> 0"),
+        "message must name the key and the range"
+    );
 }
 
 #[test]
 fn unreadable_particle_file_is_a_clear_error() {
-    let text = SMALL.split("[particles.random]").next().unwrap().to_string() + "[particles]\nfile = \"no-such-bed.csv\"\n";
+    let text =
+        SMALL.split("[particles.random]").next().unwrap().to_string() + "[particles]\nfile = \"no-such-bed.csv\"\n";
     let err = expect_error("missing-file", &text, &[]);
     assert!(err.contains("no-such-bed.csv") && err.contains("particles.file"));
 }
@@ -133,14 +115,31 @@ fn too_large_dt_is_refused_unless_allowed() {
     let d = tmpdir("large-dt-allowed");
     let scen = d.join("scene.toml");
     std::fs::write(&scen, &text).unwrap();
-    let o = bin().arg("run").arg(&scen).arg("--out").arg(d.join("out")).arg("--allow-large-dt").arg("--steps").arg("50").output().unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&scen)
+        .arg("--out")
+        .arg(d.join("out"))
+        .arg("--allow-large-dt")
+        .arg("--steps")
+        .arg("50")
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).contains("warning"));
 }
 
 #[test]
 fn missing_adapter_fails_loudly_with_install_hint() {
     let d = tmpdir("no-adapter");
-    let o = bin().env("VIBRODEM_ADAPTER", "no-such-adapter-xyz").arg("run").arg("--out").arg(d.join("out")).arg("--steps").arg("10").output().unwrap();
+    let o = bin()
+        .env("VIBRODEM_ADAPTER", "no-such-adapter-xyz")
+        .arg("run")
+        .arg("--out")
+        .arg(d.join("out"))
+        .arg("--steps")
+        .arg("10")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(err.contains("mesa-vulkan-drivers"), "{err}");

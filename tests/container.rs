@@ -20,9 +20,16 @@ fn container(floor_mu: f64, gamma_n: f64) -> String {
     let mut t = run_header(5e-6, 1, [0.0, 0.0, -G], [-0.047, -0.047, -0.002], [0.047, 0.047, 0.06]);
     t += &material("grain", K_N, 1.3e8, gamma_n, 2.3e5, 0.5);
     t += &material("wall", 6e7, 1.3e8, gamma_n, 2.3e5, floor_mu);
-    t += &format!("[pairs.\"grain:wall\"]\nk_n = 6e7\nk_t = 1.3e8\ngamma_n = {gamma_n:e}\ngamma_t = 2.3e5\nmu = {floor_mu}\n");
-    t += &format!("[[walls]]\nkind = \"cone\"\npoint_m = [0.0, 0.0, {RISE}]\nhalf_angle_deg = {}\nmaterial = \"wall\"\n", half_angle_deg());
-    t += &format!("[[walls]]\nkind = \"cylinder\"\npoint_m = [0.0, 0.0, 0.0]\nradius_m = {R_CYL}\nmaterial = \"wall\"\n");
+    t += &format!(
+        "[pairs.\"grain:wall\"]\nk_n = 6e7\nk_t = 1.3e8\ngamma_n = {gamma_n:e}\ngamma_t = 2.3e5\nmu = {floor_mu}\n"
+    );
+    t += &format!(
+        "[[walls]]\nkind = \"cone\"\npoint_m = [0.0, 0.0, {RISE}]\nhalf_angle_deg = {}\nmaterial = \"wall\"\n",
+        half_angle_deg()
+    );
+    t += &format!(
+        "[[walls]]\nkind = \"cylinder\"\npoint_m = [0.0, 0.0, 0.0]\nradius_m = {R_CYL}\nmaterial = \"wall\"\n"
+    );
     t
 }
 
@@ -55,7 +62,11 @@ fn frictionless_grain_slides_to_the_corner_and_stays() {
     let rho_rest = R_CYL - GRAIN_R;
     let z_rest = floor_z(rho_rest) + GRAIN_R / beta.cos() - (GRAIN_R * beta.tan()) * beta.sin() * 0.0;
     let k_end = series[0].last().unwrap().get(field::K);
-    eprintln!("grain at rho = {rho:.6} m (corner {rho_rest:.6}), z = {:.6} m, K = {k_end:.3e} J, wall contacts {}", g.x_m[2], series[0].last().unwrap().get(field::WALL_CONTACTS));
+    eprintln!(
+        "grain at rho = {rho:.6} m (corner {rho_rest:.6}), z = {:.6} m, K = {k_end:.3e} J, wall contacts {}",
+        g.x_m[2],
+        series[0].last().unwrap().get(field::WALL_CONTACTS)
+    );
     assert!((rho - rho_rest).abs() < 2e-5, "not at the corner");
     assert_eq!(series[0].last().unwrap().get(field::WALL_CONTACTS), 2.0, "touches cone and cylinder");
     assert!(k_end < 1e-9);
@@ -81,7 +92,10 @@ fn frictional_grain_holds_without_rotation_and_rolls_with_it() {
         let t_s = steps as f64 * 5e-6;
         if rotation {
             let expect = 0.5 * (5.0 / 7.0) * G * beta.sin() * t_s * t_s;
-            eprintln!("rolling: moved {moved:.6e} m in {t_s} s, 5/7 g sin(b) t^2/2 = {expect:.6e} m ({:+.3}%)", 100.0 * (moved / expect - 1.0));
+            eprintln!(
+                "rolling: moved {moved:.6e} m in {t_s} s, 5/7 g sin(b) t^2/2 = {expect:.6e} m ({:+.3}%)",
+                100.0 * (moved / expect - 1.0)
+            );
             assert!((moved / expect - 1.0).abs() < 0.01);
         } else {
             // after settling into its contact (~1e-6 m) it must not slide: frictionless it would
@@ -118,7 +132,10 @@ fn cone_and_cylinder_match_the_f64_reference() {
             dx = dx.max((g.x_m[a] - r.x[k][a]).abs());
         }
     }
-    let fmax = series[0].iter().map(|s| (0..2).map(|w| s.get(field::wall_force(w) + 2).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let fmax = series[0]
+        .iter()
+        .map(|s| (0..2).map(|w| s.get(field::wall_force(w) + 2).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
     eprintln!("max |x_gpu - x_ref| = {dx:.3e} m; largest wall force {fmax:.4} N");
     assert!(dx < 5e-6);
     // a 0.27 g grain landing from a few mm: forces stay of order its impact force (< 1 N)

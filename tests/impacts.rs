@@ -22,13 +22,16 @@ fn contact_stats(samples: &[vibrodem::observe::Sample], count_field: usize) -> (
 fn elastic_hertz_impact_sphere_sphere_matches_closed_form() {
     // Two grains approaching head-on at relative speed v, starting just in touch; no damping,
     // no friction, no gravity. Closed forms for F = k_n sqrt(R_eff) xi^1.5 (PHYSICS.md §1).
-    let scenes: Vec<_> = SPEEDS.iter().map(|&v| {
-        let mut t = run_header(DT, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
-        t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
-        t += &particle([-GRAIN_R, 0.0, 0.0], [v / 2.0, 0.0, 0.0], [0.0; 3]);
-        t += &particle([GRAIN_R, 0.0, 0.0], [-v / 2.0, 0.0, 0.0], [0.0; 3]);
-        scene_with(&t, &["run.impact_speed_m_s=5.0", "run.max_overlap_ratio=0.3"])
-    }).collect();
+    let scenes: Vec<_> = SPEEDS
+        .iter()
+        .map(|&v| {
+            let mut t = run_header(DT, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
+            t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+            t += &particle([-GRAIN_R, 0.0, 0.0], [v / 2.0, 0.0, 0.0], [0.0; 3]);
+            t += &particle([GRAIN_R, 0.0, 0.0], [-v / 2.0, 0.0, 0.0], [0.0; 3]);
+            scene_with(&t, &["run.impact_speed_m_s=5.0", "run.max_overlap_ratio=0.3"])
+        })
+        .collect();
     let gpu = gpu();
     let mut sim = Simulation::new(gpu, &scenes).unwrap();
     let m_eff = GRAIN_MASS / 2.0;
@@ -52,13 +55,16 @@ fn elastic_hertz_impact_sphere_sphere_matches_closed_form() {
 
 #[test]
 fn elastic_hertz_impact_sphere_wall_matches_closed_form() {
-    let scenes: Vec<_> = SPEEDS.iter().map(|&v| {
-        let mut t = run_header(DT, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
-        t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
-        t += &wall([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], "grain");
-        t += &particle([0.0, 0.0, GRAIN_R], [0.0, 0.0, -v], [0.0; 3]);
-        scene_with(&t, &["run.impact_speed_m_s=5.0", "run.max_overlap_ratio=0.3"])
-    }).collect();
+    let scenes: Vec<_> = SPEEDS
+        .iter()
+        .map(|&v| {
+            let mut t = run_header(DT, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
+            t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+            t += &wall([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], "grain");
+            t += &particle([0.0, 0.0, GRAIN_R], [0.0, 0.0, -v], [0.0; 3]);
+            scene_with(&t, &["run.impact_speed_m_s=5.0", "run.max_overlap_ratio=0.3"])
+        })
+        .collect();
     let gpu = gpu();
     let mut sim = Simulation::new(gpu, &scenes).unwrap();
     let t_max = hertz_contact_time(GRAIN_MASS, K_N, GRAIN_R, SPEEDS[0]);
@@ -112,7 +118,10 @@ fn damped_restitution_matches_reference_and_falls_with_speed() {
         let e_ref = r.v[0].z / v;
         let e = st[k][0].v_m_s[2] / v;
         eprintln!("gamma_n = {:.1e}, v = {v}: e_gpu = {e:.6}, e_ref = {e_ref:.6}", gammas[k / 3]);
-        assert!((e - e_ref).abs() <= 0.005 * e_ref.abs().max(1.0), "GPU and reference restitution differ by more than 0.5%");
+        assert!(
+            (e - e_ref).abs() <= 0.005 * e_ref.abs().max(1.0),
+            "GPU and reference restitution differ by more than 0.5%"
+        );
         e_gpu.push(e);
     }
     // faster impacts are more dissipative (viscoelastic Hertz): e falls with v where it is neither ~1 nor ~0

@@ -28,15 +28,19 @@ fn sliding_sphere_starts_rolling_at_2v0_over_7_mu_g() {
     let series = sim.advance(steps, 10).unwrap();
     let inertia = 0.4 * GRAIN_MASS * GRAIN_R * GRAIN_R;
     // slip = v_x - R w_y falls linearly while sliding: fit it over 10%..90% of v0, find its zero
-    let pts: Vec<(f64, f64, f64)> = series[0].iter().map(|smp| {
-        let vx = smp.get(field::PX) / GRAIN_MASS;
-        let wy = smp.get(field::SPIN_X + 1) / inertia;
-        (smp.t_s, vx - GRAIN_R * wy, vx)
-    }).collect();
+    let pts: Vec<(f64, f64, f64)> = series[0]
+        .iter()
+        .map(|smp| {
+            let vx = smp.get(field::PX) / GRAIN_MASS;
+            let wy = smp.get(field::SPIN_X + 1) / inertia;
+            (smp.t_s, vx - GRAIN_R * wy, vx)
+        })
+        .collect();
     let fit: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.1 > 0.1 * v0 && p.1 < 0.9 * v0).collect();
     let n = fit.len() as f64;
     let (st, ss) = (fit.iter().map(|p| p.0).sum::<f64>() / n, fit.iter().map(|p| p.1).sum::<f64>() / n);
-    let slope = fit.iter().map(|p| (p.0 - st) * (p.1 - ss)).sum::<f64>() / fit.iter().map(|p| (p.0 - st).powi(2)).sum::<f64>();
+    let slope =
+        fit.iter().map(|p| (p.0 - st) * (p.1 - ss)).sum::<f64>() / fit.iter().map(|p| (p.0 - st).powi(2)).sum::<f64>();
     let t_zero = st - ss / slope;
     let late: Vec<f64> = pts.iter().filter(|p| p.0 > 1.3 * t_roll).map(|p| p.2).collect();
     let v_roll = late.iter().sum::<f64>() / late.len() as f64;
@@ -74,11 +78,14 @@ fn settled_bed_floor_carries_its_weight() {
     let window = sim.advance(10_000, 100).unwrap();
     let w = &window[0];
     let fz = w.iter().map(|s| -s.get(field::wall_force(0) + 2)).sum::<f64>() / w.len() as f64;
-    let side: f64 = (1..5).map(|k| w.iter().map(|s| s.get(field::wall_force(k) + 2).abs()).sum::<f64>()).sum::<f64>() / w.len() as f64;
+    let side: f64 = (1..5).map(|k| w.iter().map(|s| s.get(field::wall_force(k) + 2).abs()).sum::<f64>()).sum::<f64>()
+        / w.len() as f64;
     let weight = n as f64 * GRAIN_MASS * G;
     let k = w.last().unwrap().get(field::K);
-    eprintln!("floor force {fz:.6} N, weight {weight:.6} N ({:+.4}%), side walls |Fz| {side:.2e} N, K = {k:.3e} J",
-        100.0 * (fz / weight - 1.0));
+    eprintln!(
+        "floor force {fz:.6} N, weight {weight:.6} N ({:+.4}%), side walls |Fz| {side:.2e} N, K = {k:.3e} J",
+        100.0 * (fz / weight - 1.0)
+    );
     assert!((fz / weight - 1.0).abs() < 0.005);
 }
 
@@ -116,7 +123,8 @@ fn elastic_gas_conserves_energy_and_momentum() {
     // momentum: the same gas without walls (no external force): conserved to f32 rounding
     let s = scene(&gas_scene(64, false, false));
     let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
-    let p_scale: f64 = s.particles.iter().map(|p| p.mass_kg * (p.v_m_s.iter().map(|v| v * v).sum::<f64>()).sqrt()).sum();
+    let p_scale: f64 =
+        s.particles.iter().map(|p| p.mass_kg * (p.v_m_s.iter().map(|v| v * v).sum::<f64>()).sqrt()).sum();
     let p0 = sim.sample_now().unwrap()[0].clone();
     let series = sim.advance(20_000, 1000).unwrap();
     let last = series[0].last().unwrap();
@@ -139,7 +147,10 @@ fn dissipative_gas_only_loses_energy() {
         worst_rise = worst_rise.max(x.energy() - prev);
         prev = x.energy();
     }
-    eprintln!("dissipative gas: E {e0:.4e} -> {prev:.4e} J, largest rise between samples {:.2e} of E0", worst_rise / e0);
+    eprintln!(
+        "dissipative gas: E {e0:.4e} -> {prev:.4e} J, largest rise between samples {:.2e} of E0",
+        worst_rise / e0
+    );
     // rises smaller than the Verlet energy error of a contact in flight (1e-3 E0) are allowed
     assert!(worst_rise < 1e-3 * e0);
     assert!(prev < 0.9 * e0, "too little dissipation");
@@ -237,7 +248,10 @@ fn forced_rebuilds_change_no_force() {
     let sa = a.advance(20_000, 1000).unwrap();
     let sb = b.advance(20_000, 1000).unwrap();
     let contacts = sa[0].last().unwrap().get(field::CONTACTS);
-    eprintln!("rebuilds: never-run {} (1 = the initial build), every-step run {}; {contacts} contacts at the end", a.counters.rebuilds, b.counters.rebuilds);
+    eprintln!(
+        "rebuilds: never-run {} (1 = the initial build), every-step run {}; {contacts} contacts at the end",
+        a.counters.rebuilds, b.counters.rebuilds
+    );
     assert_eq!(a.counters.rebuilds, 1, "the wide-skin run rebuilt its list");
     assert!(b.counters.rebuilds >= 20_000);
     assert!(contacts > 10.0, "the test needs persistent contacts");

@@ -4,7 +4,6 @@
 mod common;
 use common::*;
 
-use vibrodem::model::{self, Params};
 use vibrodem::observe::{analysis, field};
 use vibrodem::scenario::insert::Rng;
 use vibrodem::sim::Simulation;
@@ -26,7 +25,11 @@ fn kinetic_energies_of_prescribed_velocities() {
     let inertia = 0.4 * GRAIN_MASS * GRAIN_R * GRAIN_R;
     let k: f64 = vs.iter().map(|v| 0.5 * GRAIN_MASS * v.iter().map(|x| x * x).sum::<f64>()).sum();
     let kr: f64 = ws.iter().map(|w| 0.5 * inertia * w.iter().map(|x| x * x).sum::<f64>()).sum();
-    eprintln!("K = {:.9e} J (exact {k:.9e}), K_rot = {:.9e} J (exact {kr:.9e})", smp.get(field::K), smp.get(field::K_ROT));
+    eprintln!(
+        "K = {:.9e} J (exact {k:.9e}), K_rot = {:.9e} J (exact {kr:.9e})",
+        smp.get(field::K),
+        smp.get(field::K_ROT)
+    );
     assert!((smp.get(field::K) / k - 1.0).abs() < 1e-6);
     assert!((smp.get(field::K_ROT) / kr - 1.0).abs() < 1e-6);
 }
@@ -44,30 +47,44 @@ fn msd_of_ballistic_tracers_and_of_a_random_walk() {
     s.choose_tracers(2);
     let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
     let w = sim.advance(20_000, 10).unwrap().remove(0);
-    let xy: Vec<Vec<[f64; 2]>> = (0..2).map(|k| {
-        let o = field::tracer(0, 0, k);
-        w.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
-    }).collect();
+    let xy: Vec<Vec<[f64; 2]>> = (0..2)
+        .map(|k| {
+            let o = field::tracer(0, 0, k);
+            w.iter().map(|s| [s.get(o) + s.get(o + 1), s.get(o + 2) + s.get(o + 3)]).collect()
+        })
+        .collect();
     let m = analysis::msd(&xy, 10.0 * 2.7e-6);
     let v2 = v[0] * v[0] + v[1] * v[1];
     let worst = m.iter().map(|(lag, msd)| (msd / (v2 * lag * lag) - 1.0).abs()).fold(0.0, f64::max);
-    eprintln!("ballistic MSD over {} lags: worst relative error {worst:.2e} (shortest lag: {:.3e} m^2)", m.len(), m[0].1);
+    eprintln!(
+        "ballistic MSD over {} lags: worst relative error {worst:.2e} (shortest lag: {:.3e} m^2)",
+        m.len(),
+        m[0].1
+    );
     assert!(worst < 1e-6);
     assert!(analysis::cage(&m).is_none(), "a ballistic flight has no cage");
     // a 2D random walk with steps of variance s2 per axis: MSD = 2 s2 lag (5%)
     let mut rng = Rng::new(3);
     let s2: f64 = 1e-10;
-    let walks: Vec<Vec<[f64; 2]>> = (0..100).map(|_| {
-        let mut p = [0.0, 0.0];
-        (0..5000).map(|_| {
-            for c in &mut p {
-                *c += (s2 * 12.0).sqrt() * (rng.uniform() - 0.5);
-            }
-            p
-        }).collect()
-    }).collect();
+    let walks: Vec<Vec<[f64; 2]>> = (0..100)
+        .map(|_| {
+            let mut p = [0.0, 0.0];
+            (0..5000)
+                .map(|_| {
+                    for c in &mut p {
+                        *c += (s2 * 12.0).sqrt() * (rng.uniform() - 0.5);
+                    }
+                    p
+                })
+                .collect()
+        })
+        .collect();
     let m = analysis::msd(&walks, 1.0);
-    let worst = m.iter().take_while(|(lag, _)| *lag <= 100.0).map(|(lag, msd)| (msd / (2.0 * s2 * lag) - 1.0).abs()).fold(0.0, f64::max);
+    let worst = m
+        .iter()
+        .take_while(|(lag, _)| *lag <= 100.0)
+        .map(|(lag, msd)| (msd / (2.0 * s2 * lag) - 1.0).abs())
+        .fold(0.0, f64::max);
     eprintln!("random walk (100 walkers x 5000 steps) MSD up to lag 100: worst relative error {worst:.3}");
     assert!(worst < 0.05);
 }
@@ -77,14 +94,21 @@ fn cage_rule_on_a_caged_signal() {
     // MSD = S^2 (1 - exp(-(t/tau)^2)): ballistic (slope 2) then a plateau; the rule (slope = 1)
     // is reached at t = 1.12 tau (solved numerically below), where MSD = 0.715 S^2.
     let (s_c, tau) = (1e-5, 1e-3);
-    let m: Vec<(f64, f64)> = analysis::log_lags(100_000).iter().map(|&k| {
-        let t = k as f64 * 1e-6;
-        (t, s_c * s_c * (1.0 - (-(t / tau).powi(2)).exp()))
-    }).collect();
+    let m: Vec<(f64, f64)> = analysis::log_lags(100_000)
+        .iter()
+        .map(|&k| {
+            let t = k as f64 * 1e-6;
+            (t, s_c * s_c * (1.0 - (-(t / tau).powi(2)).exp()))
+        })
+        .collect();
     let (tc, sc) = analysis::cage(&m).unwrap();
     // slope of ln(1 - e^-u) in ln t is 2u e^-u/(1 - e^-u), u = (t/tau)^2; it equals 1 at u = 1.2564
     let u: f64 = 1.256431;
-    eprintln!("tau_c = {tc:.4e} s (exact {:.4e}), S_c = {sc:.4e} m (exact {:.4e})", tau * u.sqrt(), s_c * (1.0 - (-u).exp()).sqrt());
+    eprintln!(
+        "tau_c = {tc:.4e} s (exact {:.4e}), S_c = {sc:.4e} m (exact {:.4e})",
+        tau * u.sqrt(),
+        s_c * (1.0 - (-u).exp()).sqrt()
+    );
     assert!((tc / (tau * u.sqrt()) - 1.0).abs() < 0.02);
     assert!((sc / (s_c * (1.0 - (-u).exp()).sqrt()) - 1.0).abs() < 0.02);
 }
@@ -128,11 +152,13 @@ fn block_average_error_of_a_correlated_series() {
     let (phi, n) = (0.9, 1 << 17);
     let mut rng = Rng::new(11);
     let mut x = 0.0;
-    let xs: Vec<f64> = (0..n).map(|_| {
-        let e = (12.0f64).sqrt() * (rng.uniform() - 0.5);
-        x = phi * x + e;
-        x
-    }).collect();
+    let xs: Vec<f64> = (0..n)
+        .map(|_| {
+            let e = (12.0f64).sqrt() * (rng.uniform() - 0.5);
+            x = phi * x + e;
+            x
+        })
+        .collect();
     let m = analysis::block_mean(&xs);
     let sx = (1.0 / (1.0 - phi * phi)).sqrt();
     let exact = sx / (n as f64).sqrt() * ((1.0 + phi) / (1.0 - phi)).sqrt();
@@ -141,85 +167,7 @@ fn block_average_error_of_a_correlated_series() {
     assert!((m.se / exact - 1.0).abs() < 0.15);
 }
 
-fn synthetic(truth: &Params, amp: f64, f: &[f64], seed: u64) -> Vec<f64> {
-    let mut rng = Rng::new(seed);
-    f.iter().map(|&x| model::kinetic(truth, amp, x) * (1.0 + 0.02 * (2.0 * rng.uniform() - 1.0))).collect()
-}
-
-/// Every free parameter within 4 sigma of the truth; those in `tight` also within 5% with an
-/// error below 10% (a and alpha trade off against each other when the noise is 2%).
-fn check(name: &str, p: [f64; 4], q: [f64; 4], e: [f64; 4], free: [bool; 4], tight: [bool; 4]) {
-    for i in (0..4).filter(|&i| free[i]) {
-        eprintln!("{name} parameter {i}: {:.5e} +- {:.1e} (true {:.5e})", p[i], e[i], q[i]);
-        assert!((p[i] - q[i]).abs() < 4.0 * e[i] + 1e-9 * q[i], "{name} parameter {i} is beyond 4 sigma");
-        if tight[i] {
-            assert!((p[i] / q[i] - 1.0).abs() < 0.05, "{name} parameter {i}: {} vs {}", p[i], q[i]);
-            assert!(e[i] < 0.1 * q[i], "{name} parameter {i} is poorly determined: +- {}", e[i]);
-        }
-    }
-}
-
-#[test]
-fn oscillator_fit_recovers_its_parameters() {
-    // Synthetic K(f) with 2% noise, 20 log-spaced frequencies, 20 Hz .. 4 kHz.
-    let amp = 2.6e-5;
-    let f: Vec<f64> = (0..20).map(|k| 20.0 * (200.0f64).powf(k as f64 / 19.0)).collect();
-    let arr = |p: &Params| [p.a, p.alpha, p.f_k_hz, p.m_eff_kg];
-    // (1) a resonance the data resolve: all four parameters free
-    let truth = Params { a: 3.0, alpha: 2.0 / 3.0, f_k_hz: 500.0, m_eff_kg: 0.9126 };
-    let k = synthetic(&truth, amp, &f, 5);
-    let r = model::fit(&f, &k, amp, Params { a: 1.0, alpha: 0.5, f_k_hz: 300.0, m_eff_kg: 0.3 }, [false; 4]).unwrap();
-    check("resolved", arr(&r.params), arr(&truth), r.errors, [true; 4], [false, false, true, true]);
-    assert!((r.peak_hz / model::peak_hz(&truth) - 1.0).abs() < 0.02);
-    // (2) the paper's overdamped regime (peak near 200 Hz, f_k = 1895 Hz): f_k fixed, the rest free
-    let truth = Params { a: 321.0, alpha: 2.0 / 3.0, f_k_hz: 1894.7, m_eff_kg: 0.9126 };
-    let k = synthetic(&truth, amp, &f[..16], 6);
-    let start = Params { a: 100.0, alpha: 0.5, f_k_hz: 1894.7, m_eff_kg: 0.5 };
-    let r = model::fit(&f[..16], &k, amp, start, [false, false, true, false]).unwrap();
-    check("paper", arr(&r.params), arr(&truth), r.errors, [true, true, false, true], [false, false, false, true]);
-    let mp = model::measured_peak_hz(&f[..16], &k).unwrap();
-    eprintln!("model peak {:.1} Hz (true {:.1} Hz), measured {mp:.1} Hz", r.peak_hz, model::peak_hz(&truth));
-    assert!((r.peak_hz / model::peak_hz(&truth) - 1.0).abs() < 0.03);
-    assert!((mp / model::peak_hz(&truth) - 1.0).abs() < 0.1);
-    // alpha held
-    let fixed = model::fit(&f[..16], &k, amp, start, [false, true, true, false]).unwrap();
-    assert_eq!((fixed.params.alpha, fixed.errors[1]), (0.5, 0.0));
-}
-
-const SWEEP_SCENE: &str = r#"
-[run]
-dt_s = 5e-6
-steps = 1
-sample_every = 20
-seed = 3
-[sweep]
-transient_s = 0.01
-window_s = 0.02
-tracers = 5
-batch = 3
-[domain]
-lo_m = [-0.011, -0.011, -0.001]
-hi_m = [0.011, 0.011, 0.04]
-[materials.grain]
-k_n = 6.1e7
-k_t = 1.3e8
-gamma_n = 2.9e7
-gamma_t = 2.3e5
-mu = 0.5
-[[walls]]
-kind = "plane"
-point_m = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-material = "grain"
-motion = { amplitude_m = 5e-5, frequency_hz = 100.0 }
-[particles.random]
-count = 24
-material = "grain"
-radius_m = 2e-3
-mass_kg = 2.7e-4
-box_lo_m = [-0.01, -0.01, 0.0]
-box_hi_m = [0.01, 0.01, 0.02]
-"#;
+const SWEEP_SCENE: &str = include_str!("data/sweep_bed.toml");
 
 #[test]
 fn sweep_batched_equals_sequential_and_resumes() {
@@ -230,14 +178,30 @@ fn sweep_batched_equals_sequential_and_resumes() {
     let _ = std::fs::remove_dir_all(&root);
     let run = |dir: &str, batch: usize| {
         let out = root.join(dir);
-        let r = sweep::run(gpu(), &SweepInput { text: SWEEP_SCENE, origin: "<sweep>", base_dir: std::path::Path::new("."), set: &[], axes: &axes, state: None, out_dir: &out, batch: Some(batch), progress: false }).unwrap();
+        let r = sweep::run(
+            gpu(),
+            &SweepInput {
+                text: SWEEP_SCENE,
+                origin: "<sweep>",
+                base_dir: std::path::Path::new("."),
+                set: &[],
+                axes: &axes,
+                state: None,
+                out_dir: &out,
+                batch: Some(batch),
+                progress: false,
+            },
+        )
+        .unwrap();
         (out, r)
     };
     let (_, batched) = run("batched", 3);
     let (seq_dir, seq) = run("sequential", 1);
     for (a, b) in batched.iter().zip(&seq) {
-        eprintln!("f = {} Hz: K = {:.6e} +- {:.1e} J (batched) / {:.6e} (one at a time); collisions {:.1} /s",
-            a.frequency_hz, a.k_j.mean, a.k_j.se, b.k_j.mean, a.floor_collisions_per_s.mean);
+        eprintln!(
+            "f = {} Hz: K = {:.6e} +- {:.1e} J (batched) / {:.6e} (one at a time); collisions {:.1} /s",
+            a.frequency_hz, a.k_j.mean, a.k_j.se, b.k_j.mean, a.floor_collisions_per_s.mean
+        );
         assert_eq!(a.k_j, b.k_j);
         assert_eq!(a.floor_collisions_per_s, b.floor_collisions_per_s);
         assert_eq!(a.s_c_m, b.s_c_m);
@@ -266,16 +230,35 @@ fn plots_of_a_sweep_are_drawn() {
     let dir = std::env::temp_dir().join(format!("vibrodem-plot-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let m = |v: f64| Mean { mean: v, se: 0.05 * v };
-    let pts: Vec<PointResult> = (0..6).map(|k| {
-        let f = 20.0 * 2f64.powi(k);
-        PointResult {
-            index: k as usize, params: [("f".to_string(), f)].into_iter().collect(), frequency_hz: f, amplitude_m: 2.6e-5,
-            s: 1e-3 * f / 20.0, gamma: 1.0, k_j: m(1e-4 * f / (1.0 + (f / 200.0).powi(2))), k_rot_j: m(1e-5), vane_omega_rad_s: Some(m(1.0)),
-            vane_k_v_j: Some(1e-7), floor_collisions_per_s: m(10.0 * f), power_in_w: m(1e-3), power_dissipated_w: m(1e-3), power_sliding_w: m(1e-4),
-            lid_z_m: Some(m(0.03)), lid_peaks: vec![(f, 1e-6)], tau_c_s: Some(1e-3), s_c_m: Some(1e-5), v_xy_m_s: Some(1e-2),
-            samples: 100, window_s: 0.1, msd: (1..20).map(|j| (j as f64 * 1e-4, 1e-12 * j as f64)).collect(),
-        }
-    }).collect();
+    let pts: Vec<PointResult> = (0..6)
+        .map(|k| {
+            let f = 20.0 * 2f64.powi(k);
+            PointResult {
+                index: k as usize,
+                params: [("f".to_string(), f)].into_iter().collect(),
+                frequency_hz: f,
+                amplitude_m: 2.6e-5,
+                s: 1e-3 * f / 20.0,
+                gamma: 1.0,
+                k_j: m(1e-4 * f / (1.0 + (f / 200.0).powi(2))),
+                k_rot_j: m(1e-5),
+                vane_omega_rad_s: Some(m(1.0)),
+                vane_k_v_j: Some(1e-7),
+                floor_collisions_per_s: m(10.0 * f),
+                power_in_w: m(1e-3),
+                power_dissipated_w: m(1e-3),
+                power_sliding_w: m(1e-4),
+                lid_z_m: Some(m(0.03)),
+                lid_peaks: vec![(f, 1e-6)],
+                tau_c_s: Some(1e-3),
+                s_c_m: Some(1e-5),
+                v_xy_m_s: Some(1e-2),
+                samples: 100,
+                window_s: 0.1,
+                msd: (1..20).map(|j| (j as f64 * 1e-4, 1e-12 * j as f64)).collect(),
+            }
+        })
+        .collect();
     std::fs::write(dir.join("points.json"), serde_json::to_vec(&pts).unwrap()).unwrap();
     // a lid series for the spectra figure: z = 0.03 + 1e-6 sin(2 pi f t)
     std::fs::create_dir_all(dir.join("series")).unwrap();

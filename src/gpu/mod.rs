@@ -61,15 +61,12 @@ impl Gpu {
         let adapter = if let Some(w) = &wanted {
             let wl = w.to_lowercase();
             let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-            adapters
-                .into_iter()
-                .find(|a| a.get_info().name.to_lowercase().contains(&wl))
-                .ok_or_else(|| {
-                    anyhow!(
-                        "no adapter whose name contains {w:?}; usable adapters: {}. {INSTALL_HINT}",
-                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
-                    )
-                })?
+            adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&wl)).ok_or_else(|| {
+                anyhow!(
+                    "no adapter whose name contains {w:?}; usable adapters: {}. {INSTALL_HINT}",
+                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                )
+            })?
         } else {
             adapters.sort_by_key(|a| {
                 let i = a.get_info();
@@ -100,8 +97,10 @@ impl Gpu {
 
     /// One line naming the adapter, for logs and summaries.
     pub fn describe(&self) -> String {
-        format!("{} ({:?}, {:?}, driver {} {})", self.info.name, self.info.backend, self.info.device_type,
-            self.info.driver, self.info.driver_info)
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info
+        )
     }
 
     /// Turns any uncaptured wgpu error since the last call into an error.

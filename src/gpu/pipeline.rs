@@ -92,7 +92,8 @@ fn validate(module: &naga::Module, what: &str) -> Result<naga::valid::ModuleInfo
 /// marks the read-only ones. Returns the module to hand to wgpu.
 pub fn checked_module(def: &KernelDef) -> Result<naga::Module> {
     let src = source_of(def);
-    let mut module = naga::front::wgsl::parse_str(&src).map_err(|e| anyhow!("kernel {}: {}", def.name, e.emit_to_string(&src)))?;
+    let mut module =
+        naga::front::wgsl::parse_str(&src).map_err(|e| anyhow!("kernel {}: {}", def.name, e.emit_to_string(&src)))?;
     validate(&module, &format!("kernel {}", def.name))?;
     module.entry_points.retain(|ep| ep.name == def.entry);
     if module.entry_points.len() != 1 {
@@ -114,8 +115,12 @@ pub fn checked_module(def: &KernelDef) -> Result<naga::Module> {
         match declared {
             None => bail!("kernel {} uses binding `{}` without declaring it", def.name, b.name),
             Some(R) if writes => bail!("kernel {} writes binding `{}`, declared read-only", def.name, b.name),
-            Some(R) if b.is_atomic() => bail!("kernel {}: binding `{}` holds atomics and must be declared read-write", def.name, b.name),
-            Some(RW) if b.is_uniform() => bail!("kernel {}: binding `{}` is a uniform, declare it read-only", def.name, b.name),
+            Some(R) if b.is_atomic() => {
+                bail!("kernel {}: binding `{}` holds atomics and must be declared read-write", def.name, b.name)
+            }
+            Some(RW) if b.is_uniform() => {
+                bail!("kernel {}: binding `{}` is a uniform, declare it read-only", def.name, b.name)
+            }
             Some(RW) if !writes && !b.is_atomic() => {
                 bail!("kernel {} only reads binding `{}`, declared read-write", def.name, b.name)
             }
@@ -147,7 +152,8 @@ pub fn build(gpu: &Gpu, def: &KernelDef, spec: &Specialisation) -> Result<Kernel
     let module = checked_module(def)?;
     // only the overrides the entry point kept (wgpu refuses values for absent ones)
     let kept: Vec<String> = module.overrides.iter().filter_map(|(_, o)| o.name.clone()).collect();
-    let constants: Vec<(&str, f64)> = spec.constants().into_iter().filter(|(n, _)| kept.iter().any(|k| k == n)).collect();
+    let constants: Vec<(&str, f64)> =
+        spec.constants().into_iter().filter(|(n, _)| kept.iter().any(|k| k == n)).collect();
     let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
     let shader = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(def.name),
@@ -171,7 +177,8 @@ pub fn build(gpu: &Gpu, def: &KernelDef, spec: &Specialisation) -> Result<Kernel
             count: None,
         })
         .collect();
-    let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(def.name), entries: &entries });
+    let layout =
+        dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(def.name), entries: &entries });
     let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(def.name),
         bind_group_layouts: &[Some(&layout)],
@@ -182,7 +189,10 @@ pub fn build(gpu: &Gpu, def: &KernelDef, spec: &Specialisation) -> Result<Kernel
         layout: Some(&pl),
         module: &shader,
         entry_point: Some(def.entry),
-        compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, zero_initialize_workgroup_memory: false },
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            zero_initialize_workgroup_memory: false,
+        },
         cache: None,
     });
     if let Some(e) = pollster::block_on(scope.pop()) {
@@ -197,9 +207,16 @@ impl Kernel {
         let entries: Vec<wgpu::BindGroupEntry> = self
             .uses
             .iter()
-            .map(|&(slot, _)| wgpu::BindGroupEntry { binding: slot, resource: buffers[slot as usize].as_entire_binding() })
+            .map(|&(slot, _)| wgpu::BindGroupEntry {
+                binding: slot,
+                resource: buffers[slot as usize].as_entire_binding(),
+            })
             .collect();
-        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.layout, entries: &entries })
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.name),
+            layout: &self.layout,
+            entries: &entries,
+        })
     }
 }
 
@@ -227,7 +244,13 @@ impl Bound {
         pass.dispatch_workgroups(groups, 1, 1);
     }
 
-    pub fn dispatch_indirect(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates, args: &wgpu::Buffer, offset: u64) {
+    pub fn dispatch_indirect(
+        &self,
+        pass: &mut wgpu::ComputePass,
+        imm: &abi::Immediates,
+        args: &wgpu::Buffer,
+        offset: u64,
+    ) {
         self.bind(pass, imm);
         pass.dispatch_workgroups_indirect(args, offset);
     }

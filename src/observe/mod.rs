@@ -7,18 +7,18 @@ use crate::gpu::abi;
 /// Names of the scalars of every sample record (the series' columns), at the indices of the
 /// abi::F_* constants that observe.wgsl writes.
 pub const BASE_FIELDS: [(u32, &str); abi::FIELDS_BASE as usize] = [
-    (abi::F_K, "K_J"),                         // translational kinetic energy, sum m v^2 / 2
-    (abi::F_K_ROT, "K_rot_J"),                 // rotational kinetic energy, sum I w^2 / 2
+    (abi::F_K, "K_J"),         // translational kinetic energy, sum m v^2 / 2
+    (abi::F_K_ROT, "K_rot_J"), // rotational kinetic energy, sum I w^2 / 2
     (abi::F_PX, "px_kg_m_s"),
     (abi::F_PY, "py_kg_m_s"),
     (abi::F_PZ, "pz_kg_m_s"),
-    (abi::F_SPIN_X, "spin_x_kg_m2_s"),         // sum I w (spin angular momentum)
+    (abi::F_SPIN_X, "spin_x_kg_m2_s"), // sum I w (spin angular momentum)
     (abi::F_SPIN_Y, "spin_y_kg_m2_s"),
     (abi::F_SPIN_Z, "spin_z_kg_m2_s"),
-    (abi::F_CONTACTS, "contacts"),             // grain-grain pairs in contact
+    (abi::F_CONTACTS, "contacts"), // grain-grain pairs in contact
     (abi::F_MAX_OVERLAP, "max_overlap_m"),
-    (abi::F_U_ELASTIC, "U_elastic_J"),         // Hertz energy stored in grain-grain and grain-wall contacts
-    (abi::F_U_GRAV, "U_grav_J"),               // -sum m g.x
+    (abi::F_U_ELASTIC, "U_elastic_J"), // Hertz energy stored in grain-grain and grain-wall contacts
+    (abi::F_U_GRAV, "U_grav_J"),       // -sum m g.x
     (abi::F_WALL_CONTACTS, "wall_contacts"),
     // energy since the previous sample (J): what moving walls and driving torques put in, and
     // what contacts take out (normal damping; tangential forces, of which Coulomb sliding)

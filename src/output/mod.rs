@@ -25,9 +25,19 @@ pub fn series_csv(fields: &[String], series: &[Vec<Sample>]) -> String {
     s
 }
 
-/// Appends one LAMMPS text-dump frame (OVITO/ParaView read it). `types` are 1-based material
-/// indices.
-pub fn dump_frame(out: &mut String, step: u64, lo: [f64; 3], hi: [f64; 3], ids: &[u64], types: &[usize], radii: &[f64], st: &[GrainState]) {
+/// What every frame of a dump shares: the box and the spheres' fixed attributes.
+pub struct DumpLayout<'a> {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub ids: &'a [u64],
+    /// material indices (0-based; written 1-based)
+    pub types: &'a [usize],
+    pub radii: &'a [f64],
+}
+
+/// Appends one LAMMPS text-dump frame (OVITO/ParaView read it).
+pub fn dump_frame(out: &mut String, step: u64, layout: &DumpLayout, st: &[GrainState]) {
+    let DumpLayout { lo, hi, ids, types, radii } = *layout;
     use std::fmt::Write as _;
     let _ = writeln!(out, "ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{}", st.len());
     let _ = writeln!(out, "ITEM: BOX BOUNDS ff ff ff");
@@ -39,8 +49,21 @@ pub fn dump_frame(out: &mut String, step: u64, lo: [f64; 3], hi: [f64; 3], ids: 
         let _ = writeln!(
             out,
             "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {}",
-            ids[k], types[k] + 1, g.x_m[0], g.x_m[1], g.x_m[2], g.v_m_s[0], g.v_m_s[1], g.v_m_s[2],
-            g.w_rad_s[0], g.w_rad_s[1], g.w_rad_s[2], g.f_n[0], g.f_n[1], g.f_n[2], radii[k]
+            ids[k],
+            types[k] + 1,
+            g.x_m[0],
+            g.x_m[1],
+            g.x_m[2],
+            g.v_m_s[0],
+            g.v_m_s[1],
+            g.v_m_s[2],
+            g.w_rad_s[0],
+            g.w_rad_s[1],
+            g.w_rad_s[2],
+            g.f_n[0],
+            g.f_n[1],
+            g.f_n[2],
+            radii[k]
         );
     }
 }

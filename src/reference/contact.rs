@@ -28,7 +28,17 @@ pub fn damping_power(pc: &PairCoeffs, p: f64, m_eff: f64, vn: f64) -> f64 {
 /// Tangential history update and force, in LAMMPS's order (PHYSICS.md §1). Returns F_t on
 /// body 1 and whether the Coulomb limit was reached.
 #[allow(clippy::too_many_arguments)]
-pub fn tangential_history(pc: &PairCoeffs, p: f64, m_eff: f64, fn_abs: f64, vt: DVec3, n: DVec3, s: &mut DVec3, dt: f64, update: bool) -> (DVec3, bool) {
+pub fn tangential_history(
+    pc: &PairCoeffs,
+    p: f64,
+    m_eff: f64,
+    fn_abs: f64,
+    vt: DVec3,
+    n: DVec3,
+    s: &mut DVec3,
+    dt: f64,
+    update: bool,
+) -> (DVec3, bool) {
     let mut sh = *s;
     if update {
         sh += vt * dt;
@@ -86,7 +96,15 @@ pub struct ContactForce {
 
 /// What the contact model computes, with the scene's effects: `friction` (tangential history)
 /// and `rotation`.
-pub fn contact_force(pc: &PairCoeffs, c: &Contact, s: &mut DVec3, dt: f64, update: bool, friction: bool, rotation: bool) -> ContactForce {
+pub fn contact_force(
+    pc: &PairCoeffs,
+    c: &Contact,
+    s: &mut DVec3,
+    dt: f64,
+    update: bool,
+    friction: bool,
+    rotation: bool,
+) -> ContactForce {
     let p = hertz_factor(c.r_eff, c.xi);
     let vn = c.vr.dot(c.n);
     let fn_mag = p * (normal_elastic(pc, c.xi) + normal_damping(pc, c.m_eff, vn));

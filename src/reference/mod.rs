@@ -68,7 +68,10 @@ impl Reference {
             tau: vec![DVec3::ZERO; ps.len()],
             m: ps.iter().map(|p| p.mass_kg).collect(),
             rad: ps.iter().map(|p| p.radius_m).collect(),
-            inv_i: ps.iter().map(|p| if rot { 1.0 / (0.4 * p.mass_kg * p.radius_m * p.radius_m) } else { 0.0 }).collect(),
+            inv_i: ps
+                .iter()
+                .map(|p| if rot { 1.0 / (0.4 * p.mass_kg * p.radius_m * p.radius_m) } else { 0.0 })
+                .collect(),
             hist: HashMap::new(),
             wall_hist: HashMap::new(),
             drive,
@@ -158,7 +161,14 @@ impl Reference {
                     self.wall_hist.remove(&(i, k));
                     continue;
                 }
-                let c = Contact { n: v3(nrm), xi, r_eff, m_eff: self.m[i], vr: self.v[i] - wv, w_sum: self.rad[i] * self.w[i] };
+                let c = Contact {
+                    n: v3(nrm),
+                    xi,
+                    r_eff,
+                    m_eff: self.m[i],
+                    vr: self.v[i] - wv,
+                    w_sum: self.rad[i] * self.w[i],
+                };
                 let pc = self.scene.pair(self.scene.particles[i].material, wall.material);
                 if k == 0 && update && !self.wall_hist.contains_key(&(i, k)) {
                     self.floor_collisions += 1;

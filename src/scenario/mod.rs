@@ -35,10 +35,15 @@ pub struct Motion {
 pub enum WallKind {
     Plane,
     /// The inside of a cylinder of this radius (m).
-    Cylinder { radius_m: f64 },
+    Cylinder {
+        radius_m: f64,
+    },
     /// The upper side of a cone with its apex at `point_m`; `slope_rad` from the plane normal
     /// to the axis (90 deg minus the half-angle); apex up: the floor is highest at the axis.
-    Cone { slope_rad: f64, apex_up: bool },
+    Cone {
+        slope_rad: f64,
+        apex_up: bool,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -273,7 +278,8 @@ pub fn load_str(text: &str, origin: &str, base_dir: &Path, overrides: &[String])
 }
 
 pub fn load_file(path: &Path, overrides: &[String]) -> Result<Scene> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     load_str(&text, &path.display().to_string(), &base, overrides)
 }
@@ -366,6 +372,64 @@ fn unit(file: &str, key: &str, v: [f64; 3]) -> Result<[f64; 3]> {
 }
 
 fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
+    let run = resolve_run(&f, file)?;
+    let (materials, pairs) = resolve_materials(&f, file)?;
+    let walls = resolve_walls(&f, file, &materials)?;
+    let bodies = resolve_bodies(&f, file, &materials)?;
+    let particles = resolve_particles(&f, file, base_dir, &materials, &bodies)?;
+    let pairs = check_touching_pairs(file, &materials, pairs, &particles, &bodies, &walls)?;
+
+    let member_r = bodies.iter().flat_map(|b| b.members.iter().map(|m| m.1));
+    let r_max = particles.iter().map(|p| p.radius_m).chain(member_r.clone()).fold(0.0, f64::max);
+    let r_min = particles.iter().map(|p| p.radius_m).chain(member_r).fold(f64::INFINITY, f64::min);
+    let skin_m = f.run.skin_m.unwrap_or(0.2 * r_max);
+    positive(file, "run.skin_m", skin_m, "m")?;
+    let (max_neighbors, cell_capacity) = capacities(&f.run, file, r_max, r_min, skin_m)?;
+
+    let any_friction = pairs.iter().any(|p| p.mu > 0.0 && p.k_t > 0.0);
+    let friction = f.effects.tangential_history.unwrap_or(any_friction);
+    let effects = Effects {
+        rotation: f.effects.rotation.unwrap_or(friction),
+        friction,
+        gravity: f.run.gravity_m_s2.iter().any(|g| *g != 0.0),
+    };
+    let prepare = resolve_prepare(&f, file, particles.len())?;
+    let scene = Scene {
+        name: f.name.clone().unwrap_or_else(|| "unnamed".into()),
+        source: file.to_string(),
+        dt_s: f.run.dt_s,
+        steps: f.run.steps,
+        sample_every: f.run.sample_every,
+        seed: f.run.seed,
+        skin_m,
+        gravity_m_s2: f.run.gravity_m_s2,
+        max_overlap_ratio: f.run.max_overlap_ratio,
+        positions: run.positions,
+        max_neighbors,
+        cell_capacity,
+        rebuild_every_step: f.run.rebuild_every_step,
+        domain_lo_m: f.domain.lo_m,
+        domain_hi_m: f.domain.hi_m,
+        effects,
+        materials,
+        pairs,
+        walls,
+        expected_grains: f.particles.random.as_ref().map(|r| r.count as usize),
+        particles,
+        bodies,
+        tracers: Vec::new(),
+        prepare,
+    };
+    check_time_step(&scene, &f.run, file)?;
+    Ok(scene)
+}
+
+/// What `[run]` and `[domain]` resolve to beyond their plain numbers.
+struct RunKeys {
+    positions: Positions,
+}
+
+fn resolve_run(f: &ScenarioFile, file: &str) -> Result<RunKeys> {
     let run = &f.run;
     positive(file, "run.dt_s", run.dt_s, "s")?;
     if run.steps == 0 {
@@ -381,20 +445,26 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
     if !(run.max_overlap_ratio > 0.0 && run.max_overlap_ratio < 1.0) {
         return Err(key_error(file, "run.max_overlap_ratio", run.max_overlap_ratio, "must be in (0, 1)"));
     }
-    let positions = match run.positions.as_str() {
-        "compensated" => Positions::Compensated,
-        "plain" => Positions::Plain,
-        other => return Err(key_error(file, "run.positions", format!("{other:?}"), "must be \"compensated\" or \"plain\"")),
-    };
     check_vec(file, "domain.lo_m", f.domain.lo_m)?;
     check_vec(file, "domain.hi_m", f.domain.hi_m)?;
-    for k in 0..3 {
-        if f.domain.hi_m[k] <= f.domain.lo_m[k] {
-            return Err(key_error(file, "domain.hi_m", format!("{:?}", f.domain.hi_m), "must exceed domain.lo_m on every axis"));
-        }
+    if (0..3).any(|k| f.domain.hi_m[k] <= f.domain.lo_m[k]) {
+        return Err(key_error(
+            file,
+            "domain.hi_m",
+            format!("{:?}", f.domain.hi_m),
+            "must exceed domain.lo_m on every axis",
+        ));
     }
+    let positions = match run.positions {
+        schema::PositionsKey::Compensated => Positions::Compensated,
+        schema::PositionsKey::Plain => Positions::Plain,
+    };
+    Ok(RunKeys { positions })
+}
 
-    // materials and the pair table
+/// Material names (alphabetical) and the symmetric pair table, with holes where no
+/// coefficients were given.
+fn resolve_materials(f: &ScenarioFile, file: &str) -> Result<(Vec<String>, Vec<Option<PairCoeffs>>)> {
     if f.materials.is_empty() {
         return Err(key_error(file, "materials", "{}", "at least one material is needed"));
     }
@@ -405,140 +475,182 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         pairs[a * t + a] = Some(contact(file, &format!("materials.{name}"), &f.materials[name])?);
     }
     for (key, c) in &f.pairs {
-        let (x, y) = key.split_once(':').ok_or_else(|| key_error(file, &format!("pairs.\"{key}\""), "", "pair keys are \"a:b\" with two material names"))?;
+        let bad = || {
+            key_error(
+                file,
+                &format!("pairs.\"{key}\""),
+                "",
+                &format!("pair keys are \"a:b\", two different materials of {names:?}"),
+            )
+        };
+        let (x, y) = key.split_once(':').ok_or_else(bad)?;
         let ia = names.iter().position(|n| n == x.trim());
         let ib = names.iter().position(|n| n == y.trim());
         let (ia, ib) = match (ia, ib) {
             (Some(a), Some(b)) if a != b => (a, b),
-            _ => return Err(key_error(file, &format!("pairs.\"{key}\""), "", &format!("must name two different materials of {names:?}"))),
+            _ => return Err(bad()),
         };
         let pc = contact(file, &format!("pairs.\"{key}\""), c)?;
         pairs[ia * t + ib] = Some(pc);
         pairs[ib * t + ia] = Some(pc);
     }
-    let material_index = |key: &str, m: &str| -> Result<usize> {
-        names.iter().position(|n| n == m).ok_or_else(|| key_error(file, key, format!("{m:?}"), &format!("must be one of the materials {names:?}")))
-    };
+    Ok((names, pairs))
+}
 
-    // walls
+fn material_index(file: &str, names: &[String], key: &str, m: &str) -> Result<usize> {
+    names
+        .iter()
+        .position(|n| n == m)
+        .ok_or_else(|| key_error(file, key, format!("{m:?}"), &format!("must be one of the materials {names:?}")))
+}
+
+fn resolve_motion(file: &str, key: &str, m: Option<&schema::MotionSection>) -> Result<Option<Motion>> {
+    let Some(m) = m else { return Ok(None) };
+    non_negative(file, &format!("{key}.motion.amplitude_m"), m.amplitude_m, "m")?;
+    non_negative(file, &format!("{key}.motion.frequency_hz"), m.frequency_hz, "Hz")?;
+    if !m.phase_rad.is_finite() {
+        return Err(key_error(file, &format!("{key}.motion.phase_rad"), m.phase_rad, "must be finite (rad)"));
+    }
+    let axis = unit(file, &format!("{key}.motion.axis"), m.axis)?;
+    Ok(Some(Motion { amplitude_m: m.amplitude_m, frequency_hz: m.frequency_hz, phase_rad: m.phase_rad, axis }))
+}
+
+fn resolve_walls(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<Wall>> {
     let mut walls = Vec::new();
     for (k, w) in f.walls.iter().enumerate() {
         let key = format!("walls[{k}]");
-        check_vec(file, &format!("{key}.point_m"), w.point_m)?;
-        let only = |name: &str, given: bool| -> Result<()> {
-            if given { Err(key_error(file, &format!("{key}.{name}"), "given", &format!("does not apply to a {} wall", w.kind))) } else { Ok(()) }
-        };
-        let axis_of = || unit(file, &format!("{key}.axis"), w.axis.unwrap_or([0.0, 0.0, 1.0]));
-        let (kind, normal) = match w.kind.as_str() {
-            "plane" => {
-                only("axis", w.axis.is_some())?;
-                only("radius_m", w.radius_m.is_some())?;
-                only("half_angle_deg", w.half_angle_deg.is_some())?;
-                only("apex_up", w.apex_up.is_some())?;
-                let n = w.normal.ok_or_else(|| key_error(file, &format!("{key}.normal"), "missing", "a plane needs its normal"))?;
-                (WallKind::Plane, unit(file, &format!("{key}.normal"), n)?)
+        check_vec(file, &format!("{key}.point_m"), w.point_m())?;
+        let axis_of = |a: &Option<[f64; 3]>| unit(file, &format!("{key}.axis"), a.unwrap_or([0.0, 0.0, 1.0]));
+        let (kind, normal) = match w {
+            schema::WallSection::Plane { normal, .. } => {
+                (WallKind::Plane, unit(file, &format!("{key}.normal"), *normal)?)
             }
-            "cylinder" => {
-                only("normal", w.normal.is_some())?;
-                only("half_angle_deg", w.half_angle_deg.is_some())?;
-                only("apex_up", w.apex_up.is_some())?;
-                let r = w.radius_m.ok_or_else(|| key_error(file, &format!("{key}.radius_m"), "missing", "a cylinder needs radius_m > 0 (m)"))?;
-                positive(file, &format!("{key}.radius_m"), r, "m")?;
-                (WallKind::Cylinder { radius_m: r }, axis_of()?)
+            schema::WallSection::Cylinder { radius_m, axis, .. } => {
+                positive(file, &format!("{key}.radius_m"), *radius_m, "m")?;
+                (WallKind::Cylinder { radius_m: *radius_m }, axis_of(axis)?)
             }
-            "cone" => {
-                only("normal", w.normal.is_some())?;
-                only("radius_m", w.radius_m.is_some())?;
-                let ha = w.half_angle_deg.ok_or_else(|| key_error(file, &format!("{key}.half_angle_deg"), "missing", "a cone needs half_angle_deg in (0, 90]"))?;
-                if !(ha > 0.0 && ha <= 90.0) {
+            schema::WallSection::Cone { half_angle_deg: ha, axis, apex_up, .. } => {
+                if !(*ha > 0.0 && *ha <= 90.0) {
                     return Err(key_error(file, &format!("{key}.half_angle_deg"), ha, "must be in (0, 90] (deg)"));
                 }
-                let axis = axis_of()?;
-                if ha == 90.0 {
-                    (WallKind::Plane, axis) // a flat floor: the plane through the apex
+                if *ha == 90.0 {
+                    (WallKind::Plane, axis_of(axis)?) // a flat floor: the plane through the apex
                 } else {
-                    (WallKind::Cone { slope_rad: (90.0 - ha).to_radians(), apex_up: w.apex_up.unwrap_or(true) }, axis)
+                    (
+                        WallKind::Cone { slope_rad: (90.0 - ha).to_radians(), apex_up: apex_up.unwrap_or(true) },
+                        axis_of(axis)?,
+                    )
                 }
             }
-            other => return Err(key_error(file, &format!("{key}.kind"), format!("{other:?}"), "must be \"plane\", \"cylinder\" or \"cone\"")),
         };
-        let material = material_index(&format!("{key}.material"), &w.material)?;
-        let motion = match &w.motion {
-            None => None,
-            Some(m) => {
-                non_negative(file, &format!("{key}.motion.amplitude_m"), m.amplitude_m, "m")?;
-                non_negative(file, &format!("{key}.motion.frequency_hz"), m.frequency_hz, "Hz")?;
-                if !m.phase_rad.is_finite() {
-                    return Err(key_error(file, &format!("{key}.motion.phase_rad"), m.phase_rad, "must be finite (rad)"));
-                }
-                let axis = unit(file, &format!("{key}.motion.axis"), m.axis)?;
-                Some(Motion { amplitude_m: m.amplitude_m, frequency_hz: m.frequency_hz, phase_rad: m.phase_rad, axis })
-            }
-        };
-        walls.push(Wall { kind, point_m: w.point_m, normal, material, motion });
+        let material = material_index(file, names, &format!("{key}.material"), w.material())?;
+        let motion = resolve_motion(file, &key, w.motion())?;
+        walls.push(Wall { kind, point_m: w.point_m(), normal, material, motion });
     }
+    Ok(walls)
+}
 
-    // bodies
+fn resolve_bodies(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<Body>> {
     let mut bodies = Vec::new();
     for (k, b) in f.bodies.iter().enumerate() {
         let key = format!("bodies[{k}]");
-        check_vec(file, &format!("{key}.center_m"), b.center_m)?;
-        positive(file, &format!("{key}.sphere_radius_m"), b.sphere_radius_m, "m")?;
-        positive(file, &format!("{key}.mass_kg"), b.mass_kg, "kg")?;
-        let material = material_index(&format!("{key}.material"), &b.material)?;
-        let members = match b.kind.as_str() {
-            "disc" => {
-                let d = b.disc_radius_m.ok_or_else(|| key_error(file, &format!("{key}.disc_radius_m"), "missing", "a disc needs disc_radius_m > sphere_radius_m (m)"))?;
-                if !(d > b.sphere_radius_m) {
+        let c = b.common();
+        check_vec(file, &format!("{key}.center_m"), c.center_m)?;
+        positive(file, &format!("{key}.sphere_radius_m"), c.sphere_radius_m, "m")?;
+        positive(file, &format!("{key}.mass_kg"), c.mass_kg, "kg")?;
+        let material = material_index(file, names, &format!("{key}.material"), c.material)?;
+        let members = match b {
+            schema::BodySection::Disc { disc_radius_m: d, .. } => {
+                if !(*d > c.sphere_radius_m) {
                     return Err(key_error(file, &format!("{key}.disc_radius_m"), d, "must exceed sphere_radius_m (m)"));
                 }
-                Body::disc_members(d, b.sphere_radius_m)
+                Body::disc_members(*d, c.sphere_radius_m)
             }
-            "vane" => {
-                let (rows, cols) = (b.rows.unwrap_or(4), b.columns.unwrap_or(10));
-                if rows == 0 || cols == 0 || rows * cols > 100_000 {
-                    return Err(key_error(file, &format!("{key}.rows/columns"), format!("{rows} x {cols}"), "must be >= 1 and at most 100000 spheres"));
+            schema::BodySection::Vane { rows, columns, .. } => {
+                if *rows == 0 || *columns == 0 || rows * columns > 100_000 {
+                    return Err(key_error(
+                        file,
+                        &format!("{key}.rows/columns"),
+                        format!("{rows} x {columns}"),
+                        "must be >= 1 and at most 100000 spheres",
+                    ));
                 }
-                Body::vane_members(rows, cols, b.sphere_radius_m)
+                Body::vane_members(*rows, *columns, c.sphere_radius_m)
             }
-            other => return Err(key_error(file, &format!("{key}.kind"), format!("{other:?}"), "must be \"disc\" or \"vane\"")),
         };
-        let dof = match b.dof.as_str() {
-            "z" => Dof::TranslateZ,
-            "rot_z" => Dof::RotateZ,
-            other => return Err(key_error(file, &format!("{key}.dof"), format!("{other:?}"), "must be \"z\" or \"rot_z\"")),
+        let dof = match c.dof {
+            schema::DofKey::Z => Dof::TranslateZ,
+            schema::DofKey::RotZ => Dof::RotateZ,
         };
         let inertia = match dof {
             Dof::RotateZ => {
-                let i = b.inertia_kg_m2.ok_or_else(|| key_error(file, &format!("{key}.inertia_kg_m2"), "missing", "a rotating body needs inertia_kg_m2 > 0"))?;
+                let i = c.inertia_kg_m2.ok_or_else(|| {
+                    key_error(
+                        file,
+                        &format!("{key}.inertia_kg_m2"),
+                        "missing",
+                        "a rotating body needs inertia_kg_m2 > 0",
+                    )
+                })?;
                 positive(file, &format!("{key}.inertia_kg_m2"), i, "kg m^2")?;
                 i
             }
             Dof::TranslateZ | Dof::Fixed => 0.0,
         };
-        if !b.torque_n_m.is_finite() || (dof == Dof::TranslateZ && b.torque_n_m != 0.0) {
-            return Err(key_error(file, &format!("{key}.torque_n_m"), b.torque_n_m, "must be finite, and 0 unless dof = \"rot_z\""));
+        if !c.torque_n_m.is_finite() || (dof == Dof::TranslateZ && c.torque_n_m != 0.0) {
+            return Err(key_error(
+                file,
+                &format!("{key}.torque_n_m"),
+                c.torque_n_m,
+                "must be finite, and 0 unless dof = \"rot_z\"",
+            ));
         }
         for (off, _) in &members {
-            let x = [0, 1, 2].map(|a| b.center_m[a] + off[a]);
+            let x = [0, 1, 2].map(|a| c.center_m[a] + off[a]);
             if (0..3).any(|a| x[a] < f.domain.lo_m[a] || x[a] > f.domain.hi_m[a]) {
-                return Err(key_error(file, &format!("{key}.center_m"), format!("{:?}", b.center_m), "every member sphere must lie inside the domain"));
+                return Err(key_error(
+                    file,
+                    &format!("{key}.center_m"),
+                    format!("{:?}", c.center_m),
+                    "every member sphere must lie inside the domain",
+                ));
             }
         }
-        bodies.push(Body { name: b.name.clone(), center_m: b.center_m, mass_kg: b.mass_kg, inertia_kg_m2: inertia, torque_n_m: b.torque_n_m, dof, material, members });
+        bodies.push(Body {
+            name: c.name.to_string(),
+            center_m: c.center_m,
+            mass_kg: c.mass_kg,
+            inertia_kg_m2: inertia,
+            torque_n_m: c.torque_n_m,
+            dof,
+            material,
+            members,
+        });
     }
+    Ok(bodies)
+}
 
-    // particles
+fn resolve_particles(
+    f: &ScenarioFile,
+    file: &str,
+    base_dir: &Path,
+    names: &[String],
+    bodies: &[Body],
+) -> Result<Vec<Particle>> {
     let p = &f.particles;
     let given = [p.file.is_some(), p.list.is_some(), p.random.is_some()].iter().filter(|x| **x).count();
     if given != 1 {
-        return Err(key_error(file, "particles", format!("{given} sources"), "give exactly one of particles.file, particles.list, particles.random"));
+        return Err(key_error(
+            file,
+            "particles",
+            format!("{given} sources"),
+            "give exactly one of particles.file, particles.list, particles.random",
+        ));
     }
     let mut particles = Vec::new();
     if let Some(list) = &p.list {
         for (k, row) in list.iter().enumerate() {
-            let key = format!("particles.list[{k}]");
-            let material = material_index(&format!("{key}.material"), &row.material)?;
+            let material = material_index(file, names, &format!("particles.list[{k}].material"), &row.material)?;
             particles.push(Particle {
                 id: row.id.unwrap_or(k as u64 + 1),
                 material,
@@ -551,14 +663,16 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         }
     } else if let Some(path) = &p.file {
         let full = base_dir.join(path);
-        particles = insert::read_csv(&full, &names).map_err(|e| anyhow!("{file}: key `particles.file` = {path:?}: {e:#}"))?;
+        particles =
+            insert::read_csv(&full, names).map_err(|e| anyhow!("{file}: key `particles.file` = {path:?}: {e:#}"))?;
     } else if let Some(r) = &p.random {
-        let material = material_index("particles.random.material", &r.material)?;
+        let material = material_index(file, names, "particles.random.material", &r.material)?;
         // grains are poured around the bodies' spheres, not into them
-        let obstacles: Vec<([f64; 3], f64)> = bodies.iter()
+        let obstacles: Vec<([f64; 3], f64)> = bodies
+            .iter()
             .flat_map(|b: &Body| b.members.iter().map(move |(o, rad)| ([0, 1, 2].map(|a| b.center_m[a] + o[a]), *rad)))
             .collect();
-        particles = insert::random_box(r, material, run.seed, file, &obstacles)?;
+        particles = insert::random_box(r, material, f.run.seed, file, &obstacles)?;
     }
     if particles.is_empty() && bodies.is_empty() {
         return Err(key_error(file, "particles", "0 particles", "at least one particle or body is needed"));
@@ -571,47 +685,59 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         check_vec(file, &format!("{key}.x_m"), q.x_m)?;
         check_vec(file, &format!("{key}.v_m_s"), q.v_m_s)?;
         check_vec(file, &format!("{key}.w_rad_s"), q.w_rad_s)?;
-        for a in 0..3 {
-            if q.x_m[a] < f.domain.lo_m[a] || q.x_m[a] > f.domain.hi_m[a] {
-                return Err(key_error(file, &format!("{key}.x_m"), format!("{:?}", q.x_m), "must lie inside [domain.lo_m, domain.hi_m]"));
-            }
+        if (0..3).any(|a| q.x_m[a] < f.domain.lo_m[a] || q.x_m[a] > f.domain.hi_m[a]) {
+            return Err(key_error(
+                file,
+                &format!("{key}.x_m"),
+                format!("{:?}", q.x_m),
+                "must lie inside [domain.lo_m, domain.hi_m]",
+            ));
         }
         if !ids.insert(q.id) {
             return Err(key_error(file, &format!("{key}.id"), q.id, "ids must be unique"));
         }
     }
+    Ok(particles)
+}
 
-    // every pair of materials that can touch needs coefficients
-    let mut used = vec![false; t];
-    for q in &particles {
-        used[q.material] = true;
+/// Every pair of materials that can touch needs coefficients; the others are zero.
+fn check_touching_pairs(
+    file: &str,
+    names: &[String],
+    pairs: Vec<Option<PairCoeffs>>,
+    particles: &[Particle],
+    bodies: &[Body],
+    walls: &[Wall],
+) -> Result<Vec<PairCoeffs>> {
+    let t = names.len();
+    let mut grain_used = vec![false; t];
+    for q in particles {
+        grain_used[q.material] = true;
     }
-    let grain_used = used.clone();
-    for b in &bodies {
+    let mut used = grain_used.clone();
+    for b in bodies {
         used[b.material] = true;
     }
     for a in 0..t {
         for b in 0..t {
-            let touches = (grain_used[a] && used[b]) || (grain_used[a] && walls.iter().any(|w| w.material == b));
+            let touches = grain_used[a] && (used[b] || walls.iter().any(|w| w.material == b));
             if touches && pairs[a * t + b].is_none() {
-                return Err(key_error(file, &format!("pairs.\"{}:{}\"", names[a], names[b]), "missing", "give the contact parameters of every pair of materials that touch"));
+                return Err(key_error(
+                    file,
+                    &format!("pairs.\"{}:{}\"", names[a], names[b]),
+                    "missing",
+                    "give the contact parameters of every pair of materials that touch",
+                ));
             }
         }
     }
-    let pairs: Vec<PairCoeffs> = pairs.into_iter().map(|p| p.unwrap_or(PairCoeffs { k_n: 0.0, k_t: 0.0, gamma_n: 0.0, gamma_t: 0.0, mu: 0.0 })).collect();
+    let none = PairCoeffs { k_n: 0.0, k_t: 0.0, gamma_n: 0.0, gamma_t: 0.0, mu: 0.0 };
+    Ok(pairs.into_iter().map(|p| p.unwrap_or(none)).collect())
+}
 
-    let member_r = bodies.iter().flat_map(|b| b.members.iter().map(|m| m.1));
-    let r_max = particles.iter().map(|p| p.radius_m).chain(member_r.clone()).fold(0.0, f64::max);
-    let r_min = particles.iter().map(|p| p.radius_m).chain(member_r).fold(f64::INFINITY, f64::min);
-    let skin_m = run.skin_m.unwrap_or(0.2 * r_max);
-    positive(file, "run.skin_m", skin_m, "m")?;
-
-    let any_friction = pairs.iter().any(|p| p.mu > 0.0 && p.k_t > 0.0);
-    let friction = f.effects.tangential_history.unwrap_or(any_friction);
-    let rotation = f.effects.rotation.unwrap_or(friction);
-    let gravity = run.gravity_m_s2.iter().any(|g| *g != 0.0);
-
-    // capacities from packing bounds (0.74 of the volume in reach, plus a margin)
+/// Neighbour-list and grid-cell capacities: given, or from packing bounds (0.74 of the volume
+/// in reach, plus a margin).
+fn capacities(run: &schema::RunSection, file: &str, r_max: f64, r_min: f64, skin_m: f64) -> Result<(u32, u32)> {
     let cut = 2.0 * r_max + skin_m;
     let pack = |vol: f64| (0.74 * vol / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3))).ceil() as u32;
     let est_nbr = (pack(4.0 / 3.0 * std::f64::consts::PI * (cut + r_min).powi(3)) + 8).clamp(16, 512);
@@ -624,54 +750,107 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
     if !(1..=1024).contains(&cell_capacity) {
         return Err(key_error(file, "run.cell_capacity", cell_capacity, "must be in 1..=1024"));
     }
+    Ok((max_neighbors, cell_capacity))
+}
 
-    let n_grains_for_prepare = particles.len().max(1);
-    let scene = Scene {
-        name: f.name.clone().unwrap_or_else(|| "unnamed".into()),
-        source: file.to_string(),
-        dt_s: run.dt_s,
-        steps: run.steps,
-        sample_every: run.sample_every,
-        seed: run.seed,
-        skin_m,
-        gravity_m_s2: run.gravity_m_s2,
-        max_overlap_ratio: run.max_overlap_ratio,
-        positions,
-        max_neighbors,
-        cell_capacity,
-        rebuild_every_step: run.rebuild_every_step,
-        domain_lo_m: f.domain.lo_m,
-        domain_hi_m: f.domain.hi_m,
-        effects: Effects { rotation, friction, gravity },
-        materials: names,
-        pairs,
-        walls,
-        expected_grains: f.particles.random.as_ref().map(|r| r.count as usize),
-        particles,
-        bodies,
-        tracers: Vec::new(),
-        prepare: {
-            let p = f.prepare.clone().unwrap_or_default();
-            let dt = p.dt_s.unwrap_or(run.dt_s);
-            positive(file, "prepare.dt_s", dt, "s")?;
-            let pr = Prepare { dt_s: dt, max_steps: p.max_steps.unwrap_or(2_000_000), check_every: p.check_every.unwrap_or(2000),
-                settled_ke_j: p.settled_ke_j.unwrap_or(1e-9 * n_grains_for_prepare as f64), allow_large_dt: run.allow_large_dt,
-                impact_speed_m_s: run.impact_speed_m_s };
-            if pr.check_every == 0 || pr.max_steps == 0 {
-                return Err(key_error(file, "prepare.check_every / prepare.max_steps", 0, "must be >= 1 (steps)"));
-            }
-            positive(file, "prepare.settled_ke_j", pr.settled_ke_j, "J")?;
-            pr
-        },
+fn resolve_prepare(f: &ScenarioFile, file: &str, n_grains: usize) -> Result<Prepare> {
+    let p = f.prepare.clone().unwrap_or_default();
+    let dt = p.dt_s.unwrap_or(f.run.dt_s);
+    positive(file, "prepare.dt_s", dt, "s")?;
+    let pr = Prepare {
+        dt_s: dt,
+        max_steps: p.max_steps.unwrap_or(2_000_000),
+        check_every: p.check_every.unwrap_or(2000),
+        settled_ke_j: p.settled_ke_j.unwrap_or(1e-9 * n_grains.max(1) as f64),
+        allow_large_dt: f.run.allow_large_dt,
+        impact_speed_m_s: f.run.impact_speed_m_s,
     };
-    let report = stability::check(&scene, run.impact_speed_m_s);
-    if !report.ok {
-        if run.allow_large_dt {
-            eprintln!("warning: {file}: {}", report.message);
-        } else {
-            return Err(anyhow!("{file}: key `run.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e}; set run.allow_large_dt = true to run anyway)",
-                run.dt_s, report.message, report.dt_max_s));
-        }
+    if pr.check_every == 0 || pr.max_steps == 0 {
+        return Err(key_error(file, "prepare.check_every / prepare.max_steps", 0, "must be >= 1 (steps)"));
     }
-    Ok(scene)
+    positive(file, "prepare.settled_ke_j", pr.settled_ke_j, "J")?;
+    Ok(pr)
+}
+
+/// The stability check on run.dt_s: refused, or a warning with run.allow_large_dt.
+fn check_time_step(scene: &Scene, run: &schema::RunSection, file: &str) -> Result<()> {
+    let report = stability::check(scene, run.impact_speed_m_s);
+    if report.ok {
+        return Ok(());
+    }
+    if run.allow_large_dt {
+        eprintln!("warning: {file}: {}", report.message);
+        return Ok(());
+    }
+    Err(anyhow!(
+        "{file}: key `run.dt_s` = {} is too large: {} (valid: dt_s <= {:.3e}; set run.allow_large_dt = true to run anyway)",
+        run.dt_s,
+        report.message,
+        report.dt_max_s
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = "[domain]\nlo_m = [-0.05, -0.05, 0.0]\nhi_m = [0.05, 0.05, 0.1]\n[run]\ndt_s = 1e-6\nsteps = 10\n\
+                        [materials.g]\nk_n = 6e7\n[[particles.list]]\nmaterial = \"g\"\nx_m = [0.0, 0.0, 0.05]\nradius_m = 2e-3\nmass_kg = 2.7e-4\n";
+
+    fn load(text: &str, set: &[&str]) -> Result<Scene> {
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        load_str(text, "s.toml", Path::new("."), &set)
+    }
+
+    #[test]
+    fn overrides_reach_tables_arrays_and_new_keys() {
+        let mut t: toml::Table = toml::from_str("a = 1\n[b]\nc = [1.0, 2.0]\n[[w]]\nk = \"x\"\n").unwrap();
+        apply_override(&mut t, "a=2.5").unwrap();
+        apply_override(&mut t, "b.c.1=7").unwrap();
+        apply_override(&mut t, "w.0.k=y").unwrap(); // a bare word is a string
+        apply_override(&mut t, "b.d.e=true").unwrap(); // new tables are made on the way
+        assert_eq!(t["a"].as_float(), Some(2.5));
+        assert_eq!(t["b"]["c"][1].as_integer(), Some(7));
+        assert_eq!(t["w"][0]["k"].as_str(), Some("y"));
+        assert_eq!(t["b"]["d"]["e"].as_bool(), Some(true));
+        for (bad, why) in
+            [("noequals", "KEY=VALUE"), ("b.c.9=1", "no index 9"), ("a.x=1", "not a table"), ("b..c=1", "empty key")]
+        {
+            let e = apply_override(&mut t, bad).unwrap_err().to_string();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        let s = load(BASE, &["materials.g.k_n=1.2e8", "run.steps=7"]).unwrap();
+        assert_eq!((s.pairs[0].k_n, s.steps), (1.2e8, 7));
+    }
+
+    #[test]
+    fn each_wall_and_body_kind_takes_only_its_own_keys() {
+        let wall = |extra: &str| format!("{BASE}[[walls]]\npoint_m = [0.0, 0.0, 0.0]\nmaterial = \"g\"\n{extra}");
+        assert!(
+            load(&wall("kind = \"plane\"\nnormal = [0.0, 0.0, 2.0]\n"), &[]).unwrap().walls[0].normal
+                == [0.0, 0.0, 1.0]
+        );
+        let cases = [
+            (wall("kind = \"plane\"\nnormal = [0.0, 0.0, 1.0]\nradius_m = 0.04\n"), "unknown field `radius_m`"),
+            (wall("kind = \"cylinder\"\n"), "missing field `radius_m`"),
+            (wall("kind = \"sphere\"\n"), "unknown variant `sphere`"),
+            (wall("kind = \"cone\"\nhalf_angle_deg = 95.0\n"), "walls[0].half_angle_deg"),
+            (format!("{BASE}[[bodies]]\nkind = \"vane\"\nname = \"v\"\ncenter_m = [0.0, 0.0, 0.05]\nsphere_radius_m = 1e-3\n\
+                      disc_radius_m = 0.01\nmass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = 1e-7\nmaterial = \"g\"\n"), "unknown field `disc_radius_m`"),
+            (format!("{BASE}[[bodies]]\nkind = \"disc\"\nname = \"l\"\ncenter_m = [0.0, 0.0, 0.05]\nsphere_radius_m = 1e-3\n\
+                      disc_radius_m = 0.01\nmass_kg = 0.01\ndof = \"x\"\nmaterial = \"g\"\n"), "unknown variant `x`"),
+            (BASE.to_string(), ""),
+        ];
+        for (text, why) in cases {
+            match load(&text, &[]) {
+                Ok(_) => assert!(why.is_empty(), "accepted: {text}"),
+                Err(e) => {
+                    let e = format!("{e:#}");
+                    assert!(!why.is_empty() && e.contains(why) && e.contains("s.toml"), "{why}: {e}");
+                }
+            }
+        }
+        let e = format!("{:#}", load(BASE, &["run.positions=double"]).unwrap_err());
+        assert!(e.contains("unknown variant `double`"), "{e}");
+    }
 }

@@ -65,9 +65,9 @@ pub struct RunSection {
     /// Largest overlap allowed, as a fraction of the smaller radius, before the run stops.
     #[serde(default = "default_max_overlap")]
     pub max_overlap_ratio: f64,
-    /// "compensated" (hi + lo f32 pair, default) or "plain" (one f32).
-    #[serde(default = "default_positions")]
-    pub positions: String,
+    /// "compensated" (integer units + f32 remainder, default) or "plain" (one f32).
+    #[serde(default)]
+    pub positions: PositionsKey,
     #[serde(default)]
     pub max_neighbors: Option<u32>,
     #[serde(default)]
@@ -83,11 +83,26 @@ pub struct RunSection {
     pub rebuild_every_step: bool,
 }
 
-fn default_sample_every() -> u64 { 100 }
-fn default_seed() -> u64 { 1 }
-fn default_gravity() -> [f64; 3] { [0.0, 0.0, -9.81] }
-fn default_max_overlap() -> f64 { 0.05 }
-fn default_positions() -> String { "compensated".into() }
+fn default_sample_every() -> u64 {
+    100
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+fn default_max_overlap() -> f64 {
+    0.05
+}
+/// How positions are stored on the GPU (src/sim/fixed.rs).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PositionsKey {
+    #[default]
+    Compensated,
+    Plain,
+}
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -126,31 +141,72 @@ pub struct ContactSection {
     pub mu: f64,
 }
 
+/// A wall; `kind` selects the shape, and each shape takes only its own keys.
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct WallSection {
-    /// "plane", "cylinder" (its inside) or "cone" (its upper side: a conical floor)
-    pub kind: String,
-    /// plane: a point on it; cylinder: a point on the axis; cone: the apex (m)
-    pub point_m: [f64; 3],
-    /// plane: normal pointing into the grains' side (normalised on load)
-    #[serde(default)]
-    pub normal: Option<[f64; 3]>,
-    /// cylinder, cone: direction of the axis, pointing up (default [0, 0, 1])
-    #[serde(default)]
-    pub axis: Option<[f64; 3]>,
-    /// cylinder: inner radius (m)
-    #[serde(default)]
-    pub radius_m: Option<f64>,
-    /// cone: angle between the axis and the surface (deg), in (0, 90]; 90 is a flat floor
-    #[serde(default)]
-    pub half_angle_deg: Option<f64>,
-    /// cone: true (default) for a floor highest at the apex, false for a funnel lowest there
-    #[serde(default)]
-    pub apex_up: Option<bool>,
-    pub material: String,
-    #[serde(default)]
-    pub motion: Option<MotionSection>,
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum WallSection {
+    Plane {
+        /// a point on the plane (m)
+        point_m: [f64; 3],
+        /// normal pointing into the grains' side (normalised on load)
+        normal: [f64; 3],
+        material: String,
+        #[serde(default)]
+        motion: Option<MotionSection>,
+    },
+    /// the inside of a cylinder
+    Cylinder {
+        /// a point on the axis (m)
+        point_m: [f64; 3],
+        /// direction of the axis (default [0, 0, 1])
+        #[serde(default)]
+        axis: Option<[f64; 3]>,
+        /// inner radius (m)
+        radius_m: f64,
+        material: String,
+        #[serde(default)]
+        motion: Option<MotionSection>,
+    },
+    /// the upper side of a cone: a conical floor
+    Cone {
+        /// the apex (m)
+        point_m: [f64; 3],
+        /// direction of the axis, pointing up (default [0, 0, 1])
+        #[serde(default)]
+        axis: Option<[f64; 3]>,
+        /// angle between the axis and the surface (deg), in (0, 90]; 90 is a flat floor
+        half_angle_deg: f64,
+        /// true (default) for a floor highest at the apex, false for a funnel lowest there
+        #[serde(default)]
+        apex_up: Option<bool>,
+        material: String,
+        #[serde(default)]
+        motion: Option<MotionSection>,
+    },
+}
+
+impl WallSection {
+    pub fn material(&self) -> &str {
+        match self {
+            WallSection::Plane { material, .. }
+            | WallSection::Cylinder { material, .. }
+            | WallSection::Cone { material, .. } => material,
+        }
+    }
+    pub fn motion(&self) -> Option<&MotionSection> {
+        match self {
+            WallSection::Plane { motion, .. }
+            | WallSection::Cylinder { motion, .. }
+            | WallSection::Cone { motion, .. } => motion.as_ref(),
+        }
+    }
+    pub fn point_m(&self) -> [f64; 3] {
+        match self {
+            WallSection::Plane { point_m, .. }
+            | WallSection::Cylinder { point_m, .. }
+            | WallSection::Cone { point_m, .. } => *point_m,
+        }
+    }
 }
 
 /// Prescribed motion x(t) = x0 + axis * amplitude_m * sin(2 pi frequency_hz t + phase_rad).
@@ -165,7 +221,9 @@ pub struct MotionSection {
     pub axis: [f64; 3],
 }
 
-fn default_axis() -> [f64; 3] { [0.0, 0.0, 1.0] }
+fn default_axis() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -218,37 +276,117 @@ pub struct RandomSection {
     pub min_gap_m: f64,
 }
 
-/// A rigid body of glued spheres (a clump), integrated as one body on the GPU.
+/// A rigid body of glued spheres (a clump), integrated as one body on the GPU; `kind` selects
+/// the member spheres it is made of, and each kind takes only its own keys.
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct BodySection {
-    pub name: String,
-    /// "disc": one hexagonal layer of spheres filling a disc (a lid);
-    /// "vane": a flat blade of rows x columns spheres overlapping by half a radius, along x
-    pub kind: String,
-    /// Reference point: the disc's or the blade's centre (m)
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum BodySection {
+    /// one hexagonal layer of spheres filling a disc (a lid)
+    Disc {
+        name: String,
+        /// the disc's centre (m)
+        center_m: [f64; 3],
+        sphere_radius_m: f64,
+        /// radius reached by the outermost spheres' surfaces (m)
+        disc_radius_m: f64,
+        /// the body's mass (kg); also the mass a member's contacts see (m_eff)
+        mass_kg: f64,
+        dof: DofKey,
+        /// rot_z: moment of inertia about the axis (kg m^2)
+        #[serde(default)]
+        inertia_kg_m2: Option<f64>,
+        /// rot_z: constant driving torque about +z (N m)
+        #[serde(default)]
+        torque_n_m: f64,
+        material: String,
+    },
+    /// a flat blade of rows x columns spheres overlapping by half a radius, along x
+    Vane {
+        name: String,
+        /// the blade's centre (m)
+        center_m: [f64; 3],
+        sphere_radius_m: f64,
+        /// spheres along the vertical (default 4)
+        #[serde(default = "default_rows")]
+        rows: u32,
+        /// spheres along the blade (default 10)
+        #[serde(default = "default_columns")]
+        columns: u32,
+        mass_kg: f64,
+        dof: DofKey,
+        #[serde(default)]
+        inertia_kg_m2: Option<f64>,
+        #[serde(default)]
+        torque_n_m: f64,
+        material: String,
+    },
+}
+
+/// The keys every body kind has.
+pub struct BodyCommon<'a> {
+    pub name: &'a str,
     pub center_m: [f64; 3],
     pub sphere_radius_m: f64,
-    /// disc: radius reached by the outermost spheres' surfaces (m)
-    #[serde(default)]
-    pub disc_radius_m: Option<f64>,
-    /// vane: spheres along the vertical (default 4) and along the blade (default 10)
-    #[serde(default)]
-    pub rows: Option<u32>,
-    #[serde(default)]
-    pub columns: Option<u32>,
-    /// The body's mass (kg); also the mass a member's contacts see (m_eff).
     pub mass_kg: f64,
-    /// "z": translation along z only (a lid); "rot_z": rotation about the vertical axis through
-    /// center_m only (a vane)
-    pub dof: String,
-    /// rot_z: moment of inertia about the axis (kg m^2)
-    #[serde(default)]
+    pub dof: DofKey,
     pub inertia_kg_m2: Option<f64>,
-    /// rot_z: constant driving torque about +z (N m)
-    #[serde(default)]
     pub torque_n_m: f64,
-    pub material: String,
+    pub material: &'a str,
+}
+
+impl BodySection {
+    pub fn common(&self) -> BodyCommon<'_> {
+        match self {
+            BodySection::Disc {
+                name,
+                center_m,
+                sphere_radius_m,
+                mass_kg,
+                dof,
+                inertia_kg_m2,
+                torque_n_m,
+                material,
+                ..
+            }
+            | BodySection::Vane {
+                name,
+                center_m,
+                sphere_radius_m,
+                mass_kg,
+                dof,
+                inertia_kg_m2,
+                torque_n_m,
+                material,
+                ..
+            } => BodyCommon {
+                name,
+                center_m: *center_m,
+                sphere_radius_m: *sphere_radius_m,
+                mass_kg: *mass_kg,
+                dof: *dof,
+                inertia_kg_m2: *inertia_kg_m2,
+                torque_n_m: *torque_n_m,
+                material,
+            },
+        }
+    }
+}
+
+fn default_rows() -> u32 {
+    4
+}
+fn default_columns() -> u32 {
+    10
+}
+
+/// "z": translation along z only (a lid); "rot_z": rotation about the vertical axis through
+/// center_m only (a vane)
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+pub enum DofKey {
+    #[serde(rename = "z")]
+    Z,
+    #[serde(rename = "rot_z")]
+    RotZ,
 }
 
 /// `vibrodem sweep`: how each point runs.

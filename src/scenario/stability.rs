@@ -72,7 +72,13 @@ pub fn check(s: &Scene, impact_speed: Option<f64>) -> Report {
             if used[a] && used[b] {
                 let pc = s.pair(a, b);
                 let (ra, rb, ma, mb) = (r_min_t[a], r_min_t[b], m_min_t[a], m_min_t[b]);
-                consider(format!("{}-{}", s.materials[a], s.materials[b]), ma * mb / (ma + mb), ra * rb / (ra + rb), pc.k_n, pc.gamma_n);
+                consider(
+                    format!("{}-{}", s.materials[a], s.materials[b]),
+                    ma * mb / (ma + mb),
+                    ra * rb / (ra + rb),
+                    pc.k_n,
+                    pc.gamma_n,
+                );
             }
         }
     }
@@ -82,7 +88,13 @@ pub fn check(s: &Scene, impact_speed: Option<f64>) -> Report {
             if used[a] {
                 let pc = s.pair(a, b.material);
                 let (ra, ma) = (r_min_t[a], m_min_t[a]);
-                consider(format!("{}-{}", s.materials[a], b.name), ma * b.mass_kg / (ma + b.mass_kg), ra * rm / (ra + rm), pc.k_n, pc.gamma_n);
+                consider(
+                    format!("{}-{}", s.materials[a], b.name),
+                    ma * b.mass_kg / (ma + b.mass_kg),
+                    ra * rm / (ra + rm),
+                    pc.k_n,
+                    pc.gamma_n,
+                );
             }
         }
     }
@@ -90,7 +102,13 @@ pub fn check(s: &Scene, impact_speed: Option<f64>) -> Report {
         for a in 0..s.n_types() {
             if used[a] {
                 let pc = s.pair(a, w.material);
-                consider(format!("{}-wall({})", s.materials[a], s.materials[w.material]), m_min_t[a], r_min_t[a], pc.k_n, pc.gamma_n);
+                consider(
+                    format!("{}-wall({})", s.materials[a], s.materials[w.material]),
+                    m_min_t[a],
+                    r_min_t[a],
+                    pc.k_n,
+                    pc.gamma_n,
+                );
             }
         }
     }

@@ -263,7 +263,7 @@ impl<'g> Simulation<'g> {
         put(slot::TRACERS, gpu.storage("tracers", cast_slice(&tracers)));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.expect("every binding has a buffer")).collect();
         for (b, bf) in abi::BINDINGS.iter().zip(&bufs) {
-            if bf.size() > gpu.limits.max_storage_buffer_binding_size as u64 {
+            if bf.size() > gpu.limits.max_storage_buffer_binding_size {
                 bail!(
                     "buffer `{}` needs {} bytes, over this adapter's binding limit of {} bytes: use fewer grains or replicas per run",
                     b.name,
@@ -308,7 +308,12 @@ impl<'g> Simulation<'g> {
 
     /// Records the step from time level `step` to `step + 1`.
     fn encode_step(&self, pass: &mut wgpu::ComputePass, step: u64, sample: Option<u32>) {
-        let imm = Immediates { step: (step + 1) as u32, sample: sample.unwrap_or(0), force_rebuild: self.force_rebuild as u32, update_history: 1 };
+        let imm = Immediates {
+            step: (step + 1) as u32,
+            sample: sample.unwrap_or(0),
+            force_rebuild: self.force_rebuild as u32,
+            update_history: 1,
+        };
         for p in step::STEP {
             self.encode(pass, p, &imm);
         }
@@ -332,7 +337,8 @@ impl<'g> Simulation<'g> {
     fn submit(&self, label: &str, record: impl FnOnce(&Self, &mut wgpu::ComputePass)) {
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
         {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
             record(self, &mut pass);
         }
         self.gpu.queue.submit(Some(enc.finish()));
@@ -386,7 +392,9 @@ impl<'g> Simulation<'g> {
         let rec = levels.len() as u64 * self.replicas as u64 * stride;
         debug_assert!(rec <= self.series_len);
         let words = (abi::STATUS_WORDS * 4) as u64;
-        let data = self.gpu.read(&[(&self.bufs[slot::STATUS as usize], 0, words), (&self.bufs[slot::SERIES as usize], 0, rec * 4)])?;
+        let data = self
+            .gpu
+            .read(&[(&self.bufs[slot::STATUS as usize], 0, words), (&self.bufs[slot::SERIES as usize], 0, rec * 4)])?;
         let st: Vec<u32> = bytemuck::pod_collect_to_vec(&data[0]);
         let word = |w: u32| st[w as usize];
         self.counters.rebuilds = word(abi::ST_N_REBUILDS);
@@ -422,11 +430,15 @@ impl<'g> Simulation<'g> {
             why.push(if nan {
                 "a position or velocity became NaN/inf (unstable: reduce run.dt_s)".to_string()
             } else {
-                "a grain left the domain (container breached or unstable run; check walls, domain and run.dt_s)".to_string()
+                "a grain left the domain (container breached or unstable run; check walls, domain and run.dt_s)"
+                    .to_string()
             });
         }
         if flags & abi::FLAG_OVERLAP != 0 {
-            why.push("an overlap exceeded run.max_overlap_ratio of the smaller radius (too soft, too fast, or dt too large)".to_string());
+            why.push(
+                "an overlap exceeded run.max_overlap_ratio of the smaller radius (too soft, too fast, or dt too large)"
+                    .to_string(),
+            );
         }
         if flags & abi::FLAG_NBR_OVERFLOW != 0 {
             why.push(format!(
@@ -453,13 +465,19 @@ impl<'g> Simulation<'g> {
         let m = self.spec.max_nbr as usize;
         let nw = self.n_walls;
         let body_bytes = std::mem::size_of::<Body>();
-        let words = |s: u32, count: usize, stride: usize| (&self.bufs[s as usize], (base * stride * 4) as u64, (count * stride * 4) as u64);
+        let words = |s: u32, count: usize, stride: usize| {
+            (&self.bufs[s as usize], (base * stride * 4) as u64, (count * stride * 4) as u64)
+        };
         let d = self.gpu.read(&[
             words(slot::NBR, n * m, 1),
             words(slot::NBR_COUNT, n, 1),
             words(slot::HIST, n * m, 4),
             words(slot::WALL_HIST, n * nw, 4),
-            (&self.bufs[slot::BODIES as usize], (replica * self.n_bodies * body_bytes) as u64, (self.n_bodies * body_bytes) as u64),
+            (
+                &self.bufs[slot::BODIES as usize],
+                (replica * self.n_bodies * body_bytes) as u64,
+                (self.n_bodies * body_bytes) as u64,
+            ),
         ])?;
         let nbr: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
         let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[1]);
@@ -495,7 +513,15 @@ impl<'g> Simulation<'g> {
             })
             .collect();
         let bstates = scene.bodies.iter().zip(&bodies).map(|(sb, gb)| rigid::body_state(sb, gb, self.unit_m)).collect();
-        Ok(State { materials: scene.materials.clone(), grains, bodies: bstates, pairs, walls, n_walls: nw, info: info.to_string() })
+        Ok(State {
+            materials: scene.materials.clone(),
+            grains,
+            bodies: bstates,
+            pairs,
+            walls,
+            n_walls: nw,
+            info: info.to_string(),
+        })
     }
 
     /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
@@ -509,7 +535,13 @@ impl<'g> Simulation<'g> {
         for g in 0..self.n * self.replicas {
             let v3 = |a: &[f32]| [a[4 * g] as f64, a[4 * g + 1] as f64, a[4 * g + 2] as f64];
             let x = [0, 1, 2].map(|a| join(f[1][4 * g + a].to_bits() as i32, f[0][4 * g + a], self.unit_m));
-            out[g / self.n].push(GrainState { x_m: x, v_m_s: v3(&f[2]), w_rad_s: v3(&f[3]), f_n: v3(&f[4]), tau_n_m: v3(&f[5]) });
+            out[g / self.n].push(GrainState {
+                x_m: x,
+                v_m_s: v3(&f[2]),
+                w_rad_s: v3(&f[3]),
+                f_n: v3(&f[4]),
+                tau_n_m: v3(&f[5]),
+            });
         }
         Ok(out)
     }

@@ -15,7 +15,16 @@ pub const GRID_BIN: KernelDef = KernelDef {
     name: "neighbor.grid_bin",
     modules: &[wgsl::COMMON, wgsl::NEIGHBOR],
     entry: "grid_bin",
-    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (X_BUILD, RW), (CELL_COUNT, RW), (CELL_ITEMS, RW), (STATUS, RW), (INDIRECT, RW)],
+    uses: &[
+        (SIM, R),
+        (POS_FRAC, R),
+        (POS_INT, R),
+        (X_BUILD, RW),
+        (CELL_COUNT, RW),
+        (CELL_ITEMS, RW),
+        (STATUS, RW),
+        (INDIRECT, RW),
+    ],
 };
 
 pub const BUILD: KernelDef = KernelDef {
@@ -189,7 +198,9 @@ mod tests {
         for a in 0..3 {
             assert!(g.dims[a] as f64 * g.cell_m >= s.domain_hi_m[a] - s.domain_lo_m[a]);
         }
-        let huge = crate::scenario::load_str(text, "t", std::path::Path::new("."), &["domain.hi_m=[50.0, 50.0, 50.0]".into()]).unwrap();
+        let huge =
+            crate::scenario::load_str(text, "t", std::path::Path::new("."), &["domain.hi_m=[50.0, 50.0, 50.0]".into()])
+                .unwrap();
         let g = plan_grid(&huge);
         assert!(g.cells() <= 1 << 22);
         assert!(g.cell_m > cut && g.cell_cap > s.cell_capacity);

@@ -65,7 +65,13 @@ pub fn check_same_shape(scenes: &[Scene]) -> Result<()> {
 }
 
 /// Grains and bodies of every replica. `states` is empty or one per replica.
-pub fn pack_spheres(scenes: &[Scene], states: &[&State], unit_m: f64, compensated: bool, rotation: bool) -> (Spheres, Vec<Body>) {
+pub fn pack_spheres(
+    scenes: &[Scene],
+    states: &[&State],
+    unit_m: f64,
+    compensated: bool,
+    rotation: bool,
+) -> (Spheres, Vec<Body>) {
     let mut sp = Spheres::default();
     let mut bodies = Vec::new();
     for (r, s) in scenes.iter().enumerate() {

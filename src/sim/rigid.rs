@@ -39,7 +39,13 @@ fn dof_code(d: Dof) -> u32 {
 
 /// Appends the member spheres of the scene's bodies to `spheres` (after its grains) and returns
 /// the bodies; a restored body continues its motion.
-pub fn pack_bodies(s: &Scene, state: Option<&crate::state::State>, unit_m: f64, compensated: bool, spheres: &mut Spheres) -> Vec<Body> {
+pub fn pack_bodies(
+    s: &Scene,
+    state: Option<&crate::state::State>,
+    unit_m: f64,
+    compensated: bool,
+    spheres: &mut Spheres,
+) -> Vec<Body> {
     let n_grains = s.particles.len();
     let id0 = s.particles.iter().map(|p| p.id).max().unwrap_or(0);
     let mut first = n_grains as u32;

@@ -34,7 +34,9 @@ pub const K_N: f64 = 6.1e7;
 
 /// A [materials.grain] table with the given parameters.
 pub fn material(name: &str, k_n: f64, k_t: f64, gamma_n: f64, gamma_t: f64, mu: f64) -> String {
-    format!("[materials.{name}]\nk_n = {k_n:e}\nk_t = {k_t:e}\ngamma_n = {gamma_n:e}\ngamma_t = {gamma_t:e}\nmu = {mu}\n")
+    format!(
+        "[materials.{name}]\nk_n = {k_n:e}\nk_t = {k_t:e}\ngamma_n = {gamma_n:e}\ngamma_t = {gamma_t:e}\nmu = {mu}\n"
+    )
 }
 
 pub fn wall(point: [f64; 3], normal: [f64; 3], material: &str) -> String {
@@ -57,5 +59,7 @@ pub fn particle(x: [f64; 3], v: [f64; 3], w: [f64; 3]) -> String {
 
 pub fn run_header(dt: f64, steps: u64, gravity: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> String {
     // [run] last, so that callers can append more run keys
-    format!("[domain]\nlo_m = {lo:?}\nhi_m = {hi:?}\n[run]\ndt_s = {dt:e}\nsteps = {steps}\ngravity_m_s2 = {gravity:?}\n")
+    format!(
+        "[domain]\nlo_m = {lo:?}\nhi_m = {hi:?}\n[run]\ndt_s = {dt:e}\nsteps = {steps}\ngravity_m_s2 = {gravity:?}\n"
+    )
 }
