@@ -6,6 +6,7 @@
 
 pub mod bench;
 pub mod drive;
+pub mod error;
 pub mod files;
 pub mod gpu;
 pub mod model;

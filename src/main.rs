@@ -193,7 +193,11 @@ fn real_main() -> Result<()> {
             );
         }
         Cmd::Sweep { scenario, over, out, state, set, batch } => {
-            let axes = over.iter().map(|o| vibrodem::sweep::parse_over(o)).collect::<Result<Vec<_>>>()?;
+            let axes = over
+                .iter()
+                .map(|o| vibrodem::sweep::parse_over(o))
+                .collect::<Result<Vec<_>>>()
+                .map_err(vibrodem::error::bad_input)?;
             let text = std::fs::read_to_string(&scenario)
                 .map_err(|e| anyhow::anyhow!("cannot read scenario file {}: {e}", scenario.display()))?;
             let st = state.as_ref().map(|p| vibrodem::state::State::load(p)).transpose()?;
@@ -230,7 +234,8 @@ fn real_main() -> Result<()> {
             }
         }
         Cmd::Fit { points, fix_alpha, fix_fk_hz } => {
-            let report = vibrodem::model::fit_points_csv(&points, fix_alpha, fix_fk_hz)?;
+            let groups = vibrodem::model::read_k_of_f(&points).map_err(vibrodem::error::bad_input)?;
+            let report = vibrodem::model::fit_groups(&points, groups, fix_alpha, fix_fk_hz)?;
             print!("{report}");
         }
         Cmd::Report { quick, work, out } => {
@@ -285,7 +290,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            ExitCode::from(vibrodem::error::exit_code(&e))
         }
     }
 }

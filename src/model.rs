@@ -234,7 +234,16 @@ pub fn read_k_of_f(path: &std::path::Path) -> Result<KGroups> {
 }
 
 pub fn fit_points_csv(path: &std::path::Path, fix_alpha: Option<f64>, fix_fk_hz: Option<f64>) -> Result<String> {
-    let groups = read_k_of_f(path)?;
+    fit_groups(path, read_k_of_f(path)?, fix_alpha, fix_fk_hz)
+}
+
+/// Fits every group of K(f) rows read from `path`; writes fit.json beside it.
+pub fn fit_groups(
+    path: &std::path::Path,
+    groups: KGroups,
+    fix_alpha: Option<f64>,
+    fix_fk_hz: Option<f64>,
+) -> Result<String> {
     let mut out = String::new();
     let mut js = Vec::new();
     for (g, mut rows) in groups {
@@ -284,12 +293,15 @@ mod tests {
         f.iter().map(|&x| kinetic(truth, amp, x) * (1.0 + 0.02 * (2.0 * rng.uniform() - 1.0))).collect()
     }
 
-    /// Every free parameter within 4 sigma of the truth; those in `tight` also within 5% with an
-    /// error below 10% (a and alpha trade off against each other when the noise is 2%).
+    /// Every free parameter within 4 sigma and within 50% of the truth, with an error below 25%
+    /// of it; those in `tight` also within 5% with an error below 10% (a and alpha trade off
+    /// against each other when the noise is 2%: measured 39% and 12% off, at 2 sigma).
     fn check(name: &str, p: [f64; 4], q: [f64; 4], e: [f64; 4], free: [bool; 4], tight: [bool; 4]) {
         for i in (0..4).filter(|&i| free[i]) {
             eprintln!("{name} parameter {i}: {:.5e} +- {:.1e} (true {:.5e})", p[i], e[i], q[i]);
             assert!((p[i] - q[i]).abs() < 4.0 * e[i] + 1e-9 * q[i], "{name} parameter {i} is beyond 4 sigma");
+            assert!((p[i] / q[i] - 1.0).abs() < 0.5, "{name} parameter {i} is more than 50% off");
+            assert!(e[i] < 0.25 * q[i], "{name} parameter {i}: its error +- {} is over 25%", e[i]);
             if tight[i] {
                 assert!((p[i] / q[i] - 1.0).abs() < 0.05, "{name} parameter {i}: {} vs {}", p[i], q[i]);
                 assert!(e[i] < 0.1 * q[i], "{name} parameter {i} is poorly determined: +- {}", e[i]);

@@ -224,8 +224,10 @@ impl State {
     }
 
     pub fn load(path: &Path) -> Result<State> {
-        let bytes = std::fs::read(path).with_context(|| format!("cannot read state file {}", path.display()))?;
-        State::from_bytes(&bytes, &path.display().to_string())
+        let bytes = std::fs::read(path)
+            .with_context(|| format!("cannot read state file {}", path.display()))
+            .map_err(crate::error::bad_input)?;
+        State::from_bytes(&bytes, &path.display().to_string()).map_err(crate::error::bad_input)
     }
 
     /// Puts this state's grains into a scene, in place of the scene's; the simulation takes the
@@ -233,7 +235,8 @@ impl State {
     /// (`Simulation::with_states`). The scene must have the same bodies, walls and materials,
     /// and (when it pours grains) the same number of grains.
     pub fn apply(&self, scene: &mut Scene, origin: &str) -> Result<()> {
-        let e = |m: String| anyhow!("state {origin} does not fit scenario {}: {m}", scene.source);
+        let e =
+            |m: String| crate::error::bad_input(anyhow!("state {origin} does not fit scenario {}: {m}", scene.source));
         if let Some(n) = scene.expected_grains {
             if n != self.grains.len() {
                 return Err(e(format!("the state has {} grains, the scenario {n}", self.grains.len())));

@@ -114,46 +114,80 @@ fn statics_with_lid_on_the_cone() {
     assert!((fz / weight - 1.0).abs() < 0.005);
 }
 
-/// Checks a vibrated run: every grain inside the container, the lid above every grain.
-fn check_contained(sim: &Simulation, series: &[Vec<Sample>], tag: &str) {
-    let st = sim.read_state().unwrap();
-    for (r, ser) in series.iter().enumerate() {
-        let grains = &st[r][..sim.n_grains];
-        let slope = RISE / RC;
-        let mut worst_side: f64 = 0.0;
-        let mut lowest: f64 = f64::INFINITY;
-        for g in grains {
-            let rho = (g.x_m[0].powi(2) + g.x_m[1].powi(2)).sqrt();
-            worst_side = worst_side.max(rho + GRAIN_R - RC);
-            lowest = lowest.min(g.x_m[2] - (RISE - slope * rho));
-        }
-        let top = grains.iter().map(|g| g.x_m[2]).fold(f64::NEG_INFINITY, f64::max);
-        let lid_min = ser.iter().map(|s| s.get(field::body(2, 0, 0))).fold(f64::INFINITY, f64::min);
-        let lid_end = ser.last().unwrap().get(field::body(2, 0, 0));
-        eprintln!("{tag} replica {r}: deepest wall overlap {:.2e} m (side), lowest centre {lowest:.5} m above the cone, lid z in [{lid_min:.5}, ..], at end {lid_end:.5} m, highest grain centre {top:.5} m",
-            worst_side);
-        assert!(worst_side < 0.05 * GRAIN_R, "a grain is through the side wall");
-        assert!(lowest > 0.0, "a grain is below the floor");
-        assert!(lid_end > top, "the lid is not above the grains");
-    }
+/// The smallest gap between a grain's surface and the cone or the cylinder (m; negative: an
+/// overlap), the container displaced by `zp` (m): geometry written here, not the engine's.
+fn wall_gap(x: [f64; 3], zp: f64) -> f64 {
+    let rho = (x[0] * x[0] + x[1] * x[1]).sqrt();
+    let b = (RISE / RC).atan();
+    let dz = x[2] - (RISE + zp); // above the apex
+                                 // cone, apex up: the distance to its surface line in the meridian plane, or to the apex
+                                 // where the foot of the perpendicular falls beyond it
+    let along = rho * b.cos() - dz * b.sin();
+    let cone = if along < 0.0 { (rho * rho + dz * dz).sqrt() } else { rho * b.sin() + dz * b.cos() };
+    (cone - GRAIN_R).min(RC - rho - GRAIN_R)
 }
 
 #[test]
-fn containment_at_1000_hz_and_20_hz() {
-    // A = 0.053 mm at 1000 Hz (Gamma ~ 213) and at 20 Hz, as two replicas of one run, 1e5 steps:
-    // the run stops by itself on NaN, a grain leaving the domain or an excessive overlap.
+fn containment_under_strong_drive() {
+    // A = 0.053 mm at 1000 Hz (Gamma = 213) and at 200 Hz (Gamma = 8.5), as two replicas of one
+    // run over 37,000 steps (0.1 s: 100 and 20 periods). At every sample (370 steps) every
+    // grain's gap to the moving cone and cylinder is computed here from the geometry and must
+    // exceed -5% of its radius, and every grain stays below the lid. The drive must act: the lid
+    // moves, the grains' kinetic energy rises far above the settled bed's, and the container
+    // puts energy in.
     let st = prepared(false);
-    let scenes: Vec<_> =
-        [1000.0, 20.0].iter().map(|f| from_state(small_apparatus(120, 5.3e-5, *f, None), &st)).collect();
+    let (amp, freqs) = (5.3e-5, [1000.0, 200.0]);
+    let scenes: Vec<_> = freqs.iter().map(|f| from_state(small_apparatus(120, amp, *f, None), &st)).collect();
     let mut sim = continuing(&scenes, &st);
-    let series = sim.advance(100_000, 1000).unwrap();
-    check_contained(&sim, &series, "1000 Hz / 20 Hz");
+    let k0 = sim.sample_now().unwrap().iter().map(|s| s.get(field::K)).collect::<Vec<_>>();
+    let mut series: Vec<Vec<Sample>> = vec![Vec::new(); 2];
+    let mut worst: [f64; 2] = [f64::INFINITY; 2];
+    let mut above_lid: [f64; 2] = [f64::INFINITY; 2];
+    for _ in 0..100 {
+        let got = sim.advance(370, 370).unwrap();
+        let state = sim.read_state().unwrap();
+        for r in 0..2 {
+            let smp = got[r].last().unwrap();
+            let zp = amp * (2.0 * std::f64::consts::PI * freqs[r] * smp.t_s).sin();
+            let lid_z = smp.get(field::body(2, 0, 0));
+            for g in &state[r][..sim.n_grains] {
+                worst[r] = worst[r].min(wall_gap(g.x_m, zp) / GRAIN_R);
+                above_lid[r] = above_lid[r].min(lid_z - g.x_m[2]);
+            }
+            series[r].push(smp.clone());
+        }
+    }
+    for r in 0..2 {
+        let ser = &series[r];
+        let lid: Vec<f64> = ser.iter().map(|s| s.get(field::body(2, 0, 0))).collect();
+        let lid_range =
+            lid.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - lid.iter().cloned().fold(f64::INFINITY, f64::min);
+        let k_mean = ser.iter().map(|s| s.get(field::K)).sum::<f64>() / ser.len() as f64;
+        let e_in: f64 = ser.iter().map(|s| s.get(field::E_IN)).sum();
+        let e_out: f64 = ser.iter().map(|s| s.get(field::E_DAMP_N) + s.get(field::E_TANGENTIAL)).sum();
+        let max_xi = ser.iter().map(|s| s.get(field::MAX_OVERLAP)).fold(0.0, f64::max);
+        eprintln!(
+            "{} Hz (Gamma {:.1}): worst wall gap {:+.4} R, lowest margin under the lid {:.2e} m, lid moved over {lid_range:.3e} m, \
+             <K> {k_mean:.3e} J (settled {:.3e} J), E_in {e_in:.3e} J, dissipated {e_out:.3e} J, largest grain overlap {:.3} R",
+            freqs[r],
+            (2.0 * std::f64::consts::PI * freqs[r]).powi(2) * amp / G,
+            worst[r],
+            above_lid[r],
+            k0[r],
+            max_xi / 1e-3
+        );
+        assert!(worst[r] > -0.05, "a grain overlaps a wall by more than 5% of its radius");
+        assert!(above_lid[r] > 0.0, "a grain is above the lid");
+        assert!(lid_range > 10.0 * amp, "the lid does not move");
+        assert!(k_mean > 100.0 * k0[r].max(1e-12), "the drive did not fluidise the bed");
+        assert!(e_in > 0.0 && e_in > 0.5 * e_out, "the container puts no energy in");
+    }
 }
 
 #[test]
 fn energy_injected_by_the_container_is_dissipated_in_contacts() {
     // A = 0.026 mm, f = 100 Hz: after a transient, the work of the container over 20 periods
-    // equals the energy lost in contacts plus the change of mechanical energy, within 5%.
+    // equals the energy lost in contacts plus the change of mechanical energy, within 2%.
     let st = prepared(false);
     let s = from_state(small_apparatus(120, 2.6e-5, 100.0, None), &st);
     let mut sim = continuing(std::slice::from_ref(&s), &st);
@@ -172,7 +206,7 @@ fn energy_injected_by_the_container_is_dissipated_in_contacts() {
     eprintln!("in {e_in:.4e} J; out {e_out:.4e} J (normal damping {:.3e}, tangential {:.3e}, of which sliding {:.3e}); change of mechanical energy {d_mech:.3e} J; imbalance {:+.3}%",
         sum(field::E_DAMP_N), sum(field::E_TANGENTIAL), sum(field::E_SLIDING), 100.0 * (e_in - e_out - d_mech) / e_in);
     assert!(e_in > 0.0);
-    assert!(((e_in - e_out - d_mech) / e_in).abs() < 0.05);
+    assert!(((e_in - e_out - d_mech) / e_in).abs() < 0.02);
 }
 
 #[test]

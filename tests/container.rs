@@ -5,6 +5,7 @@ use common::*;
 
 use vibrodem::observe::field;
 use vibrodem::reference::Reference;
+use vibrodem::scenario::stability::hertz_max_overlap;
 use vibrodem::sim::Simulation;
 
 const G: f64 = 9.81;
@@ -112,19 +113,34 @@ fn frictional_grain_holds_without_rotation_and_rolls_with_it() {
 
 #[test]
 fn cone_and_cylinder_match_the_f64_reference() {
-    // Grains dropped on the apex region and by the corner, with friction and rotation: GPU vs f64
-    // over 1e4 steps, and no force spike where the contact passes from the apex to the slope.
+    // Grains dropped on the apex region and by the corner, with friction and rotation: GPU vs
+    // f64 over 1e4 steps. The force on each wall is sampled at every step (an impact lasts ~70
+    // steps) and compared with the twin's step by step: within 5% of the peak (measured 2%: a
+    // landing may start a fraction of a step apart while the force rises by 3% of its peak per
+    // step), so a spike where the contact passes from the apex to the slope would show; the peak
+    // is bounded by 1.2x the elastic Hertz peak of the fastest landing (0.2 m/s: 0.44 N).
     let mut t = container(0.5, 2.9e7);
     t += &particle([0.0005, 0.0, RISE + GRAIN_R + 0.002], [0.01, 0.0, 0.0], [0.0; 3]);
-    t += &particle([-0.0003, 0.0004, RISE + GRAIN_R + 0.0065], [0.0, 0.0, 0.0], [0.0; 3]);
     t += &particle([0.041, 0.0, floor_z(0.041) + 0.004], [0.05, 0.0, 0.0], [0.0; 3]);
     t += &particle([0.0, -0.040, floor_z(0.040) + 0.003], [0.0, -0.05, 0.0], [0.0; 3]);
+    t += &particle([-0.020, 0.0, floor_z(0.020) + 0.0035], [0.0, 0.0, 0.0], [0.0; 3]);
     let s = scene(&t);
     let gpu = gpu();
+    let steps = 10_000;
     let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
-    let series = sim.advance(10_000, 100).unwrap();
+    let series = sim.advance(steps, 1).unwrap().remove(0);
     let mut r = Reference::new(&s);
-    r.run(10_000);
+    let (mut peak, mut worst, mut touching) = (0.0f64, 0.0f64, 0u64);
+    for smp in &series {
+        r.step();
+        let twin = r.sample();
+        for w in 0..2 {
+            let (fg, fr) = (smp.get(field::wall_force(w) + 2), twin.get(field::wall_force(w) + 2));
+            peak = peak.max(fg.abs());
+            worst = worst.max((fg - fr).abs());
+        }
+        touching += (smp.get(field::WALL_CONTACTS) > 0.0) as u64;
+    }
     let st = sim.read_state().unwrap();
     let mut dx: f64 = 0.0;
     for (k, g) in st[0].iter().enumerate() {
@@ -132,12 +148,15 @@ fn cone_and_cylinder_match_the_f64_reference() {
             dx = dx.max((g.x_m[a] - r.x[k][a]).abs());
         }
     }
-    let fmax = series[0]
-        .iter()
-        .map(|s| (0..2).map(|w| s.get(field::wall_force(w) + 2).abs()).fold(0.0, f64::max))
-        .fold(0.0, f64::max);
-    eprintln!("max |x_gpu - x_ref| = {dx:.3e} m; largest wall force {fmax:.4} N");
+    let v_land = (2.0 * G * 0.002f64).sqrt();
+    let xi = hertz_max_overlap(GRAIN_MASS, 6e7, GRAIN_R, v_land);
+    let hertz_peak = 6e7 * GRAIN_R.sqrt() * xi.powf(1.5);
+    eprintln!(
+        "max |x_gpu - x_ref| = {dx:.3e} m; wall force: peak {peak:.4} N (Hertz peak of a {v_land:.3} m/s landing {hertz_peak:.4} N), \
+         largest step-by-step difference from the twin {worst:.2e} N; {touching} of {steps} steps with a wall contact"
+    );
+    assert!(touching > steps / 3, "the grains must land and rest on the walls");
     assert!(dx < 5e-6);
-    // a 0.27 g grain landing from a few mm: forces stay of order its impact force (< 1 N)
-    assert!(fmax < 1.0);
+    assert!(worst < 0.05 * peak, "the wall force departs from the twin's");
+    assert!(peak < 1.2 * hertz_peak, "a force spike above the landing's Hertz peak");
 }

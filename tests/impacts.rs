@@ -92,51 +92,59 @@ fn elastic_hertz_impact_sphere_wall_matches_closed_form() {
 #[test]
 fn damped_restitution_matches_reference_and_falls_with_speed() {
     // Sphere-wall impacts, one replica per (gamma_n, v): every point of this grid runs in the
-    // same dispatches. GPU vs the f64 reference within 0.5% (absolute 0.005 below e = 1).
+    // same dispatches, for 1e5 steps (10 ms): long enough for every contact to end, the
+    // overdamped ones at gamma_n = 2.9e8 included (they creep out over 6.5-9 ms). GPU vs the f64
+    // reference: 1 - e within 1e-3 of its value (so a 1% error in gamma_n shows), and e itself
+    // within 1% where it is tiny (2.9e8: e of 1e-5 .. 3e-4).
     let gammas = [2.9e5, 2.9e6, 2.9e7, 2.9e8];
     let speeds = [0.05, 0.2, 1.0];
     let mut scenes = Vec::new();
     for &g in &gammas {
         for &v in &speeds {
-            let mut t = run_header(DT, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
+            let mut t = run_header(DT, 1, [0.0; 3], [-0.01; 3], [0.01, 0.01, 0.02]);
             t += &material("grain", K_N, 0.0, g, 0.0, 0.0);
             t += &wall([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], "grain");
             t += &particle([0.0, 0.0, GRAIN_R], [0.0, 0.0, -v], [0.0; 3]);
             scenes.push(scene_with(&t, &["run.impact_speed_m_s=1.0", "run.max_overlap_ratio=0.3"]));
         }
     }
-    let steps = (2.5 * hertz_contact_time(GRAIN_MASS, K_N, GRAIN_R, speeds[0]) / DT) as u64;
+    let steps = 100_000;
     let gpu = gpu();
     let mut sim = Simulation::new(gpu, &scenes).unwrap();
-    sim.advance(steps, 1000).unwrap();
+    let end = sim.advance(steps, steps).unwrap();
     let st = sim.read_state().unwrap();
     let mut e_gpu = Vec::new();
     for (k, s) in scenes.iter().enumerate() {
         let v = -s.particles[0].v_m_s[2];
+        let (g, z) = (gammas[k / 3], st[k][0].x_m[2]);
+        assert!(
+            end[k][0].get(field::WALL_CONTACTS) == 0.0 && z > GRAIN_R,
+            "gamma_n = {g:e}, v = {v}: still in contact (z = {z:e} m)"
+        );
         let mut r = Reference::new(s);
         r.run(steps);
         let e_ref = r.v[0].z / v;
         let e = st[k][0].v_m_s[2] / v;
-        eprintln!("gamma_n = {:.1e}, v = {v}: e_gpu = {e:.6}, e_ref = {e_ref:.6}", gammas[k / 3]);
-        assert!(
-            (e - e_ref).abs() <= 0.005 * e_ref.abs().max(1.0),
-            "GPU and reference restitution differ by more than 0.5%"
-        );
+        let rel_loss = ((1.0 - e) - (1.0 - e_ref)) / (1.0 - e_ref);
+        let rel_e = (e - e_ref) / e_ref;
+        eprintln!("gamma_n = {g:.1e}, v = {v}: e_gpu = {e:.7e}, e_ref = {e_ref:.7e}: 1 - e off by {rel_loss:+.2e} of itself, e by {rel_e:+.2e}");
+        assert!(rel_loss.abs() < 1e-3, "1 - e differs from the reference by more than 1e-3 of itself");
+        if g == 2.9e8 {
+            assert!(rel_e.abs() < 0.01, "the overdamped restitution differs from the reference by more than 1%");
+        }
         e_gpu.push(e);
     }
-    // faster impacts are more dissipative (viscoelastic Hertz): e falls with v where it is neither ~1 nor ~0
+    // faster impacts are more dissipative (viscoelastic Hertz): e falls with v at every gamma_n
     for (gi, g) in gammas.iter().enumerate() {
         let e = &e_gpu[3 * gi..3 * gi + 3];
-        if e.iter().all(|x| *x > 0.02 && *x < 0.999) {
-            assert!(e[0] > e[1] && e[1] > e[2], "gamma_n = {g}: e does not fall with speed: {e:?}");
-        }
+        assert!(e[0] > e[1] && e[1] > e[2], "gamma_n = {g}: e does not fall with speed: {e:?}");
     }
     // the weakest damping agrees with the small-beta expansion (Schwager & Poeschel 1998)
     for (k, &v) in speeds.iter().enumerate() {
         let beta = gammas[0] * GRAIN_R.powf(0.2) * (GRAIN_MASS / K_N).powf(0.6) * v.powf(0.2);
         let e_th = 1.0 - 1.1534 * beta + 0.80 * beta * beta;
         eprintln!("small beta: v = {v}, beta = {beta:.4}, e = {:.6}, expansion {e_th:.6}", e_gpu[k]);
-        assert!((e_gpu[k] - e_th).abs() < 2e-3, "e departs from the small-beta expansion");
+        assert!((e_gpu[k] - e_th).abs() < 2e-4, "e departs from the small-beta expansion");
     }
     // a replica run alone gives bitwise the same answer as in the batch
     let mut alone = Simulation::new(gpu, &scenes[7..8]).unwrap();

@@ -156,16 +156,32 @@ fn dissipative_gas_only_loses_energy() {
     assert!(prev < 0.9 * e0, "too little dissipation");
 }
 
-/// 50 grains with friction, rotation and damping, poured in a box placed far from the origin
-/// (coordinates ~0.05 m), where a step moves a grain by a few f32 ulps.
-fn cluster_scene(positions: &str) -> vibrodem::scenario::Scene {
+/// A pyramid of 29 grains (4 x 4, 3 x 3 and 2 x 2 layers, each grain nested on the one below,
+/// 0.05% overlaps) resting on the floor of a box placed far from the origin (coordinates ~0.05 m,
+/// where a step moves a grain by a few f32 ulps), rattling at 1 cm/s in random directions, with
+/// friction, rotation and damping: some 20-30 contacts at every moment.
+fn cluster_scene(positions: &str, floor_motion: Option<(f64, f64)>) -> vibrodem::scenario::Scene {
     let lo = [0.04, 0.04, 0.04];
     let hi = [0.06, 0.06, 0.08];
     let mut t = run_header(2.7e-6, 1, [0.0, 0.0, -G], [0.035, 0.035, 0.035], [0.065, 0.065, 0.085]);
     t += &format!("seed = 5\npositions = \"{positions}\"\n");
     t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
     t += &box_walls(lo, hi, "grain", "grain");
-    t += &format!("[particles.random]\ncount = 50\nmaterial = \"grain\"\nradius_m = 2e-3\nmass_kg = 2.7e-4\nbox_lo_m = {lo:?}\nbox_hi_m = [0.06, 0.06, 0.065]\nspeed_m_s = 0.05\n");
+    if let Some((a, f)) = floor_motion {
+        let floor = "material = \"grain\"\n";
+        t = t.replacen(floor, &format!("{floor}motion = {{ amplitude_m = {a:e}, frequency_hz = {f} }}\n"), 1);
+    }
+    let d = 2.0 * GRAIN_R * 0.9995;
+    let mut rng = vibrodem::scenario::insert::Rng::new(3);
+    for (layer, n) in [4, 3, 2].into_iter().enumerate() {
+        let (off, z) = (0.5 * d * layer as f64, lo[2] + 0.9995 * GRAIN_R + layer as f64 * d / 2f64.sqrt());
+        for i in 0..n {
+            for j in 0..n {
+                let x = [0.05 - 1.5 * d + off + i as f64 * d, 0.05 - 1.5 * d + off + j as f64 * d, z];
+                t += &particle(x, rng.direction().map(|c| 0.01 * c), [0.0; 3]);
+            }
+        }
+    }
     scene(&t)
 }
 
@@ -183,27 +199,58 @@ fn max_dev(gpu_state: &[vibrodem::sim::GrainState], r: &Reference) -> (f64, f64)
 
 #[test]
 fn cluster_trajectories_match_f64_reference() {
-    // GPU vs f64 reference over 1e4 steps of a frictional, rotating cluster poured into a box,
-    // for both position representations. Bound: fixed-point positions within 5e-6 m (0.25% of
+    // GPU vs f64 reference over 1e4 steps of the rattling frictional pyramid (at least 15
+    // contacts at every sample), for both position representations. Bound: fixed-point positions within 5e-6 m (0.25% of
     // a radius) of the f64 trajectories; plain f32 positions must be worse. What remains is f32
     // velocity rounding (a free-falling grain gains g dt per step at ~1e-4 relative rounding,
     // measured) amplified by collisions, not position precision.
     let gpu = gpu();
     let steps = 10_000;
     let mut devs = Vec::new();
+    let mut min_contacts = f64::INFINITY;
     for mode in ["compensated", "plain"] {
-        let s = cluster_scene(mode);
+        let s = cluster_scene(mode, None);
         let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
         let series = sim.advance(steps, 1000).unwrap();
         let mut r = Reference::new(&s);
         r.run(steps);
         let (dx, dv) = max_dev(&sim.read_state().unwrap()[0], &r);
-        let c = series[0].iter().map(|x| x.get(field::CONTACTS) + x.get(field::WALL_CONTACTS)).fold(0.0, f64::max);
-        eprintln!("{mode}: after {steps} steps max |x_gpu - x_ref| = {dx:.3e} m, max |v_gpu - v_ref| = {dv:.3e} m/s (up to {c} contacts)");
+        let c = series[0].iter().map(|x| x.get(field::CONTACTS)).fold(f64::INFINITY, f64::min);
+        eprintln!("{mode}: after {steps} steps max |x_gpu - x_ref| = {dx:.3e} m, max |v_gpu - v_ref| = {dv:.3e} m/s (at least {c} grain-grain contacts at every sample)");
         devs.push(dx);
+        min_contacts = min_contacts.min(c);
     }
     assert!(devs[0] < 5e-6, "compensated positions drift from the reference: {:e} m", devs[0]);
+    assert!(min_contacts >= 15.0, "the cluster must touch for \"agrees\" to mean anything");
     assert!(devs[1] > devs[0], "plain f32 positions should be further from the reference");
+}
+
+#[test]
+fn energy_channels_match_the_f64_twin() {
+    // The pyramid of the test above on a floor vibrated at A = 0.026 mm, 200 Hz (Gamma = 4.2):
+    // over 1e4 steps (5.4 periods) the energy the floor puts in and what normal damping,
+    // tangential forces and Coulomb sliding take out, each summed over the run, and the
+    // grain-floor collisions, as the GPU samples them and as the f64 twin accumulates them:
+    // within 1% (measured: 5e-4), so a channel lost or counted twice shows.
+    let s = cluster_scene("compensated", Some((2.6e-5, 200.0)));
+    let steps = 10_000;
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let series = sim.advance(steps, 100).unwrap().remove(0);
+    let mut r = Reference::new(&s);
+    r.run(steps);
+    let sum = |f: usize| series.iter().map(|x| x.get(f)).sum::<f64>();
+    let gpu_j = [sum(field::E_IN), sum(field::E_DAMP_N), sum(field::E_TANGENTIAL), sum(field::E_SLIDING)];
+    let contacts = series.iter().map(|x| x.get(field::CONTACTS)).sum::<f64>() / series.len() as f64;
+    let (hits, hits_ref) = (sum(field::FLOOR_COLLISIONS), r.floor_collisions as f64);
+    for (k, name) in ["injected by the floor", "normal damping", "tangential", "of which sliding"].iter().enumerate() {
+        let rel = gpu_j[k] / r.work_j[k] - 1.0;
+        eprintln!("{name}: GPU {:.6e} J, f64 twin {:.6e} J ({rel:+.2e})", gpu_j[k], r.work_j[k]);
+        assert!(r.work_j[k] > 0.0, "{name}: the scene must exercise this channel");
+        assert!(rel.abs() < 0.01, "{name}: GPU and twin differ by more than 1%");
+    }
+    eprintln!("floor collisions: GPU {hits}, twin {hits_ref}; {contacts:.1} grain-grain contacts on average");
+    assert!(contacts >= 3.0, "the cluster must be in contact");
+    assert!(hits >= 20.0 && (hits - hits_ref).abs() <= 0.02 * hits_ref, "floor collisions differ");
 }
 
 #[test]
@@ -234,26 +281,41 @@ fn position_precision_of_a_free_flight() {
 
 #[test]
 fn forced_rebuilds_change_no_force() {
-    // A bed settling under gravity keeps long-lived contacts with tangential history. Rebuilding
-    // the neighbour list every step (history carried by partner id) must give bitwise the
-    // forces of a run whose list, with a skin wide enough, is never rebuilt.
+    // A bed pouring and settling under gravity keeps long-lived contacts with tangential
+    // history. Run A has a skin wider than the box and is never rebuilt: every list holds all 39
+    // partners for the whole run. Run B has the default skin (0.4 mm) and is rebuilt every step:
+    // its lists hold only close partners and change as the grains move, so each contact's
+    // history lands in another slot of the new list and must be carried by partner id. Both
+    // must give bitwise the same states.
     let gpu = gpu();
     let base = bed_scene(40, 1);
-    let wide = ["run.skin_m=0.05", "run.max_neighbors=64", "run.cell_capacity=64"];
-    let never = scene_with(&base, &wide);
-    let every = scene_with(&base, &[&wide[..], &["run.rebuild_every_step=true"]].concat());
+    let never = scene_with(&base, &["run.skin_m=0.05", "run.max_neighbors=64", "run.cell_capacity=64"]);
+    let every = scene_with(&base, &["run.rebuild_every_step=true"]);
     let mut a = Simulation::new(gpu, std::slice::from_ref(&never)).unwrap();
     let mut b = Simulation::new(gpu, std::slice::from_ref(&every)).unwrap();
-    // pour, then compare over a window with contacts
-    let sa = a.advance(20_000, 1000).unwrap();
-    let sb = b.advance(20_000, 1000).unwrap();
-    let contacts = sa[0].last().unwrap().get(field::CONTACTS);
+    let (mut sa, mut sb) = (Vec::new(), Vec::new());
+    let mut lists_b = Vec::new();
+    for _ in 0..20 {
+        sa.extend(a.advance(1000, 1000).unwrap().remove(0));
+        sb.extend(b.advance(1000, 1000).unwrap().remove(0));
+        lists_b.push(b.neighbor_counts().unwrap());
+    }
+    let contacts = sa.last().unwrap().get(field::CONTACTS);
+    let (ca, cb) = (a.neighbor_counts().unwrap(), lists_b.last().unwrap().clone());
+    let changed = lists_b.windows(2).filter(|w| w[0] != w[1]).count();
     eprintln!(
-        "rebuilds: never-run {} (1 = the initial build), every-step run {}; {contacts} contacts at the end",
-        a.counters.rebuilds, b.counters.rebuilds
+        "rebuilds: wide skin {} (1 = the initial build), default skin {}; list lengths {} vs {} in all; \
+         B's lists changed between {changed} of 19 pairs of samples; {contacts} contacts at the end",
+        a.counters.rebuilds,
+        b.counters.rebuilds,
+        ca.iter().sum::<u32>(),
+        cb.iter().sum::<u32>()
     );
     assert_eq!(a.counters.rebuilds, 1, "the wide-skin run rebuilt its list");
     assert!(b.counters.rebuilds >= 20_000);
+    assert!(ca.iter().all(|&c| c == 39), "the wide-skin lists hold every partner");
+    assert!(cb.iter().sum::<u32>() * 3 < ca.iter().sum::<u32>(), "the default-skin lists must be much shorter");
+    assert!(changed >= 10, "the default-skin lists must change during the run");
     assert!(contacts > 10.0, "the test needs persistent contacts");
     assert_eq!(sa, sb, "sampled observables differ");
     let (xa, xb) = (a.read_state().unwrap(), b.read_state().unwrap());

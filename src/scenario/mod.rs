@@ -264,6 +264,10 @@ pub fn key_error(file: &str, key: &str, value: impl std::fmt::Display, range: &s
 /// Parses scenario text, applies `--set key=value` overrides, validates, and resolves it.
 /// `origin` names the file in messages; `base_dir` resolves relative paths (particle files).
 pub fn load_str(text: &str, origin: &str, base_dir: &Path, overrides: &[String]) -> Result<Scene> {
+    parse_and_resolve(text, origin, base_dir, overrides).map_err(crate::error::bad_input)
+}
+
+fn parse_and_resolve(text: &str, origin: &str, base_dir: &Path, overrides: &[String]) -> Result<Scene> {
     let file: ScenarioFile = if overrides.is_empty() {
         toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?
     } else {
@@ -278,8 +282,9 @@ pub fn load_str(text: &str, origin: &str, base_dir: &Path, overrides: &[String])
 }
 
 pub fn load_file(path: &Path, overrides: &[String]) -> Result<Scene> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read scenario file {}", path.display()))
+        .map_err(crate::error::bad_input)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     load_str(&text, &path.display().to_string(), &base, overrides)
 }

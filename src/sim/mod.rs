@@ -454,7 +454,10 @@ impl<'g> Simulation<'g> {
                 self.spec.cell_cap
             ));
         }
-        anyhow!("run stopped: {}; first seen on {at}{where_}", why.join("; "))
+        anyhow::Error::new(crate::error::Unstable(format!(
+            "run stopped: {}; first seen on {at}{where_}",
+            why.join("; ")
+        )))
     }
 
     /// The state of one replica as a [`State`] (grains, bodies, contact histories).
@@ -522,6 +525,13 @@ impl<'g> Simulation<'g> {
             n_walls: nw,
             info: info.to_string(),
         })
+    }
+
+    /// The neighbour-list length of every sphere of every replica (diagnostics and tests).
+    pub fn neighbor_counts(&self) -> Result<Vec<u32>> {
+        let bytes = (self.n * self.replicas * 4) as u64;
+        let d = self.gpu.read(&[(&self.bufs[slot::NBR_COUNT as usize], 0, bytes)])?;
+        Ok(bytemuck::pod_collect_to_vec(&d[0]))
     }
 
     /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
