@@ -86,3 +86,63 @@ pub fn table(gpu: &Gpu, rows: &[Row]) -> String {
     }
     s
 }
+
+/// Per-pass profile of one scene (timestamp queries), with its throughput measured alone
+/// (ordinary submissions) and its list statistics.
+pub struct Profile {
+    pub passes: Vec<(&'static str, f64)>,
+    pub step_s: f64,
+    pub spheres: usize,
+    pub grains: usize,
+    pub neighbours_per_sphere: f64,
+    pub contacts_per_grain: f64,
+    pub gpu_bytes: u64,
+    /// neighbour-list rebuilds per profiled step
+    pub rebuilds_per_step: f64,
+}
+
+pub fn profile_scene(gpu: &Gpu, scene: &Scene, state: Option<&crate::state::State>, steps: u64) -> Result<Profile> {
+    let mut sim = Simulation::with_states(gpu, std::slice::from_ref(scene), state.as_slice())?;
+    sim.advance(steps / 4 + 1, steps)?;
+    let t = Instant::now();
+    let got = sim.advance(steps, steps)?;
+    let step_s = t.elapsed().as_secs_f64() / steps as f64;
+    let r0 = sim.counters.rebuilds;
+    let passes = sim.profile(steps)?.unwrap_or_default();
+    let rebuilds_per_step = (sim.counters.rebuilds - r0) as f64 / steps as f64;
+    let counts = sim.neighbor_counts()?;
+    let contacts = got[0].last().map(|s| s.get(crate::observe::field::CONTACTS)).unwrap_or(0.0);
+    Ok(Profile {
+        passes,
+        step_s,
+        spheres: sim.n,
+        grains: sim.n_grains,
+        neighbours_per_sphere: counts.iter().sum::<u32>() as f64 / counts.len() as f64,
+        contacts_per_grain: 2.0 * contacts / sim.n_grains as f64,
+        gpu_bytes: sim.gpu_bytes(),
+        rebuilds_per_step,
+    })
+}
+
+pub fn profile_table(name: &str, p: &Profile) -> String {
+    let sum: f64 = p.passes.iter().map(|x| x.1).sum();
+    let mut s = format!(
+        "{name}: {} spheres ({} grains), {:.2} neighbours per sphere, {:.2} contacts per grain, {:.0} B of GPU memory per sphere\n",
+        p.spheres,
+        p.grains,
+        p.neighbours_per_sphere,
+        p.contacts_per_grain,
+        p.gpu_bytes as f64 / p.spheres as f64
+    );
+    s += &format!(
+        "  step: {:.1} us ({:.3e} particle-steps/s); passes timed alone sum to {:.1} us; a rebuild every {:.0} steps\n",
+        p.step_s * 1e6,
+        p.spheres as f64 / p.step_s,
+        sum * 1e6,
+        1.0 / p.rebuilds_per_step.max(1e-9)
+    );
+    for (label, t) in &p.passes {
+        s += &format!("  {label:<24} {:>9.1} us {:>6.1}%\n", t * 1e6, 100.0 * t / sum.max(1e-30));
+    }
+    s
+}

@@ -108,6 +108,15 @@ enum Cmd {
         /// Timed steps per configuration (after a quarter as many for warm-up)
         #[arg(long, default_value_t = 2000)]
         steps: u64,
+        /// Profile this scenario pass by pass instead (timestamp queries)
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// State the profiled scenario starts from
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// Override scenario keys of the profiled scenario
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
 }
 
@@ -265,7 +274,18 @@ fn real_main() -> Result<()> {
             );
             println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
         }
-        Cmd::Bench { steps } => {
+        Cmd::Bench { steps, profile: Some(path), state, set } => {
+            let mut scene = scenario::load_file(&path, &set)?;
+            let st = state.as_ref().map(|p| vibrodem::state::State::load(p)).transpose()?;
+            if let Some(s) = &st {
+                s.apply(&mut scene, "--state")?;
+            }
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let p = vibrodem::bench::profile_scene(&gpu, &scene, st.as_ref(), steps)?;
+            print!("{}", vibrodem::bench::profile_table(&scene.name, &p));
+        }
+        Cmd::Bench { steps, .. } => {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             let rows = vibrodem::bench::run(&gpu, steps)?;
             print!("{}", vibrodem::bench::table(&gpu, &rows));

@@ -25,6 +25,8 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
+    /// Timestamp queries at pass boundaries are available (vibrodem bench --profile).
+    pub timestamps: bool,
     errors: Arc<Mutex<Vec<String>>>,
 }
 
@@ -76,10 +78,11 @@ impl Gpu {
         };
         let info = adapter.get_info();
         let limits = adapter.limits();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("vibrodem"),
-                required_features: wgpu::Features::IMMEDIATES,
+                required_features: wgpu::Features::IMMEDIATES | (adapter.features() & wgpu::Features::TIMESTAMP_QUERY),
                 required_limits: limits.clone(),
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,
@@ -92,7 +95,7 @@ impl Gpu {
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             sink.lock().unwrap().push(e.to_string());
         }));
-        Ok(Gpu { device, queue, info, limits, errors })
+        Ok(Gpu { device, queue, info, limits, timestamps, errors })
     }
 
     /// One line naming the adapter, for logs and summaries.

@@ -527,6 +527,88 @@ impl<'g> Simulation<'g> {
         })
     }
 
+    /// Bytes of GPU memory this simulation allocated, every buffer counted.
+    pub fn gpu_bytes(&self) -> u64 {
+        self.bufs.iter().map(|b| b.size()).sum()
+    }
+
+    /// Time of each pass of an ordinary step (no sample), measured with timestamp queries
+    /// around each dispatch (each in its own compute pass), averaged over `steps` steps that
+    /// advance the state. `None` when the adapter has no timestamp queries.
+    pub fn profile(&mut self, steps: u64) -> Result<Option<Vec<(&'static str, f64)>>> {
+        if !self.gpu.timestamps {
+            return Ok(None);
+        }
+        let passes: Vec<Pass> = step::plan(self.n_bodies > 0);
+        let per_submit = (4096 / (2 * passes.len() as u64)).min(256);
+        let queries = (2 * passes.len() as u64 * per_submit) as u32;
+        let set = self.gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("profile"),
+            ty: wgpu::QueryType::Timestamp,
+            count: queries,
+        });
+        let resolve = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("profile-resolve"),
+            size: queries as u64 * 8,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let period_s = self.gpu.queue.get_timestamp_period() as f64 * 1e-9;
+        let mut total = vec![0.0f64; passes.len()];
+        let mut done = 0;
+        while done < steps {
+            let n = per_submit.min(steps - done);
+            let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+            for s in 0..n {
+                let imm = Immediates {
+                    step: (self.step + 1) as u32,
+                    sample: 0,
+                    force_rebuild: self.force_rebuild as u32,
+                    update_history: 1,
+                };
+                for (k, &p) in passes.iter().enumerate() {
+                    let q = (2 * (s as usize * passes.len() + k)) as u32;
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some(p.label()),
+                        timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
+                            query_set: &set,
+                            beginning_of_pass_write_index: Some(q),
+                            end_of_pass_write_index: Some(q + 1),
+                        }),
+                    });
+                    self.encode(&mut pass, p, &imm);
+                }
+                self.step += 1;
+            }
+            let used = (2 * passes.len() as u64 * n) as u32;
+            enc.resolve_query_set(&set, 0..used, &resolve, 0);
+            self.gpu.queue.submit(Some(enc.finish()));
+            let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&self.gpu.read(&[(&resolve, 0, used as u64 * 8)])?[0]);
+            for (i, t) in ticks.chunks(2).enumerate() {
+                total[i % passes.len()] += t[1].saturating_sub(t[0]) as f64 * period_s;
+            }
+            self.check_status(&[])?;
+            done += n;
+        }
+        Ok(Some(passes.iter().zip(total).map(|(p, t)| (p.label(), t / steps as f64)).collect()))
+    }
+
+    /// Seconds per evaluation of one pass on the current state, repeated `reps` times in one
+    /// submission without advancing or updating histories (a microbenchmark of a kernel).
+    pub fn time_pass(&mut self, p: Pass, reps: u32) -> Result<f64> {
+        let imm = Immediates { step: self.step as u32, sample: 0, force_rebuild: 0, update_history: 0 };
+        self.submit("warm", |sim, pass| sim.encode(pass, p, &imm));
+        self.check_status(&[])?;
+        let t = std::time::Instant::now();
+        self.submit("time", |sim, pass| {
+            for _ in 0..reps {
+                sim.encode(pass, p, &imm);
+            }
+        });
+        self.check_status(&[])?;
+        Ok(t.elapsed().as_secs_f64() / reps as f64)
+    }
+
     /// The neighbour-list length of every sphere of every replica (diagnostics and tests).
     pub fn neighbor_counts(&self) -> Result<Vec<u32>> {
         let bytes = (self.n * self.replicas * 4) as u64;
