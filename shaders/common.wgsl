@@ -41,3 +41,45 @@ fn pair_params(r: u32, a: u32, b: u32) -> PairParams {
 }
 
 fn grain_type(g: u32) -> u32 { return bitcast<u32>(props[g].w); }
+
+// The sphere an invocation of a per-sphere dispatch handles. Workgroups are laid out in 2-D
+// (x up to 65,535, then rows in y) so that more than 65,535 * WG spheres fit in one dispatch.
+fn sphere_index(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> u32 {
+    return (wid.y * nwg.x + wid.x) * WG + lid;
+}
+
+fn has_flag(bit: u32) -> bool { return (imm.flags & bit) != 0u; }
+
+// Status word holding the rebuild trigger raised at time level `level` (two alternate, so the
+// contact pass can read one while clearing the other).
+fn trigger_word(level: u32) -> u32 { return ST_TRIGGER + (level & 1u); }
+
+// Displacement since the lists were built: beyond trigger_m a rebuild is requested; beyond half
+// the skin the lists may miss a contact, and the run stops.
+fn check_displacement(g: u32, x: vec3<f32>) {
+    let d = x - x_build[g].xyz;
+    let dd = dot(d, d);
+    if (dd > sim.trigger_m * sim.trigger_m || has_flag(IMM_FORCE_REBUILD)) {
+        atomicOr(&status[trigger_word(imm.step)], 1u);
+    }
+    let half_skin = 0.5 * sim.skin_m;
+    if (dd > half_skin * half_skin) { flag(FLAG_STALE, g); }
+}
+
+// After a rebuild the sphere's cell of the grid is emptied (by the integrate pass that follows
+// the contact pass that built its lists), ready for the next binning.
+fn release_cell(g: u32) {
+    let bs = build_state[g];
+    if (bs.x == STAGE_BUILT) {
+        atomicStore(&cell_count[bs.y], 0u);
+        build_state[g] = vec2<u32>(STAGE_IDLE, 0u);
+    }
+}
+
+// Position of sphere g and its domain check.
+fn check_domain(g: u32) -> vec3<f32> {
+    let x = position(g);
+    // NaN fails every comparison, so a non-finite position is caught here as well.
+    if (!(all(x >= sim.domain_lo.xyz) && all(x <= sim.domain_hi.xyz))) { flag(FLAG_DOMAIN, g); }
+    return x;
+}

@@ -1,56 +1,131 @@
-// Grain-grain contacts, gathered per grain (no float atomics: deterministic sums).
+// Grain-grain contacts, gathered per sphere (no float atomics: deterministic sums), then the
+// walls within reach (walls.wgsl), for the same sphere; the rebuild steps of neighbor.wgsl run
+// here too (build first, then forces, then binning if a rebuild was triggered).
 //
-// Every pair is evaluated by both of its grains, always in the canonical orientation
+// Every pair is evaluated by both of its spheres, always in the canonical orientation
 // a = lower index, b = higher index, from the same inputs with the same instructions: both
 // copies of the history and both forces are bitwise equal, so f_b = -f_a exactly (Newton's third
 // law) and the history is antisymmetric by construction (stored as s_ab in both lists).
 //
-// The walls (walls.wgsl) are added in the same pass, for the same grain.
-// Writes force/torque (overwriting the previous step's), and per-grain observables.
+// Two loops: the first tests the distance to every partner (erasing the history of a contact
+// that ended), the second evaluates the contact model for the touching ones only, in list order.
+// On a SIMD adapter the expensive loop then runs as many times as the busiest lane has contacts,
+// not partners. Writes force/torque (overwriting the previous step's) and per-sphere observables.
 
 @compute @workgroup_size(WG)
-fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let g = gid.x;
+fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+               @builtin(local_invocation_index) lid: u32) {
+    let g = sphere_index(wid, nwg, lid);
+    // the trigger word of the next level is raised by the next integrate pass: clear it now
+    if (g == 0u) { atomicStore(&status[trigger_word(imm.step + 1u)], 0u); }
     if (g >= n_total()) { return; }
     let r = g / N_PER_REPLICA;
     let base = r * N_PER_REPLICA;
     let i = g - base;
-    let update = imm.update_history != 0u;
+    let stage = build_state[g].x;
+    if (has_flag(IMM_BIN_ONLY)) {
+        if (stage == STAGE_IDLE) { bin_sphere(g, r); }
+        return;
+    }
+    var count = nbr_count[g];
+    var wmask = wall_mask[g];
+    if (stage == STAGE_BINNED) {
+        count = build_list(g, r);
+        if (N_WALLS > 0u && !is_member(g)) { wmask = wall_candidates(g, r); wall_mask[g] = wmask; }
+        build_state[g].x = STAGE_BUILT;
+        if (g == 0u) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
+    }
+    let update = has_flag(IMM_UPDATE);
+    // this sphere's data, read once
+    let own_int = pos_int[g].xyz;
+    let own_frac = pos_frac[g].xyz;
+    let own_r = radius(g);
+    let own_m = props[g].y;
+    let own_type = grain_type(g);
+    let own_v = vel[g].xyz;
+    var own_w = vec3<f32>(0.0);
+    if (ROTATION) { own_w = omega[g].xyz; }
+    let list = g * MAX_NBR;
+
+    // loop 1: which partners touch; the pair's separation in canonical orientation is kept
+    // for loop 2 (the same expression as the old single loop: the same bits)
+    var t_k: array<u32, TOUCH_CAP>;
+    var t_d: array<vec3<f32>, TOUCH_CAP>;
+    var n_touch = 0u;
+    var word = 0u;
+    for (var k = 0u; k < count; k++) {
+        if (FRICTION && k % 32u == 0u) { word = touch[g * MASK_WORDS + k / 32u]; }
+        let j = nbr[list + k];
+        let gj = base + j;
+        let i_is_a = i < j;
+        let part_int = pos_int[gj].xyz;
+        let part_frac = pos_frac[gj];
+        let a_int = select(part_int, own_int, i_is_a);
+        let b_int = select(own_int, part_int, i_is_a);
+        let a_frac = select(part_frac.xyz, own_frac, i_is_a);
+        let b_frac = select(own_frac, part_frac.xyz, i_is_a);
+        let d = vec3<f32>(a_int - b_int) * sim.unit_m + (a_frac - b_frac);
+        let rsum = select(part_frac.w, own_r, i_is_a) + select(own_r, part_frac.w, i_is_a);
+        let bit = 1u << (k % 32u);
+        if (dot(d, d) < rsum * rsum) {
+            if (n_touch < TOUCH_CAP) {
+                t_k[n_touch] = k;
+                t_d[n_touch] = d;
+            }
+            n_touch++;
+            word |= bit;
+        } else if (FRICTION && (word & bit) != 0u) {
+            hist[list + k] = vec4<f32>(0.0);   // contact over: history erased
+            word &= ~bit;
+        }
+        if (FRICTION && (k % 32u == 31u || k + 1u == count)) { touch[g * MASK_WORDS + k / 32u] = word; }
+    }
+    if (n_touch > TOUCH_CAP) {
+        flag(FLAG_CONTACT_OVERFLOW, g);
+        n_touch = TOUCH_CAP;
+    }
+    // one pair table for all when there is one material
+    var pp_one = pairs[r * N_TYPES * N_TYPES];
+
+    // loop 2: the contact model for the touching partners, in list order
     var f = vec3<f32>(0.0);
     var tau = vec3<f32>(0.0);
     var n_upper = 0.0;
     var max_xi = 0.0;
     var energy = 0.0;
     var wk = vec4<f32>(0.0);
-    let list = g * MAX_NBR;
-    let count = nbr_count[g];
-    for (var k = 0u; k < count; k++) {
+    for (var t = 0u; t < n_touch; t++) {
+        let k = t_k[t];
+        let d = t_d[t];
         let j = nbr[list + k];
         let gj = base + j;
         let i_is_a = i < j;
-        let ga = select(gj, g, i_is_a);
-        let gb = select(g, gj, i_is_a);
-        let d = separation(ga, gb);
-        let ra = radius(ga);
-        let rb = radius(gb);
+        let part_r = radius(gj);
+        let ra = select(part_r, own_r, i_is_a);
+        let rb = select(own_r, part_r, i_is_a);
         let rsum = ra + rb;
-        let rsq = dot(d, d);
-        if (rsq >= rsum * rsum) {
-            hist[list + k] = vec4<f32>(0.0);   // contact over: history erased
-            continue;
-        }
-        let dist = sqrt(rsq);
-        let ma = props[ga].y;
-        let mb = props[gb].y;
+        let dist = sqrt(dot(d, d));
+        let part_props = props[gj];
+        let part_m = part_props.y;
+        let ma = select(part_m, own_m, i_is_a);
+        let mb = select(own_m, part_m, i_is_a);
+        let part_v = vel[gj].xyz;
         var c: Contact;
         c.n = d / dist;
         c.xi = rsum - dist;
         c.r_eff = ra * rb / rsum;
         c.m_eff = ma * mb / (ma + mb);
-        c.vr = vel[ga].xyz - vel[gb].xyz;
+        c.vr = select(part_v, own_v, i_is_a) - select(own_v, part_v, i_is_a);
         c.w_sum = vec3<f32>(0.0);
-        if (ROTATION) { c.w_sum = ra * omega[ga].xyz + rb * omega[gb].xyz; }
-        let pp = pair_params(r, grain_type(ga), grain_type(gb));
+        if (ROTATION) {
+            let part_w = omega[gj].xyz;
+            c.w_sum = ra * select(part_w, own_w, i_is_a) + rb * select(own_w, part_w, i_is_a);
+        }
+        var pp = pp_one;
+        if (N_TYPES > 1u) {
+            let part_type = bitcast<u32>(part_props.w);
+            pp = pair_params(r, select(part_type, own_type, i_is_a), select(own_type, part_type, i_is_a));
+        }
         var s = vec3<f32>(0.0);
         if (FRICTION) { s = hist[list + k].xyz; }
         let cf = contact_force(pp, c, &s, update);
@@ -71,9 +146,12 @@ fn pair_forces(@builtin(global_invocation_id) gid: vec3<u32>) {
         if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
     var new_floor = 0.0;
-    if (N_WALLS > 0u && !is_member(g)) { new_floor = wall_contacts(g, r, &f, &tau, &wk); }   // walls act on free grains
+    if (N_WALLS > 0u && !is_member(g)) { new_floor = wall_contacts(g, r, wmask, &f, &tau, &wk); }   // walls act on free grains
     if (update) { work[g] = work[g] + wk; }
     force[g] = vec4<f32>(f, 0.0);
     torque[g] = vec4<f32>(tau, 0.0);
     pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w + new_floor);   // w: cleared by observe
+
+    // a rebuild was triggered at this level: bin now (the forces above used the exact old lists)
+    if (stage == STAGE_IDLE && atomicLoad(&status[trigger_word(imm.step)]) != 0u) { bin_sphere(g, r); }
 }

@@ -1,4 +1,10 @@
-// Velocity Verlet for translation and rotation (LAMMPS fix nve/sphere, PHYSICS.md §2).
+// Velocity Verlet for translation and rotation (LAMMPS fix nve/sphere, PHYSICS.md §2), for the
+// free grains (body members follow their body: rigid.wgsl).
+//
+// One pass does what the step needs between two contact passes: the second half-kick of the step
+// whose forces were just computed (IMM_SECOND), and the first half-kick and drift of the next
+// (IMM_FIRST). Fused, the two kicks use the same force and give bitwise the values of two
+// separate passes; they are split only where a sample needs the velocities at a full step.
 //
 // Precision of positions: a step moves a grain by ~1e-8 m, a few f32 ulps of a coordinate
 // in a 0.1 m container, so x += v dt in plain f32 would round every step by several percent.
@@ -15,17 +21,30 @@ fn acceleration(g: u32, r: u32) -> vec3<f32> {
     return a;
 }
 
+// The walls' motion at level imm.step, computed once for the contact pass (walls.wgsl).
+fn store_wall_motion(k: u32) {
+    let ws = wall_state(walls[k], imm.step);
+    wall_now[2u * k] = vec4<f32>(ws.disp, 0.0);
+    wall_now[2u * k + 1u] = vec4<f32>(ws.vel, 0.0);
+}
+
 @compute @workgroup_size(WG)
-fn first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let g = gid.x;
-    if (g >= n_total()) { return; }
+fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+        @builtin(local_invocation_index) lid: u32) {
+    let g = sphere_index(wid, nwg, lid);
+    if (g < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(g); }
+    if (g >= n_total() || is_member(g)) { return; }
+    release_cell(g);
     let r = g / N_PER_REPLICA;
     let half_dt = 0.5 * sim.dt_s;
-    if (is_member(g)) {
-        place_member(g, r);
-    } else {
-        let v = vel[g].xyz + half_dt * acceleration(g, r);
-        vel[g] = vec4<f32>(v, 0.0);
+    let second = has_flag(IMM_SECOND);
+    let first = has_flag(IMM_FIRST);
+    if (!second && !first) { return; }
+    let a = acceleration(g, r);
+    var v = vel[g].xyz;
+    if (second) { v = v + half_dt * a; }
+    if (first) {
+        v = v + half_dt * a;
         var fr = pos_frac[g].xyz + sim.dt_s * v;
         if (COMPENSATED) {
             let q = round(fr / sim.unit_m);   // whole units; unit_m is a power of two: exact
@@ -33,31 +52,14 @@ fn first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
             fr = fr - q * sim.unit_m;          // exact: |result| <= unit/2 is a multiple of ulp(fr)
         }
         pos_frac[g] = vec4<f32>(fr, pos_frac[g].w);
-        if (ROTATION) {
-            omega[g] = vec4<f32>(omega[g].xyz + half_dt * torque[g].xyz * props[g].z, 0.0);
-        }
     }
-    let x = position(g);
-    // NaN fails every comparison, so a non-finite position is caught here as well.
-    let inside = all(x >= sim.domain_lo.xyz) && all(x <= sim.domain_hi.xyz);
-    if (!inside) { flag(FLAG_DOMAIN, g); }
-    let d = x - x_build[g].xyz;
-    let half_skin = 0.5 * sim.skin_m;
-    if (dot(d, d) > half_skin * half_skin) { atomicOr(&status[ST_REBUILD], 1u); }
-}
-
-@compute @workgroup_size(WG)
-fn second_half(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let g = gid.x;
-    if (g >= n_total()) { return; }
-    let r = g / N_PER_REPLICA;
-    let half_dt = 0.5 * sim.dt_s;
-    if (is_member(g)) {
-        member_velocity(g, r);
-        return;
-    }
-    vel[g] = vec4<f32>(vel[g].xyz + half_dt * acceleration(g, r), 0.0);
+    vel[g] = vec4<f32>(v, 0.0);
     if (ROTATION) {
-        omega[g] = vec4<f32>(omega[g].xyz + half_dt * torque[g].xyz * props[g].z, 0.0);
+        let dw = half_dt * torque[g].xyz * props[g].z;
+        var w = omega[g].xyz;
+        if (second) { w = w + dw; }
+        if (first) { w = w + dw; }
+        omega[g] = vec4<f32>(w, 0.0);
     }
+    if (first) { check_displacement(g, check_domain(g)); }
 }

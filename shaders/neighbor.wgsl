@@ -1,12 +1,16 @@
-// Neighbour search: uniform cell grid + Verlet list with a skin, all on the GPU.
+// Neighbour search: a uniform cell grid and Verlet lists with a skin, rebuilt on the GPU without
+// passes of their own. When a grain of a level has moved beyond trigger_m since the last build
+// (integrate.step or rigid.body_step raise the level's trigger word), the rebuild runs through
+// the next passes of the step:
+//   contact pass of that level: every sphere bins itself into the grid (atomic slot per cell)
+//     and records where (x_build) -- the forces of that level still use the old, exact lists;
+//   contact pass of the next level: every sphere builds its sorted list from the grid, carries
+//     each contact's history over by partner, and finds the walls within reach;
+//   integrate (or rigid) pass after it: the sphere's cell is emptied for the next binning.
+// The old lists stay exact throughout: the trigger is 3/4 of half the skin, and a grain moving
+// more than half the skin from where its lists were built stops the run (FLAG_STALE).
 //
-// Each step `grid_bin` reads the rebuild flag raised by integrate (a grain moved more than skin/2
-// since the last build) and returns at once when it is clear; its first invocation writes the
-// indirect dispatch sizes of `build` and `commit`: zero workgroups when there is nothing to do.
-// `commit` also clears the cell counts for the next rebuild and lowers the flag. So a step
-// without a rebuild costs one empty direct dispatch and two empty indirect ones.
-//
-// Lists are full (i sees j and j sees i) and sorted by partner id. Sorting makes the force sum
+// Lists are full (i sees j and j sees i) and sorted by partner. Sorting makes the force sum
 // order independent of binning order (atomics) and of when rebuilds happen, and lets the
 // tangential history be carried to the new list by a merge of two sorted lists.
 
@@ -20,22 +24,8 @@ fn cell_index(r: u32, c: vec3<i32>) -> u32 {
     return r * d.w + (u32(c.z) * d.y + u32(c.y)) * d.x + u32(c.x);
 }
 
-@compute @workgroup_size(WG)
-fn grid_bin(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let g = gid.x;
-    let need = atomicLoad(&status[ST_REBUILD]) != 0u || imm.force_rebuild != 0u;
-    if (g == 0u) {
-        let n_commit = max(n_total(), sim.grid_dims.w * N_REPLICAS);
-        indirect[0] = select(0u, (n_total() + WG - 1u) / WG, need);
-        indirect[1] = 1u;
-        indirect[2] = 1u;
-        indirect[3] = select(0u, (n_commit + WG - 1u) / WG, need);
-        indirect[4] = 1u;
-        indirect[5] = 1u;
-        if (need) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
-    }
-    if (!need || g >= n_total()) { return; }
-    let r = g / N_PER_REPLICA;
+// Puts sphere g into the grid at its present position and marks it for the next build.
+fn bin_sphere(g: u32, r: u32) {
     let x = position(g);
     x_build[g] = vec4<f32>(x, 0.0);
     let c = cell_index(r, cell_coord(x));
@@ -46,19 +36,20 @@ fn grid_bin(@builtin(global_invocation_id) gid: vec3<u32>) {
         atomicMax(&status[ST_MAX_CELL_SEEN], slot + 1u);
         flag(FLAG_CELL_OVERFLOW, g);
     }
+    build_state[g] = vec2<u32>(STAGE_BINNED, c);
 }
 
-@compute @workgroup_size(WG)
-fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let g = gid.x;
-    if (g >= n_total()) { return; }
-    let r = g / N_PER_REPLICA;
+// Builds the sorted list of sphere g from the grid (positions as binned), carries the
+// histories of the old list over by partner, and sets the touch bits of the carried histories.
+// Returns the new list's length.
+fn build_list(g: u32, r: u32) -> u32 {
     let base = r * N_PER_REPLICA;
     let i = g - base;
     let ri = radius(g);
     var my_body = NO_BODY;
     if (N_BODIES > 0u) { my_body = body_of[g]; }
-    let c0 = cell_coord(position(g));
+    let xi = x_build[g].xyz;
+    let c0 = cell_coord(xi);
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
     var count = 0u;
@@ -75,7 +66,7 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let gj = base + j;
                     if (my_body != NO_BODY && body_of[gj] == my_body) { continue; }   // glued: no contact
                     let cut = ri + radius(gj) + sim.skin_m;
-                    let d = separation(g, gj);
+                    let d = xi - x_build[gj].xyz;
                     if (dot(d, d) < cut * cut) {
                         if (count < MAX_NBR) {
                             // insertion into the sorted list
@@ -92,13 +83,12 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
     }
+    atomicMax(&status[ST_MAX_NBR_SEEN], count);
     if (count > MAX_NBR) {
-        atomicMax(&status[ST_MAX_NBR_SEEN], count);
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;
     }
-    nbr_count_tmp[g] = count;
-    // carry the history: merge the new sorted list with the old sorted list
+    // carry the histories: merge the new sorted list with the old sorted list
     let old_n = nbr_count[g];
     var o = 0u;
     for (var k = 0u; k < count; k++) {
@@ -108,19 +98,15 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
         if (FRICTION && o < old_n && nbr[out + o] == j) { s = hist[out + o]; }
         hist_tmp[out + k] = s;
     }
-}
-
-@compute @workgroup_size(WG)
-fn commit(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let g = gid.x;
-    if (g == 0u) { atomicStore(&status[ST_REBUILD], 0u); }
-    if (g < sim.grid_dims.w * N_REPLICAS) { atomicStore(&cell_count[g], 0u); }
-    if (g >= n_total()) { return; }
-    let count = nbr_count_tmp[g];
-    nbr_count[g] = count;
-    let base = g * MAX_NBR;
+    for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
     for (var k = 0u; k < count; k++) {
-        nbr[base + k] = nbr_tmp[base + k];
-        hist[base + k] = hist_tmp[base + k];
+        nbr[out + k] = nbr_tmp[out + k];
+        let s = hist_tmp[out + k];
+        hist[out + k] = s;
+        if (FRICTION && any(s != vec4<f32>(0.0))) {
+            touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);
+        }
     }
+    nbr_count[g] = count;
+    return count;
 }

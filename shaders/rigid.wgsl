@@ -1,10 +1,11 @@
 // Rigid bodies made of glued spheres (clumps): a lid free to move along z, a vane turning about
-// the vertical axis under a constant torque. Each step:
-//   body_first_half (one invocation per body): half kick with last step's total force, move.
-//   integrate.first_half places every member at body point + R(angle) offset, with the body's
-//     velocity at that point; members take part in contacts like grains (m_eff uses the body mass).
-//   body_reduce (one workgroup per body, fixed-order tree): total force and torque of the members'
-//     contacts, then the second half kick; integrate.second_half gives members the new velocity.
+// the vertical axis under a constant torque. body_step runs one workgroup per body, after the
+// contact pass, in the same two halves as integrate.step:
+//   IMM_SECOND: the members' contact forces reduced in a fixed-order tree to the body's force
+//     and torque, then the second half-kick; members get the body's velocity at their point.
+//   IMM_FIRST: the first half-kick and the move; every member is placed at body point + R(angle)
+//     offset, with the body's velocity there. Members take part in contacts like grains (m_eff
+//     uses the body's mass), but not in walls.
 // The angle, v_z and omega_z are kept as integer counts of a unit plus an f32 remainder, so a body
 // accumulates small kicks without rounding loss (measured: plain f32 omega lost 0.2% in 1e5 steps);
 // a member's position is recomputed from it every step, so the clump cannot deform.
@@ -42,86 +43,101 @@ fn member_offset(g: u32, b: Body) -> vec3<f32> {
     return vec3<f32>(c * o.x - s * o.y, s * o.x + c * o.y, o.z);
 }
 
-fn place_member(g: u32, r: u32) {
-    let b = bodies[body_index(r, g)];
+// Places member g of body b (its position and velocity follow the body).
+fn place_member(g: u32, b: Body) {
     let off = member_offset(g, b);
     // split the offset like a position: whole units exact, remainder below half a unit
     let q = round(off / sim.unit_m);
     pos_int[g] = vec4<i32>(b.pos_int.xyz + vec3<i32>(q), 0);
     pos_frac[g] = vec4<f32>(b.pos_frac.xyz + (off - q * sim.unit_m), pos_frac[g].w);
-    member_velocity(g, r);
+    member_velocity(g, b);
 }
 
-fn member_velocity(g: u32, r: u32) {
-    let b = bodies[body_index(r, g)];
+fn member_velocity(g: u32, b: Body) {
     let w = vec3<f32>(0.0, 0.0, body_omega(b));
     vel[g] = vec4<f32>(vec3<f32>(0.0, 0.0, body_vz(b)) + cross(w, member_offset(g, b)), 0.0);
     omega[g] = vec4<f32>(w, 0.0);
 }
 
-@compute @workgroup_size(WG)
-fn body_first_half(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let k = gid.x;
-    if (k >= N_REPLICAS * N_BODIES) { return; }
-    let r = k / max(N_BODIES, 1u);   // N_BODIES = 0: never dispatched, but must compile
-    var b = bodies[k];
+// Second half-kick of a body from the reduced force (and torque) of its members' contacts.
+fn body_second_half(b: ptr<function, Body>, r: u32) {
     let half_dt = 0.5 * sim.dt_s;
-    if (b.dof == DOF_Z) {
-        var az = b.force.z / b.mass_kg;
+    (*b).drive_work_j = (*b).drive_work_j + sim.dt_s * (*b).drive_torque_n_m * body_omega(*b);
+    if ((*b).dof == DOF_Z) {
+        var az = (*b).force.z / (*b).mass_kg;
         if (GRAVITY) { az = az + replicas[r].gravity.z; }
-        kick_vz(&b, half_dt * az);
-        let fz = b.pos_frac.z + sim.dt_s * body_vz(b);
+        kick_vz(b, half_dt * az);
+    }
+    if ((*b).dof == DOF_RZ) {
+        kick_omega(b, half_dt * ((*b).force.w + (*b).drive_torque_n_m) / (*b).inertia_kg_m2);
+    }
+}
+
+// First half-kick of a body with the last force, and its move.
+fn body_first_half(b: ptr<function, Body>, r: u32) {
+    let half_dt = 0.5 * sim.dt_s;
+    if ((*b).dof == DOF_Z) {
+        var az = (*b).force.z / (*b).mass_kg;
+        if (GRAVITY) { az = az + replicas[r].gravity.z; }
+        kick_vz(b, half_dt * az);
+        let fz = (*b).pos_frac.z + sim.dt_s * body_vz(*b);
         let q = round(fz / sim.unit_m);
-        b.pos_int.z = b.pos_int.z + i32(q);
-        b.pos_frac.z = fz - q * sim.unit_m;
+        (*b).pos_int.z = (*b).pos_int.z + i32(q);
+        (*b).pos_frac.z = fz - q * sim.unit_m;
     }
-    if (b.dof == DOF_RZ) {
-        kick_omega(&b, half_dt * (b.force.w + b.drive_torque_n_m) / b.inertia_kg_m2);
-        let fr = b.angle_frac_turns + sim.dt_s * body_omega(b) * 0.15915494309189535;
+    if ((*b).dof == DOF_RZ) {
+        kick_omega(b, half_dt * ((*b).force.w + (*b).drive_torque_n_m) / (*b).inertia_kg_m2);
+        let fr = (*b).angle_frac_turns + sim.dt_s * body_omega(*b) * 0.15915494309189535;
         let q = round(fr / TURN_UNIT);
-        b.angle_turns = b.angle_turns + bitcast<u32>(i32(q));
-        b.angle_frac_turns = fr - q * TURN_UNIT;
+        (*b).angle_turns = (*b).angle_turns + bitcast<u32>(i32(q));
+        (*b).angle_frac_turns = fr - q * TURN_UNIT;
     }
-    bodies[k] = b;
 }
 
 const RED_B: u32 = 256u;
 var<workgroup> red_b: array<vec4<f32>, 256>;
+var<workgroup> shared_body: Body;
 
 @compute @workgroup_size(256)
-fn body_reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let lid = lid3.x;
     let k = wid.x;
     let r = k / max(N_BODIES, 1u);   // N_BODIES = 0: never dispatched, but must compile
-    let b = bodies[k];
-    var acc = vec4<f32>(0.0);
-    for (var m = lid; m < b.count; m += RED_B) {
-        let g = r * N_PER_REPLICA + b.first + m;
-        let f = force[g].xyz;
-        let arm = vec3<f32>(pos_int[g].xyz - b.pos_int.xyz) * sim.unit_m + (pos_frac[g].xyz - b.pos_frac.xyz);
-        acc += vec4<f32>(f, cross(arm, f).z + torque[g].z);
-    }
-    red_b[lid] = acc;
-    workgroupBarrier();
-    for (var s = RED_B / 2u; s > 0u; s = s / 2u) {
-        if (lid < s) { red_b[lid] = red_b[lid] + red_b[lid + s]; }
-        workgroupBarrier();
-    }
-    if (lid == 0u) {
-        var nb = b;
-        nb.force = red_b[0];
-        if (imm.update_history != 0u) {   // not while priming: second half kick
-            let half_dt = 0.5 * sim.dt_s;
-            nb.drive_work_j = b.drive_work_j + sim.dt_s * b.drive_torque_n_m * body_omega(b);
-            if (b.dof == DOF_Z) {
-                var az = nb.force.z / b.mass_kg;
-                if (GRAVITY) { az = az + replicas[r].gravity.z; }
-                kick_vz(&nb, half_dt * az);
-            }
-            if (b.dof == DOF_RZ) {
-                kick_omega(&nb, half_dt * (nb.force.w + b.drive_torque_n_m) / b.inertia_kg_m2);
-            }
+    let base = r * N_PER_REPLICA;
+    var b = bodies[k];
+    if (has_flag(IMM_SECOND) || !has_flag(IMM_FIRST)) {
+        // the members' contact forces, reduced in a fixed order: force and torque about +z
+        var acc = vec4<f32>(0.0);
+        for (var m = lid; m < b.count; m += RED_B) {
+            let g = base + b.first + m;
+            let f = force[g].xyz;
+            let arm = vec3<f32>(pos_int[g].xyz - b.pos_int.xyz) * sim.unit_m + (pos_frac[g].xyz - b.pos_frac.xyz);
+            acc += vec4<f32>(f, cross(arm, f).z + torque[g].z);
         }
-        bodies[k] = nb;
+        red_b[lid] = acc;
+        workgroupBarrier();
+        for (var s = RED_B / 2u; s > 0u; s = s / 2u) {
+            if (lid < s) { red_b[lid] = red_b[lid] + red_b[lid + s]; }
+            workgroupBarrier();
+        }
+        b.force = red_b[0];
+        if (has_flag(IMM_SECOND)) { body_second_half(&b, r); }
+    }
+    if (has_flag(IMM_FIRST)) { body_first_half(&b, r); }
+    if (lid == 0u) {
+        bodies[k] = b;
+        shared_body = b;
+    }
+    workgroupBarrier();
+    let nb = workgroupUniformLoad(&shared_body);
+    for (var m = lid; m < nb.count; m += RED_B) {
+        let g = base + nb.first + m;
+        release_cell(g);
+        if (has_flag(IMM_FIRST)) {
+            place_member(g, nb);
+            check_displacement(g, check_domain(g));
+        } else if (has_flag(IMM_SECOND)) {
+            member_velocity(g, nb);
+        }
     }
 }

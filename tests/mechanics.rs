@@ -283,13 +283,13 @@ fn position_precision_of_a_free_flight() {
 fn forced_rebuilds_change_no_force() {
     // A bed pouring and settling under gravity keeps long-lived contacts with tangential
     // history. Run A has a skin wider than the box and is never rebuilt: every list holds all 39
-    // partners for the whole run. Run B has the default skin (0.4 mm) and is rebuilt every step:
+    // partners for the whole run. Run B has the default skin (0.4 mm) and is rebuilt every other step:
     // its lists hold only close partners and change as the grains move, so each contact's
     // history lands in another slot of the new list and must be carried by partner id. Both
     // must give bitwise the same states.
     let gpu = gpu();
     let base = bed_scene(40, 1);
-    let never = scene_with(&base, &["run.skin_m=0.05", "run.max_neighbors=64", "run.cell_capacity=64"]);
+    let never = scene_with(&base, &["run.skin_m=0.08", "run.max_neighbors=64", "run.cell_capacity=64"]);
     let every = scene_with(&base, &["run.rebuild_every_step=true"]);
     let mut a = Simulation::new(gpu, std::slice::from_ref(&never)).unwrap();
     let mut b = Simulation::new(gpu, std::slice::from_ref(&every)).unwrap();
@@ -312,7 +312,8 @@ fn forced_rebuilds_change_no_force() {
         cb.iter().sum::<u32>()
     );
     assert_eq!(a.counters.rebuilds, 1, "the wide-skin run rebuilt its list");
-    assert!(b.counters.rebuilds >= 20_000);
+    // "every step" is as often as the pipelined rebuild allows: bin, build, release, bin, ...
+    assert!(b.counters.rebuilds >= 10_000);
     assert!(ca.iter().all(|&c| c == 39), "the wide-skin lists hold every partner");
     assert!(cb.iter().sum::<u32>() * 3 < ca.iter().sum::<u32>(), "the default-skin lists must be much shorter");
     assert!(changed >= 10, "the default-skin lists must change during the run");

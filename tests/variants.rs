@@ -58,6 +58,6 @@ fn scenes_turn_on_only_the_effects_they_use() {
     let s = scene_with(&t, &["effects.rotation=false"]);
     let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
     assert!(sim.spec.friction && !sim.spec.rotation);
-    // a step is this list of passes, whatever the scene
-    assert_eq!(sim.step_plan().len(), 6);
+    // a step without bodies is two passes (contacts, integration), whatever else the scene has
+    assert_eq!(sim.step_plan(), ["contact.pair_forces", "integrate.step"]);
 }

@@ -57,7 +57,9 @@ gpu_struct! {
         max_overlap_ratio: f32 => "f32",
         /// length of one integer position unit (a power of two, m)
         unit_m: f32 => "f32",
-        _p0: f32 => "f32",
+        /// a grain this far from where the lists were built triggers a rebuild (m): 3/4 of
+        /// half the skin, so the old lists stay exact while the new ones are built
+        trigger_m: f32 => "f32",
         _p1: f32 => "f32",
         _p2: f32 => "f32",
     }
@@ -162,10 +164,9 @@ gpu_struct! {
         step: u32 => "u32",
         /// slot in the series buffer for observe.reduce
         sample: u32 => "u32",
-        /// 1: rebuild the neighbour list this step regardless of motion
-        force_rebuild: u32 => "u32",
-        /// 0 while priming forces (LAMMPS setup: no history update, no energy accounting)
-        update_history: u32 => "u32",
+        /// IMM_* bits
+        flags: u32 => "u32",
+        _p0: u32 => "u32",
     }
 }
 
@@ -180,25 +181,55 @@ macro_rules! gpu_consts {
     };
 }
 
+gpu_consts! { IMM_CONSTS;
+    /// Immediates.flags: update histories and energy accounts (0 while priming forces)
+    IMM_UPDATE = 1;
+    /// Immediates.flags: rebuild the lists as soon as the pipeline allows, whatever the motion
+    IMM_FORCE_REBUILD = 2;
+    /// Immediates.flags: integrate the second half-kick (of the step that just got its forces)
+    IMM_SECOND = 4;
+    /// Immediates.flags: integrate the first half-kick and the drift of the next step
+    IMM_FIRST = 8;
+    /// Immediates.flags: the wall motion of level `step` is computed (also done with IMM_FIRST)
+    IMM_WALLS = 16;
+    /// Immediates.flags: contact.pair_forces only bins its sphere (priming)
+    IMM_BIN_ONLY = 32;
+}
+
 gpu_consts! { STATUS_CONSTS;
     /// status word: OR of the FLAG_* bits raised
     ST_FLAGS = 0;
     /// status word: smallest global sphere index that raised a flag
     ST_FIRST_BAD = 1;
-    /// status word: set by integrate when a grain moved more than skin/2 since the last build
-    ST_REBUILD = 2;
-    ST_N_REBUILDS = 3;
-    /// status word: the longest neighbour list needed (only raised on overflow)
-    ST_MAX_NBR_SEEN = 4;
-    ST_MAX_CELL_SEEN = 5;
+    /// status words ST_TRIGGER + (level % 2): a grain of that level moved beyond trigger_m
+    ST_TRIGGER = 2;
+    ST_N_REBUILDS = 4;
+    /// status word: the longest neighbour list built
+    ST_MAX_NBR_SEEN = 5;
+    ST_MAX_CELL_SEEN = 6;
     /// status word: smallest step at which a flag was raised
-    ST_BAD_STEP = 6;
+    ST_BAD_STEP = 7;
     STATUS_WORDS = 8;
     /// a grain left the domain, or a position became non-finite
     FLAG_DOMAIN = 1;
     FLAG_OVERLAP = 2;
     FLAG_NBR_OVERFLOW = 4;
     FLAG_CELL_OVERFLOW = 8;
+    /// a grain moved more than half the skin before its lists were rebuilt (contacts could be missed)
+    FLAG_STALE = 16;
+    /// a sphere touched more than TOUCH_CAP partners at once
+    FLAG_CONTACT_OVERFLOW = 32;
+}
+
+gpu_consts! { BUILD_CONSTS;
+    /// build_state[g].x: the lists are current
+    STAGE_IDLE = 0;
+    /// the sphere was binned into the grid by the last contact pass; the next one builds
+    STAGE_BINNED = 1;
+    /// its lists were built from the grid; the next integrate pass empties its cell
+    STAGE_BUILT = 2;
+    /// contacts a sphere may have at once (a private array of the contact pass)
+    TOUCH_CAP = 32;
 }
 
 gpu_consts! { SHAPE_CONSTS;
@@ -261,6 +292,7 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("N_BODIES", "u32", "0u", "rigid bodies (clumps) per replica"),
     ("N_TRACERS", "u32", "0u", "grains whose xy positions every sample records (MSD)"),
     ("MAX_NBR", "u32", "32u", "neighbour-list capacity per sphere"),
+    ("MASK_WORDS", "u32", "1u", "u32 words of touch bits per sphere: ceil(MAX_NBR / 32)"),
     ("CELL_CAP", "u32", "16u", "spheres per grid cell"),
     ("WG", "u32", "64u", "workgroup size of the per-sphere kernels"),
 ];
@@ -310,7 +342,7 @@ bindings! {
     NBR_COUNT = 12, "nbr_count", "array<u32>", "";
     HIST = 13, "hist", "array<vec4<f32>>", "[g * MAX_NBR + k]: tangential history s of the (lower, higher) pair (m)";
     NBR_TMP = 14, "nbr_tmp", "array<u32>", "the list being built";
-    NBR_COUNT_TMP = 15, "nbr_count_tmp", "array<u32>", "";
+    TOUCH = 15, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
     HIST_TMP = 16, "hist_tmp", "array<vec4<f32>>", "";
     WALL_HIST = 17, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
     CELL_COUNT = 18, "cell_count", "array<atomic<u32>>", "spheres binned per cell";
@@ -319,7 +351,7 @@ bindings! {
     WALLS = 21, "walls", "array<Wall>", "[r * N_WALLS + w]";
     REPLICAS = 22, "replicas", "array<ReplicaParams>", "";
     STATUS = 23, "status", "array<atomic<u32>>", "ST_* words";
-    INDIRECT = 24, "indirect", "array<u32>", "[0..3]: rebuild dispatch over spheres, [3..6]: over spheres and cells";
+    WALL_MASK = 24, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
     SERIES = 25, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
     BODY_OF = 26, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
     LOCAL = 27, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
@@ -327,6 +359,8 @@ bindings! {
     WORK = 29, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
     TRACERS = 30, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 31, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 32, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
 }
 
 /// The WGSL every kernel starts with.
@@ -341,7 +375,7 @@ pub fn header() -> String {
         );
     }
     s.push('\n');
-    for table in [STATUS_CONSTS, SHAPE_CONSTS, RECORD_CONSTS] {
+    for table in [IMM_CONSTS, STATUS_CONSTS, BUILD_CONSTS, SHAPE_CONSTS, RECORD_CONSTS] {
         for (name, v) in table {
             let _ = writeln!(s, "const {name}: u32 = {v}u;");
         }

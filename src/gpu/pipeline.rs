@@ -48,6 +48,13 @@ pub struct Specialisation {
     pub cell_cap: u32,
 }
 
+impl Specialisation {
+    /// u32 words of touch bits per sphere.
+    pub fn mask_words(&self) -> u32 {
+        self.max_nbr.div_ceil(32)
+    }
+}
+
 /// Workgroup size of the per-sphere kernels.
 pub const WG: u32 = 64;
 
@@ -66,6 +73,7 @@ impl Specialisation {
             ("N_BODIES", self.n_bodies as f64),
             ("N_TRACERS", self.n_tracers as f64),
             ("MAX_NBR", self.max_nbr as f64),
+            ("MASK_WORDS", self.mask_words() as f64),
             ("CELL_CAP", self.cell_cap as f64),
             ("WG", WG as f64),
         ]
@@ -239,26 +247,34 @@ impl Bound {
         pass.set_immediates(0, bytemuck::bytes_of(imm));
     }
 
-    pub fn dispatch(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates, groups: u32) {
+    /// `groups`: workgroups in x and y (kernels of per-sphere work fold y into their index).
+    pub fn dispatch(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates, groups: [u32; 2]) {
         self.bind(pass, imm);
-        pass.dispatch_workgroups(groups, 1, 1);
+        pass.dispatch_workgroups(groups[0], groups[1], 1);
     }
+}
 
-    pub fn dispatch_indirect(
-        &self,
-        pass: &mut wgpu::ComputePass,
-        imm: &abi::Immediates,
-        args: &wgpu::Buffer,
-        offset: u64,
-    ) {
-        self.bind(pass, imm);
-        pass.dispatch_workgroups_indirect(args, offset);
+/// A 2-D grid of workgroups covering `n` invocations of `WG` each, no dimension above `max_dim`.
+pub fn grid_for(n: u64, max_dim: u32) -> [u32; 2] {
+    let groups = n.div_ceil(WG as u64).max(1);
+    if groups <= max_dim as u64 {
+        return [groups as u32, 1];
     }
+    let y = groups.div_ceil(max_dim as u64);
+    [groups.div_ceil(y) as u32, y as u32]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn large_dispatches_fold_into_two_dimensions() {
+        assert_eq!(grid_for(1000, 65535), [16, 1]);
+        let [x, y] = grid_for(5_000_000, 65535);
+        assert!(x <= 65535 && y > 1 && (x as u64 * y as u64) * WG as u64 >= 5_000_000);
+        assert!(((x as u64 * (y as u64 - 1)) * WG as u64) < 5_000_000 + x as u64 * WG as u64);
+    }
 
     #[test]
     fn override_values_cover_the_header() {

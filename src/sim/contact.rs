@@ -1,6 +1,6 @@
 //! Grain-grain contacts (shaders/contact.wgsl with the contact model of contact_model.wgsl and
 //! its sub-models contact_normal_hertz, contact_damping_viscous, contact_tangential_history);
-//! the same pass adds the walls of walls.wgsl.
+//! the same pass adds the walls of walls.wgsl and runs the list rebuild of neighbor.wgsl.
 
 use anyhow::Result;
 
@@ -22,6 +22,8 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         wgsl::TANGENTIAL_HISTORY,
         wgsl::CONTACT_MODEL,
         wgsl::WALLS,
+        wgsl::CONTACT_WALLS,
+        wgsl::NEIGHBOR,
         wgsl::CONTACT,
     ],
     entry: "pair_forces",
@@ -35,16 +37,25 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (FORCE, RW),
         (TORQUE, RW),
         (PAIR_OBS, RW),
+        (X_BUILD, RW),
         (WALL_OBS, RW),
-        (NBR, R),
-        (NBR_COUNT, R),
+        (NBR, RW),
+        (NBR_COUNT, RW),
         (HIST, RW),
+        (NBR_TMP, RW),
+        (TOUCH, RW),
+        (HIST_TMP, RW),
         (WALL_HIST, RW),
+        (CELL_COUNT, RW),
+        (CELL_ITEMS, RW),
         (PAIRS, R),
         (WALLS, R),
         (STATUS, RW),
         (BODY_OF, R),
         (WORK, RW),
+        (WALL_MASK, RW),
+        (WALL_NOW, R),
+        (BUILD_STATE, RW),
     ],
 };
 
@@ -79,7 +90,7 @@ impl ContactPass {
         Ok(ContactPass { pair_forces: Bound::new(gpu, &PAIR_FORCES, spec, buffers)? })
     }
 
-    pub fn pair_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: u32) {
+    pub fn pair_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: [u32; 2]) {
         self.pair_forces.dispatch(pass, imm, groups);
     }
 }

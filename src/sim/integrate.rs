@@ -1,5 +1,6 @@
-//! Velocity Verlet halves (shaders/integrate.wgsl): the first half-kick and the drift, with the
-//! fixed-point position update, the health flags and the rebuild trigger; the second half-kick.
+//! Velocity Verlet for the free grains (shaders/integrate.wgsl): the second half-kick of a step
+//! and the first half-kick and drift of the next, fused into one pass, with the fixed-point
+//! position update, the health checks, the rebuild trigger and the walls' motion of the level.
 
 use anyhow::Result;
 
@@ -8,10 +9,10 @@ use crate::gpu::abi::{slot::*, Immediates};
 use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
 use crate::gpu::Gpu;
 
-pub const FIRST_HALF: KernelDef = KernelDef {
-    name: "integrate.first_half",
-    modules: &[wgsl::COMMON, wgsl::RIGID, wgsl::INTEGRATE],
-    entry: "first_half",
+pub const STEP: KernelDef = KernelDef {
+    name: "integrate.step",
+    modules: &[wgsl::COMMON, wgsl::WALLS, wgsl::INTEGRATE],
+    entry: "step",
     uses: &[
         (SIM, R),
         (POS_FRAC, RW),
@@ -22,52 +23,29 @@ pub const FIRST_HALF: KernelDef = KernelDef {
         (FORCE, R),
         (TORQUE, R),
         (X_BUILD, R),
+        (CELL_COUNT, RW),
+        (WALLS, R),
         (REPLICAS, R),
         (STATUS, RW),
         (BODY_OF, R),
-        (LOCAL, R),
-        (BODIES, R),
+        (WALL_NOW, RW),
+        (BUILD_STATE, RW),
     ],
 };
 
-pub const SECOND_HALF: KernelDef = KernelDef {
-    name: "integrate.second_half",
-    modules: &[wgsl::COMMON, wgsl::RIGID, wgsl::INTEGRATE],
-    entry: "second_half",
-    uses: &[
-        (SIM, R),
-        (VEL, RW),
-        (OMEGA, RW),
-        (PROPS, R),
-        (FORCE, R),
-        (TORQUE, R),
-        (REPLICAS, R),
-        (BODY_OF, R),
-        (LOCAL, R),
-        (BODIES, R),
-    ],
-};
-
-pub const KERNELS: &[&KernelDef] = &[&FIRST_HALF, &SECOND_HALF];
+pub const KERNELS: &[&KernelDef] = &[&STEP];
 
 pub struct Integrate {
-    first_half: Bound,
-    second_half: Bound,
+    step: Bound,
 }
 
 impl Integrate {
     pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(Integrate {
-            first_half: Bound::new(gpu, &FIRST_HALF, spec, buffers)?,
-            second_half: Bound::new(gpu, &SECOND_HALF, spec, buffers)?,
-        })
+        Ok(Integrate { step: Bound::new(gpu, &STEP, spec, buffers)? })
     }
 
-    pub fn first_half(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: u32) {
-        self.first_half.dispatch(pass, imm, groups);
-    }
-
-    pub fn second_half(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: u32) {
-        self.second_half.dispatch(pass, imm, groups);
+    /// One invocation per sphere: what `imm.flags` asks (IMM_SECOND, IMM_FIRST, IMM_WALLS).
+    pub fn step(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: [u32; 2]) {
+        self.step.dispatch(pass, imm, groups);
     }
 }

@@ -17,7 +17,7 @@ use anyhow::{anyhow, bail, Result};
 use bytemuck::cast_slice;
 
 use crate::gpu::abi::{self, slot, Body, Immediates, ReplicaParams, SimParams};
-use crate::gpu::pipeline::{KernelDef, Specialisation, WG};
+use crate::gpu::pipeline::{grid_for, KernelDef, Specialisation};
 use crate::gpu::Gpu;
 use crate::observe::Sample;
 use crate::scenario::{Positions, Scene};
@@ -36,13 +36,14 @@ pub mod wgsl {
     pub const INTEGRATE: &str = include_str!("../../shaders/integrate.wgsl");
     pub const NEIGHBOR: &str = include_str!("../../shaders/neighbor.wgsl");
     pub const WALLS: &str = include_str!("../../shaders/walls.wgsl");
+    pub const CONTACT_WALLS: &str = include_str!("../../shaders/contact_walls.wgsl");
     pub const OBSERVE: &str = include_str!("../../shaders/observe.wgsl");
     pub const RIGID: &str = include_str!("../../shaders/rigid.wgsl");
 }
 
 /// Every kernel of the engine.
 pub fn all_kernels() -> Vec<&'static KernelDef> {
-    [integrate::KERNELS, neighbor::KERNELS, contact::KERNELS, rigid::KERNELS, observe::KERNELS].concat()
+    [integrate::KERNELS, contact::KERNELS, rigid::KERNELS, observe::KERNELS].concat()
 }
 
 /// Steps recorded per submission (bounded to keep command buffers small and errors prompt).
@@ -70,7 +71,6 @@ pub struct Counters {
 /// The kernel families, each owning its pipelines.
 struct Kernels {
     integrate: integrate::Integrate,
-    neighbor: neighbor::Neighbor,
     contact: contact::ContactPass,
     rigid: rigid::Rigid,
     observe: observe::Observe,
@@ -138,18 +138,10 @@ impl<'g> Simulation<'g> {
         let grid = neighbor::plan_grid(s0);
         let max_nbr = scenes.iter().map(|s| s.max_neighbors).max().unwrap();
         let spec = specialise(s0, r, n, max_nbr, grid.cell_cap);
-        let total = n * r;
-        if total.div_ceil(WG as usize) > gpu.limits.max_compute_workgroups_per_dimension as usize {
-            bail!(
-                "{total} spheres in all replicas exceed one dispatch ({} workgroups of {WG})",
-                gpu.limits.max_compute_workgroups_per_dimension
-            );
-        }
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
         let (bufs, ids) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let kernels = Kernels {
             integrate: integrate::Integrate::new(gpu, &spec, &bufs)?,
-            neighbor: neighbor::Neighbor::new(gpu, &spec, &bufs)?,
             contact: contact::ContactPass::new(gpu, &spec, &bufs)?,
             rigid: rigid::Rigid::new(gpu, &spec, &bufs)?,
             observe: observe::Observe::new(gpu, &spec, &bufs)?,
@@ -214,7 +206,7 @@ impl<'g> Simulation<'g> {
             dt_s: s0.dt_s as f32,
             max_overlap_ratio: s0.max_overlap_ratio as f32,
             unit_m: unit_m as f32,
-            _p0: 0.0,
+            trigger_m: (0.375 * s0.skin_m) as f32,
             _p1: 0.0,
             _p2: 0.0,
         };
@@ -245,7 +237,7 @@ impl<'g> Simulation<'g> {
         put(slot::NBR_COUNT, gpu.storage("nbr_count", cast_slice(&lists.count)));
         put(slot::HIST, gpu.storage("hist", cast_slice(&lists.hist)));
         put(slot::NBR_TMP, gpu.storage_zeroed("nbr_tmp", nbr_slots * 4));
-        put(slot::NBR_COUNT_TMP, gpu.storage_zeroed("nbr_count_tmp", total * 4));
+        put(slot::TOUCH, gpu.storage_zeroed("touch", total * spec.mask_words() as u64 * 4));
         put(slot::HIST_TMP, gpu.storage_zeroed("hist_tmp", nbr_slots * v4));
         put(slot::WALL_HIST, gpu.storage("wall_hist", cast_slice(&lists.wall_hist)));
         put(slot::CELL_COUNT, gpu.storage_zeroed("cell_count", cell_slots * 4));
@@ -254,13 +246,15 @@ impl<'g> Simulation<'g> {
         put(slot::WALLS, gpu.storage("walls", cast_slice(&walls::pack_walls(scenes, unit_m, spec.compensated))));
         put(slot::REPLICAS, gpu.storage("replicas", cast_slice(&reps)));
         put(slot::STATUS, gpu.storage("status", cast_slice(&status)));
-        put(slot::INDIRECT, gpu.indirect("indirect", 32));
+        put(slot::WALL_MASK, gpu.storage_zeroed("wall_mask", total * 4));
         put(slot::SERIES, gpu.storage_zeroed("series", series_len * 4));
         put(slot::BODY_OF, gpu.storage("body_of", cast_slice(&sp.body_of)));
         put(slot::LOCAL, gpu.storage("local", cast_slice(&sp.local)));
         put(slot::BODIES, gpu.storage("bodies", cast_slice(&bodies)));
         put(slot::WORK, gpu.storage_zeroed("work", total * v4));
         put(slot::TRACERS, gpu.storage("tracers", cast_slice(&tracers)));
+        put(slot::WALL_NOW, gpu.storage_zeroed("wall_now", r as u64 * nw as u64 * 2 * v4));
+        put(slot::BUILD_STATE, gpu.storage_zeroed("build_state", total * 8));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.expect("every binding has a buffer")).collect();
         for (b, bf) in abi::BINDINGS.iter().zip(&bufs) {
             if bf.size() > gpu.limits.max_storage_buffer_binding_size {
@@ -284,51 +278,72 @@ impl<'g> Simulation<'g> {
         &self.ids[replica]
     }
 
-    fn grain_groups(&self) -> u32 {
-        ((self.n * self.replicas) as u32).div_ceil(WG)
+    fn grain_groups(&self) -> [u32; 2] {
+        grid_for((self.n * self.replicas) as u64, self.gpu.limits.max_compute_workgroups_per_dimension)
+    }
+
+    fn imm(&self, level: u64, flags: u32) -> Immediates {
+        let force = if self.force_rebuild { abi::IMM_FORCE_REBUILD } else { 0 };
+        Immediates { step: level as u32, sample: 0, flags: flags | force, _p0: 0 }
     }
 
     fn encode(&self, pass: &mut wgpu::ComputePass, p: Pass, imm: &Immediates) {
-        if p.needs_bodies() && self.n_bodies == 0 {
-            return;
-        }
         let k = &self.kernels;
-        let indirect = &self.bufs[slot::INDIRECT as usize];
         match p {
-            Pass::BodyFirstHalf => k.rigid.body_first_half(pass, imm),
-            Pass::FirstHalf => k.integrate.first_half(pass, imm, self.grain_groups()),
-            Pass::GridBin => k.neighbor.grid_bin(pass, imm, self.grain_groups()),
-            Pass::Build => k.neighbor.build(pass, imm, indirect),
-            Pass::Commit => k.neighbor.commit(pass, imm, indirect),
             Pass::PairForces => k.contact.pair_forces(pass, imm, self.grain_groups()),
-            Pass::BodyReduce => k.rigid.body_reduce(pass, imm),
-            Pass::SecondHalf => k.integrate.second_half(pass, imm, self.grain_groups()),
+            Pass::BodyStep => k.rigid.body_step(pass, imm),
+            Pass::Integrate => k.integrate.step(pass, imm, self.grain_groups()),
+            Pass::Observe => k.observe.reduce(pass, imm),
         }
     }
 
-    /// Records the step from time level `step` to `step + 1`.
-    fn encode_step(&self, pass: &mut wgpu::ComputePass, step: u64, sample: Option<u32>) {
-        let imm = Immediates {
-            step: (step + 1) as u32,
-            sample: sample.unwrap_or(0),
-            force_rebuild: self.force_rebuild as u32,
-            update_history: 1,
-        };
-        for p in step::STEP {
-            self.encode(pass, p, &imm);
-        }
-        if sample.is_some() {
-            self.kernels.observe.reduce(pass, &imm);
-        }
-    }
-
-    /// Forces of the current state without advancing it or its history (LAMMPS setup).
-    fn prime(&mut self) -> Result<()> {
-        let imm = Immediates { step: self.step as u32, sample: 0, force_rebuild: 1, update_history: 0 };
-        self.submit("prime", |sim, pass| {
-            for p in step::FORCES {
-                sim.encode(pass, p, &imm);
+    /// The dispatches of steps `first..end` (time levels first+1..=end), in order; `sampled`
+    /// lists the levels whose records go into the series buffer, in slot order. The state is at
+    /// a full step before and after.
+    fn plan_steps(&self, first: u64, end: u64, sampled: &[u64]) -> Vec<(Pass, Immediates)> {
+        let bodies = self.n_bodies > 0;
+        let mut v = Vec::new();
+        let halves = |v: &mut Vec<(Pass, Immediates)>, imm: Immediates| {
+            if bodies {
+                v.push((Pass::BodyStep, imm));
             }
+            v.push((Pass::Integrate, imm));
+        };
+        let up = abi::IMM_UPDATE;
+        halves(&mut v, self.imm(first + 1, up | abi::IMM_FIRST));
+        let mut slot = 0;
+        for s in first..end {
+            let level = s + 1;
+            v.push((Pass::PairForces, self.imm(level, up)));
+            let sample = sampled.get(slot) == Some(&level);
+            if level < end && !sample {
+                // the second half of this step fused with the first half of the next
+                halves(&mut v, self.imm(level + 1, up | abi::IMM_SECOND | abi::IMM_FIRST));
+                continue;
+            }
+            halves(&mut v, self.imm(level, up | abi::IMM_SECOND));
+            if sample {
+                let mut imm = self.imm(level, 0);
+                imm.sample = slot as u32;
+                v.push((Pass::Observe, imm));
+                slot += 1;
+            }
+            if level < end {
+                halves(&mut v, self.imm(level + 1, up | abi::IMM_FIRST));
+            }
+        }
+        v
+    }
+
+    /// Forces of the current state without advancing it or its history (LAMMPS setup): the walls'
+    /// motion, a full rebuild (bin, then build), the contacts, the bodies' totals.
+    fn prime(&mut self) -> Result<()> {
+        let level = self.step;
+        self.submit("prime", |sim, pass| {
+            sim.encode(pass, Pass::Integrate, &sim.imm(level, abi::IMM_WALLS));
+            sim.encode(pass, Pass::PairForces, &sim.imm(level, abi::IMM_BIN_ONLY));
+            sim.encode(pass, Pass::PairForces, &sim.imm(level, 0));
+            sim.encode(pass, Pass::BodyStep, &sim.imm(level, 0));
         });
         self.check_status(&[])?;
         Ok(())
@@ -346,7 +361,7 @@ impl<'g> Simulation<'g> {
 
     /// Samples the current state (time level `self.step`) without advancing.
     pub fn sample_now(&mut self) -> Result<Vec<Sample>> {
-        let imm = Immediates { step: self.step as u32, sample: 0, force_rebuild: 0, update_history: 0 };
+        let imm = self.imm(self.step, 0);
         self.submit("sample", |sim, pass| sim.kernels.observe.reduce(pass, &imm));
         let mut out = self.check_status(&[self.step])?;
         Ok(out.iter_mut().map(|v| v.pop().expect("one sample")).collect())
@@ -361,19 +376,13 @@ impl<'g> Simulation<'g> {
             bail!("a run is limited to {} steps", u32::MAX);
         }
         while self.step < end {
-            let chunk_end = (self.step + STEPS_PER_SUBMIT).min(end);
-            let mut sampled = Vec::new();
             let first = self.step;
+            let chunk_end = (first + STEPS_PER_SUBMIT).min(end);
+            let sampled: Vec<u64> = (first + 1..=chunk_end).filter(|l| l % sample_every == 0).collect();
+            let plan = self.plan_steps(first, chunk_end, &sampled);
             self.submit("steps", |sim, pass| {
-                for s in first..chunk_end {
-                    let lvl = s + 1;
-                    let sample = if lvl % sample_every == 0 && (sampled.len() as u64) < SAMPLES_PER_SUBMIT {
-                        sampled.push(lvl);
-                        Some(sampled.len() as u32 - 1)
-                    } else {
-                        None
-                    };
-                    sim.encode_step(pass, s, sample);
+                for (p, imm) in &plan {
+                    sim.encode(pass, *p, imm);
                 }
             });
             self.step = chunk_end;
@@ -532,16 +541,15 @@ impl<'g> Simulation<'g> {
         self.bufs.iter().map(|b| b.size()).sum()
     }
 
-    /// Time of each pass of an ordinary step (no sample), measured with timestamp queries
-    /// around each dispatch (each in its own compute pass), averaged over `steps` steps that
-    /// advance the state. `None` when the adapter has no timestamp queries.
+    /// Time of each pass of the step, measured with timestamp queries around each dispatch
+    /// (each in its own compute pass), summed over `steps` steps that advance the state (no
+    /// samples) and divided by `steps`. `None` when the adapter has no timestamp queries.
     pub fn profile(&mut self, steps: u64) -> Result<Option<Vec<(&'static str, f64)>>> {
         if !self.gpu.timestamps {
             return Ok(None);
         }
-        let passes: Vec<Pass> = step::plan(self.n_bodies > 0);
-        let per_submit = (4096 / (2 * passes.len() as u64)).min(256);
-        let queries = (2 * passes.len() as u64 * per_submit) as u32;
+        let per_submit = 256u64;
+        let queries = 2 * 4 * (per_submit as u32 + 2);
         let set = self.gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
             label: Some("profile"),
             ty: wgpu::QueryType::Timestamp,
@@ -554,49 +562,43 @@ impl<'g> Simulation<'g> {
             mapped_at_creation: false,
         });
         let period_s = self.gpu.queue.get_timestamp_period() as f64 * 1e-9;
-        let mut total = vec![0.0f64; passes.len()];
+        let labels: Vec<Pass> = step::plan(self.n_bodies > 0);
+        let mut total = vec![0.0f64; labels.len()];
         let mut done = 0;
         while done < steps {
             let n = per_submit.min(steps - done);
+            let plan = self.plan_steps(self.step, self.step + n, &[]);
             let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-            for s in 0..n {
-                let imm = Immediates {
-                    step: (self.step + 1) as u32,
-                    sample: 0,
-                    force_rebuild: self.force_rebuild as u32,
-                    update_history: 1,
-                };
-                for (k, &p) in passes.iter().enumerate() {
-                    let q = (2 * (s as usize * passes.len() + k)) as u32;
-                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                        label: Some(p.label()),
-                        timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
-                            query_set: &set,
-                            beginning_of_pass_write_index: Some(q),
-                            end_of_pass_write_index: Some(q + 1),
-                        }),
-                    });
-                    self.encode(&mut pass, p, &imm);
-                }
-                self.step += 1;
+            for (q, (p, imm)) in plan.iter().enumerate() {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(p.label()),
+                    timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
+                        query_set: &set,
+                        beginning_of_pass_write_index: Some(2 * q as u32),
+                        end_of_pass_write_index: Some(2 * q as u32 + 1),
+                    }),
+                });
+                self.encode(&mut pass, *p, imm);
             }
-            let used = (2 * passes.len() as u64 * n) as u32;
+            let used = 2 * plan.len() as u32;
             enc.resolve_query_set(&set, 0..used, &resolve, 0);
             self.gpu.queue.submit(Some(enc.finish()));
+            self.step += n;
             let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&self.gpu.read(&[(&resolve, 0, used as u64 * 8)])?[0]);
-            for (i, t) in ticks.chunks(2).enumerate() {
-                total[i % passes.len()] += t[1].saturating_sub(t[0]) as f64 * period_s;
+            for ((p, _), t) in plan.iter().zip(ticks.chunks(2)) {
+                let k = labels.iter().position(|l| l == p).expect("a pass of the step");
+                total[k] += t[1].saturating_sub(t[0]) as f64 * period_s;
             }
             self.check_status(&[])?;
             done += n;
         }
-        Ok(Some(passes.iter().zip(total).map(|(p, t)| (p.label(), t / steps as f64)).collect()))
+        Ok(Some(labels.iter().zip(total).map(|(p, t)| (p.label(), t / steps as f64)).collect()))
     }
 
     /// Seconds per evaluation of one pass on the current state, repeated `reps` times in one
     /// submission without advancing or updating histories (a microbenchmark of a kernel).
     pub fn time_pass(&mut self, p: Pass, reps: u32) -> Result<f64> {
-        let imm = Immediates { step: self.step as u32, sample: 0, force_rebuild: 0, update_history: 0 };
+        let imm = self.imm(self.step, 0);
         self.submit("warm", |sim, pass| sim.encode(pass, p, &imm));
         self.check_status(&[])?;
         let t = std::time::Instant::now();

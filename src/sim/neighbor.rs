@@ -1,75 +1,12 @@
-//! Neighbour search (shaders/neighbor.wgsl): the cell grid, sorted Verlet lists rebuilt on the
-//! GPU when a grain has moved more than half the skin, and the contact histories carried to the
-//! new lists.
+//! Neighbour search (shaders/neighbor.wgsl): the cell grid and the sorted Verlet lists, rebuilt
+//! on the GPU inside the contact passes when a grain has moved beyond the trigger (3/4 of half
+//! the skin), with the contact histories carried to the new lists. No pass of its own: this
+//! module plans the grid and turns a saved state's contacts into the first lists.
 
 use anyhow::{bail, Result};
 
-use super::wgsl;
-use crate::gpu::abi::{slot::*, Immediates};
-use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
-use crate::gpu::Gpu;
 use crate::scenario::Scene;
 use crate::state::State;
-
-pub const GRID_BIN: KernelDef = KernelDef {
-    name: "neighbor.grid_bin",
-    modules: &[wgsl::COMMON, wgsl::NEIGHBOR],
-    entry: "grid_bin",
-    uses: &[
-        (SIM, R),
-        (POS_FRAC, R),
-        (POS_INT, R),
-        (X_BUILD, RW),
-        (CELL_COUNT, RW),
-        (CELL_ITEMS, RW),
-        (STATUS, RW),
-        (INDIRECT, RW),
-    ],
-};
-
-pub const BUILD: KernelDef = KernelDef {
-    name: "neighbor.build",
-    modules: &[wgsl::COMMON, wgsl::NEIGHBOR],
-    entry: "build",
-    uses: &[
-        (SIM, R),
-        (POS_FRAC, R),
-        (POS_INT, R),
-        (NBR, R),
-        (NBR_COUNT, R),
-        (HIST, R),
-        (NBR_TMP, RW),
-        (NBR_COUNT_TMP, RW),
-        (HIST_TMP, RW),
-        (CELL_COUNT, RW),
-        (CELL_ITEMS, R),
-        (STATUS, RW),
-        (BODY_OF, R),
-    ],
-};
-
-pub const COMMIT: KernelDef = KernelDef {
-    name: "neighbor.commit",
-    modules: &[wgsl::COMMON, wgsl::NEIGHBOR],
-    entry: "commit",
-    uses: &[
-        (SIM, R),
-        (NBR, RW),
-        (NBR_COUNT, RW),
-        (HIST, RW),
-        (NBR_TMP, R),
-        (NBR_COUNT_TMP, R),
-        (HIST_TMP, R),
-        (CELL_COUNT, RW),
-        (STATUS, RW),
-    ],
-};
-
-pub const KERNELS: &[&KernelDef] = &[&GRID_BIN, &BUILD, &COMMIT];
-
-/// Byte offsets in the indirect buffer of the rebuild's two dispatches.
-pub const INDIRECT_BUILD: u64 = 0;
-pub const INDIRECT_COMMIT: u64 = 12;
 
 /// The uniform cell grid of one replica.
 #[derive(Debug, Clone, PartialEq)]
@@ -151,36 +88,6 @@ pub fn restored_lists(states: &[&State], replicas: usize, n: usize, max_nbr: usi
         }
     }
     Ok(l)
-}
-
-pub struct Neighbor {
-    grid_bin: Bound,
-    build: Bound,
-    commit: Bound,
-}
-
-impl Neighbor {
-    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(Neighbor {
-            grid_bin: Bound::new(gpu, &GRID_BIN, spec, buffers)?,
-            build: Bound::new(gpu, &BUILD, spec, buffers)?,
-            commit: Bound::new(gpu, &COMMIT, spec, buffers)?,
-        })
-    }
-
-    /// Bins the grains when a rebuild is due and writes the sizes of the next two dispatches
-    /// (zero when there is nothing to do).
-    pub fn grid_bin(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: u32) {
-        self.grid_bin.dispatch(pass, imm, groups);
-    }
-
-    pub fn build(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, indirect: &wgpu::Buffer) {
-        self.build.dispatch_indirect(pass, imm, indirect, INDIRECT_BUILD);
-    }
-
-    pub fn commit(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, indirect: &wgpu::Buffer) {
-        self.commit.dispatch_indirect(pass, imm, indirect, INDIRECT_COMMIT);
-    }
 }
 
 #[cfg(test)]

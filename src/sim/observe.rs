@@ -45,6 +45,6 @@ impl Observe {
     /// Writes the record of every replica into slot `imm.sample`; clears the per-interval
     /// accumulators (energy terms, floor collisions).
     pub fn reduce(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
-        self.reduce.dispatch(pass, imm, self.replicas);
+        self.reduce.dispatch(pass, imm, [self.replicas, 1]);
     }
 }

@@ -1,6 +1,6 @@
 //! Rigid bodies of glued spheres (shaders/rigid.wgsl): a lid free along z, a vane turning about z
-//! under a constant torque. The body's half-kicks and the fixed-order reduction of its members'
-//! forces run here; members are placed from their body in integrate.first_half.
+//! under a constant torque. One pass, a workgroup per body: the fixed-order reduction of its
+//! members' forces, its half-kicks and move, and its members placed from it.
 
 use anyhow::Result;
 
@@ -13,21 +13,29 @@ use crate::gpu::Gpu;
 use crate::scenario::{self, Dof, Scene};
 use crate::state::BodyState;
 
-pub const BODY_FIRST_HALF: KernelDef = KernelDef {
-    name: "rigid.body_first_half",
+pub const BODY_STEP: KernelDef = KernelDef {
+    name: "rigid.body_step",
     modules: &[wgsl::COMMON, wgsl::RIGID],
-    entry: "body_first_half",
-    uses: &[(SIM, R), (REPLICAS, R), (BODIES, RW)],
+    entry: "body_step",
+    uses: &[
+        (SIM, R),
+        (POS_FRAC, RW),
+        (POS_INT, RW),
+        (VEL, RW),
+        (OMEGA, RW),
+        (FORCE, R),
+        (TORQUE, R),
+        (X_BUILD, R),
+        (CELL_COUNT, RW),
+        (REPLICAS, R),
+        (STATUS, RW),
+        (LOCAL, R),
+        (BODIES, RW),
+        (BUILD_STATE, RW),
+    ],
 };
 
-pub const BODY_REDUCE: KernelDef = KernelDef {
-    name: "rigid.body_reduce",
-    modules: &[wgsl::COMMON, wgsl::RIGID],
-    entry: "body_reduce",
-    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (FORCE, R), (TORQUE, R), (REPLICAS, R), (BODIES, RW)],
-};
-
-pub const KERNELS: &[&KernelDef] = &[&BODY_FIRST_HALF, &BODY_REDUCE];
+pub const KERNELS: &[&KernelDef] = &[&BODY_STEP];
 
 fn dof_code(d: Dof) -> u32 {
     match d {
@@ -109,28 +117,21 @@ pub fn body_state(sb: &scenario::Body, gb: &Body, unit_m: f64) -> BodyState {
 }
 
 pub struct Rigid {
-    body_first_half: Bound,
-    body_reduce: Bound,
+    body_step: Bound,
     /// bodies in all replicas
     bodies: u32,
 }
 
 impl Rigid {
     pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(Rigid {
-            body_first_half: Bound::new(gpu, &BODY_FIRST_HALF, spec, buffers)?,
-            body_reduce: Bound::new(gpu, &BODY_REDUCE, spec, buffers)?,
-            bodies: spec.n_bodies * spec.n_replicas,
-        })
+        Ok(Rigid { body_step: Bound::new(gpu, &BODY_STEP, spec, buffers)?, bodies: spec.n_bodies * spec.n_replicas })
     }
 
-    /// One invocation per body.
-    pub fn body_first_half(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
-        self.body_first_half.dispatch(pass, imm, self.bodies.div_ceil(crate::gpu::pipeline::WG));
-    }
-
-    /// One workgroup per body.
-    pub fn body_reduce(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
-        self.body_reduce.dispatch(pass, imm, self.bodies);
+    /// One workgroup per body: what `imm.flags` asks (IMM_SECOND, IMM_FIRST; neither: only the
+    /// reduction of the members' forces, for priming).
+    pub fn body_step(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
+        if self.bodies > 0 {
+            self.body_step.dispatch(pass, imm, [self.bodies, 1]);
+        }
     }
 }

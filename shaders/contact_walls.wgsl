@@ -1,0 +1,84 @@
+// Grain-wall contacts (LAMMPS fix wall/gran hertz/history, PHYSICS.md §1): the contact law of a
+// grain against a sphere of infinite mass, m_eff = m_i; R_eff = R_i for a plane and a cone,
+// R_i R_c / (R_c + R_i) with R_c = -2 R_w inside a cylinder of radius R_w (as LAMMPS does);
+// the wall's velocity enters the relative velocity; one history vector per grain per wall.
+// The contact law is contact_model.wgsl's, the geometry walls.wgsl's. Called by
+// contact.pair_forces for its grain, for the walls the last rebuild found within reach
+// (wall_mask); with N_WALLS = 0 the loop is compiled out. The walls' motion is computed once per
+// step (integrate.step stores it in wall_now).
+
+// The motion of wall k (of all replicas) at this level, as integrate.step stored it.
+fn wall_motion(k: u32) -> WallState {
+    return WallState(wall_now[2u * k].xyz, wall_now[2u * k + 1u].xyz);
+}
+
+// The walls grain g may touch before its lists are rebuilt: those within the skin plus twice the
+// wall's amplitude of touching now (until the next rebuild a grain moves at most half the skin
+// from where its lists were built, which is within half the skin of here; a wall moves 2 A).
+// The others' histories and forces are cleared: they are not touching.
+fn wall_candidates(g: u32, r: u32) -> u32 {
+    var mask = 0u;
+    let ri = radius(g);
+    for (var w = 0u; w < N_WALLS; w++) {
+        let k = r * N_WALLS + w;
+        let wall = walls[k];
+        let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - wall_motion(k).disp, ri);
+        if (gap.h < ri + sim.skin_m + 2.0 * abs(wall.amplitude_m)) {
+            mask |= 1u << w;
+        } else {
+            wall_hist[g * N_WALLS + w] = vec4<f32>(0.0);
+            wall_obs[g * N_WALLS + w] = vec4<f32>(0.0);
+        }
+    }
+    return mask;
+}
+
+// Adds the forces and torques of the candidate walls of the grain's replica to *f and *tau,
+// and the contacts' energy terms to *wk. Returns the number of contacts with wall 0 (the floor,
+// by convention the first wall) that began this step: the grain-floor collision count.
+fn wall_contacts(g: u32, r: u32, mask: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
+    var new_floor = 0.0;
+    let update = has_flag(IMM_UPDATE);
+    let ri = radius(g);
+    let ti = grain_type(g);
+    for (var w = 0u; w < N_WALLS; w++) {
+        if ((mask & (1u << w)) == 0u) { continue; }
+        let k = r * N_WALLS + w;
+        let wall = walls[k];
+        let slot = g * N_WALLS + w;
+        let ws = wall_motion(k);
+        // offset from the rest point with the integer part exact and the small displacement kept
+        // apart, so a wall far from the origin does not round the overlap
+        let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, ri);
+        let xi = ri - gap.h;
+        if (xi <= 0.0) {
+            wall_hist[slot] = vec4<f32>(0.0);
+            wall_obs[slot] = vec4<f32>(0.0);
+            continue;
+        }
+        if (w == 0u && update && wall_obs[slot].w == 0.0) { new_floor += 1.0; }
+        // the wall is a sphere of infinite radius (R_eff from the wall's shape) and mass
+        var c: Contact;
+        c.n = gap.n;
+        c.xi = xi;
+        c.r_eff = gap.r_eff;
+        c.m_eff = props[g].y;
+        c.vr = vel[g].xyz - ws.vel;
+        c.w_sum = vec3<f32>(0.0);
+        if (ROTATION) { c.w_sum = ri * omega[g].xyz; }
+        let pp = pair_params(r, ti, wall.material);
+        var s = vec3<f32>(0.0);
+        if (FRICTION) { s = wall_hist[slot].xyz; }
+        let cf = contact_force(pp, c, &s, update);
+        if (FRICTION) {
+            wall_hist[slot] = vec4<f32>(s, 0.0);
+            *tau = *tau - ri * cross(c.n, cf.ft);
+        }
+        // power the moving wall puts into the grain, and what the contact dissipates
+        *wk += energy_terms(cf, dot(cf.f, ws.vel));
+        *f = *f + cf.f;
+        wall_obs[slot] = vec4<f32>(cf.f, cf.energy_j);
+        if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }
+    }
+    return new_floor;
+}
