@@ -88,22 +88,36 @@ fn build_list(g: u32, r: u32) -> u32 {
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;
     }
-    // carry the histories: merge the new sorted list with the old sorted list
+    // carry the histories over in place: entry k of the new list (partners in nbr_tmp) takes the
+    // history of the same partner in the old list (nbr), at o(k). o is increasing, so copying the
+    // entries with o(k) >= k in a forward pass, then those with o(k) < k in a backward pass, never
+    // overwrites a history still to be read; new pairs get zero last.
     let old_n = nbr_count[g];
-    var o = 0u;
-    for (var k = 0u; k < count; k++) {
-        let j = nbr_tmp[out + k];
-        while (o < old_n && nbr[out + o] < j) { o++; }
-        var s = vec4<f32>(0.0);
-        if (FRICTION && o < old_n && nbr[out + o] == j) { s = hist[out + o]; }
-        hist_tmp[out + k] = s;
+    if (FRICTION) {
+        var o = 0u;
+        for (var k = 0u; k < count; k++) {
+            let j = nbr_tmp[out + k];
+            while (o < old_n && nbr[out + o] < j) { o++; }
+            if (o < old_n && nbr[out + o] == j && o > k) { hist[out + k] = hist[out + o]; }
+        }
+        var ob = old_n;   // one past the candidate, scanning down
+        for (var kk = count; kk > 0u; kk--) {
+            let k = kk - 1u;
+            let j = nbr_tmp[out + k];
+            while (ob > 0u && nbr[out + ob - 1u] > j) { ob--; }
+            if (ob > 0u && nbr[out + ob - 1u] == j && ob - 1u < k) { hist[out + k] = hist[out + ob - 1u]; }
+        }
+        o = 0u;
+        for (var k = 0u; k < count; k++) {
+            let j = nbr_tmp[out + k];
+            while (o < old_n && nbr[out + o] < j) { o++; }
+            if (!(o < old_n && nbr[out + o] == j)) { hist[out + k] = vec4<f32>(0.0); }
+        }
     }
     for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
     for (var k = 0u; k < count; k++) {
         nbr[out + k] = nbr_tmp[out + k];
-        let s = hist_tmp[out + k];
-        hist[out + k] = s;
-        if (FRICTION && any(s != vec4<f32>(0.0))) {
+        if (FRICTION && any(hist[out + k] != vec4<f32>(0.0))) {
             touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);
         }
     }

@@ -99,6 +99,9 @@ pub struct Profile {
     pub gpu_bytes: u64,
     /// neighbour-list rebuilds per profiled step
     pub rebuilds_per_step: f64,
+    /// the longest list built, and the capacity
+    pub longest_list: u32,
+    pub list_capacity: u32,
 }
 
 pub fn profile_scene(gpu: &Gpu, scene: &Scene, state: Option<&crate::state::State>, steps: u64) -> Result<Profile> {
@@ -121,16 +124,20 @@ pub fn profile_scene(gpu: &Gpu, scene: &Scene, state: Option<&crate::state::Stat
         contacts_per_grain: 2.0 * contacts / sim.n_grains as f64,
         gpu_bytes: sim.gpu_bytes(),
         rebuilds_per_step,
+        longest_list: sim.counters.max_neighbors_seen,
+        list_capacity: sim.spec.max_nbr,
     })
 }
 
 pub fn profile_table(name: &str, p: &Profile) -> String {
     let sum: f64 = p.passes.iter().map(|x| x.1).sum();
     let mut s = format!(
-        "{name}: {} spheres ({} grains), {:.2} neighbours per sphere, {:.2} contacts per grain, {:.0} B of GPU memory per sphere\n",
+        "{name}: {} spheres ({} grains), {:.2} neighbours per sphere (longest list {} of {}), {:.2} contacts per grain, {:.0} B of GPU memory per sphere\n",
         p.spheres,
         p.grains,
         p.neighbours_per_sphere,
+        p.longest_list,
+        p.list_capacity,
         p.contacts_per_grain,
         p.gpu_bytes as f64 / p.spheres as f64
     );
@@ -145,4 +152,149 @@ pub fn profile_table(name: &str, p: &Profile) -> String {
         s += &format!("  {label:<24} {:>9.1} us {:>6.1}%\n", t * 1e6, 100.0 * t / sum.max(1e-30));
     }
     s
+}
+
+/// A bed of `n` frictionless grains on a cubic lattice (spacing 2.25 R, so no two touch at the
+/// start), falling under gravity onto a floor: the largest beds an adapter holds, and the size
+/// past the 65,535-workgroup limit of a one-dimensional dispatch.
+pub fn lattice_bed(n: usize) -> Result<Scene> {
+    let r = 2e-3;
+    let spacing = 2.25 * r;
+    let side = (n as f64).cbrt().ceil() as usize;
+    let ext = side as f64 * spacing;
+    let text = format!(
+        "name = \"lattice bed of {n} grains\"\n[domain]\nlo_m = [0.0, 0.0, -0.001]\nhi_m = [{e}, {e}, {e}]\n\
+         [run]\ndt_s = 2.7e-6\nsteps = 10\nmax_neighbors = 4\ncell_capacity = 2\nimpact_speed_m_s = 0.5\n\
+         [materials.grain]\nk_n = 6.1e7\ngamma_n = 2.9e7\n\
+         [[walls]]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nmaterial = \"grain\"\n\
+         [[particles.list]]\nmaterial = \"grain\"\nx_m = [0.0, 0.0, 0.01]\nradius_m = {r}\nmass_kg = 2.7e-4\n",
+        e = ext + 0.002
+    );
+    let mut s = scenario::load_str(&text, "<lattice bed>", std::path::Path::new("."), &[])?;
+    let p0 = s.particles[0].clone();
+    s.particles = (0..n)
+        .map(|k| {
+            let (i, j, l) = (k % side, (k / side) % side, k / (side * side));
+            let c = |q: usize| (q as f64 + 0.5) * spacing;
+            scenario::Particle { id: k as u64 + 1, x_m: [c(i), c(j), c(l)], ..p0.clone() }
+        })
+        .collect();
+    s.expected_grains = Some(n);
+    Ok(s)
+}
+
+/// Seconds to set up and seconds per step of `steps` steps of the lattice bed, and its GPU bytes
+/// per sphere.
+pub fn large_bed(gpu: &Gpu, n: usize, steps: u64) -> Result<(f64, f64, f64)> {
+    let s = lattice_bed(n)?;
+    let t = Instant::now();
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s))?;
+    let setup = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    sim.advance(steps, steps)?;
+    Ok((setup, t.elapsed().as_secs_f64() / steps as f64, sim.gpu_bytes() as f64 / n as f64))
+}
+
+/// A dense frictional bed of `n` grains: a face-centred cubic packing (spacing 2.02 R: the
+/// partners of a grain all within the skin, none touching) in a box with a floor vibrated at
+/// A = 0.026 mm, 200 Hz, under gravity; the paper's contact law and time step. The load of a
+/// settled bed (about 12 partners per grain) without the minutes of pouring one.
+pub fn dense_bed(n: usize) -> Result<Scene> {
+    let r = 2e-3;
+    let a = 2.02 * r * 2f64.sqrt(); // cubic cell of the fcc lattice
+    let cells = ((n as f64 / 4.0).cbrt()).ceil() as usize;
+    let (nx, nz) = (cells, (n as f64 / (4.0 * (cells * cells) as f64)).ceil() as usize);
+    let ext = nx as f64 * a;
+    let height = nz as f64 * a;
+    let text = format!(
+        "name = \"dense bed of {n} grains\"\n[domain]\nlo_m = [-0.001, -0.001, -0.001]\nhi_m = [{x}, {x}, {z}]\n\
+         [run]\ndt_s = 2.7e-6\nsteps = 10\nmax_neighbors = 24\nimpact_speed_m_s = 0.5\n\
+         [materials.grain]\nk_n = 6.1e7\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n\
+         [[walls]]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nmaterial = \"grain\"\n\
+         motion = {{ amplitude_m = 2.6e-5, frequency_hz = 200.0 }}\n\
+         [[walls]]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\nmaterial = \"grain\"\n\
+         [[walls]]\nkind = \"plane\"\npoint_m = [{e}, 0.0, 0.0]\nnormal = [-1.0, 0.0, 0.0]\nmaterial = \"grain\"\n\
+         [[walls]]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\nmaterial = \"grain\"\n\
+         [[walls]]\nkind = \"plane\"\npoint_m = [0.0, {e}, 0.0]\nnormal = [0.0, -1.0, 0.0]\nmaterial = \"grain\"\n\
+         [[particles.list]]\nmaterial = \"grain\"\nx_m = [0.01, 0.01, 0.01]\nradius_m = {r}\nmass_kg = 2.7e-4\n",
+        x = ext + 0.001,
+        z = height + 0.02,
+        e = ext
+    );
+    let mut s = scenario::load_str(&text, "<dense bed>", std::path::Path::new("."), &[])?;
+    let p0 = s.particles[0].clone();
+    let basis = [[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]];
+    let mut v = Vec::with_capacity(n);
+    'fill: for l in 0..nz {
+        for j in 0..nx {
+            for i in 0..nx {
+                for b in basis {
+                    if v.len() == n {
+                        break 'fill;
+                    }
+                    let x = [(i as f64 + b[0]) * a + r, (j as f64 + b[1]) * a + r, (l as f64 + b[2]) * a + r];
+                    if x[0] > ext - r || x[1] > ext - r {
+                        continue;
+                    }
+                    v.push(scenario::Particle { id: v.len() as u64 + 1, x_m: x, ..p0.clone() });
+                }
+            }
+        }
+    }
+    s.particles = v;
+    Ok(s)
+}
+
+/// One row of the GPU table: steps per second of `scenes` (replicas), timed over `steps` steps
+/// after a warm-up, each replica continuing `state` if given.
+pub fn time_row(
+    gpu: &Gpu,
+    name: &str,
+    scenes: &[Scene],
+    state: Option<&crate::state::State>,
+    steps: u64,
+) -> Result<Row> {
+    let states: Vec<&crate::state::State> = state.map(|s| vec![s; scenes.len()]).unwrap_or_default();
+    let mut sim = Simulation::with_states(gpu, scenes, &states)?;
+    sim.advance((steps / 5).max(1), steps)?;
+    let t = Instant::now();
+    sim.advance(steps, steps)?;
+    let sps = steps as f64 / t.elapsed().as_secs_f64();
+    let n = sim.n;
+    Ok(Row {
+        name: format!("{name} ({:.0} B/sphere)", sim.gpu_bytes() as f64 / (n * scenes.len()) as f64),
+        spheres: n,
+        replicas: scenes.len(),
+        steps_per_s: sps,
+        particle_steps_per_s: sps * (n * scenes.len()) as f64,
+    })
+}
+
+/// The GPU suite: dense beds of `sizes` grains, and the paper bed with lid (from `paper_state`)
+/// batched as `replicas` replicas.
+pub fn suite(
+    gpu: &Gpu,
+    sizes: &[usize],
+    paper: Option<(&Scene, &crate::state::State)>,
+    replicas: &[usize],
+    steps: u64,
+) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    for &n in sizes {
+        let s = dense_bed(n)?;
+        match time_row(gpu, &format!("dense bed, {n} grains"), std::slice::from_ref(&s), None, steps) {
+            Ok(r) => rows.push(r),
+            Err(e) => eprintln!("dense bed of {n} grains: {e:#}"),
+        }
+    }
+    if let Some((scene, st)) = paper {
+        for &r in replicas {
+            let scenes = vec![scene.clone(); r];
+            match time_row(gpu, &format!("paper bed + lid x {r}"), &scenes, Some(st), steps) {
+                Ok(row) => rows.push(row),
+                Err(e) => eprintln!("paper bed x {r}: {e:#}"),
+            }
+        }
+    }
+    Ok(rows)
 }

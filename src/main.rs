@@ -117,6 +117,18 @@ enum Cmd {
         /// Override scenario keys of the profiled scenario
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Instead: time a lattice bed of this many grains (a size test: past 65,535 workgroups)
+        #[arg(long)]
+        large: Option<usize>,
+        /// Instead: the GPU table: dense beds of these sizes (comma-separated), and the paper bed
+        /// with lid (prepared into --work if absent) batched at --replicas
+        #[arg(long, value_delimiter = ',')]
+        sizes: Vec<usize>,
+        #[arg(long, value_delimiter = ',', default_value = "1,16,64")]
+        replicas: Vec<usize>,
+        /// Folder for the paper bed's prepared state
+        #[arg(long, default_value = "out/bench")]
+        work: PathBuf,
     },
 }
 
@@ -274,7 +286,33 @@ fn real_main() -> Result<()> {
             );
             println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
         }
-        Cmd::Bench { steps, profile: Some(path), state, set } => {
+        Cmd::Bench { steps, sizes, replicas, work, profile: None, large: None, .. } if !sizes.is_empty() => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let paper = std::path::Path::new("scenarios/paper/lid.toml");
+            let mut scene = scenario::load_file(paper, &[])?;
+            std::fs::create_dir_all(&work)?;
+            let state_path = work.join("lid.state");
+            if !state_path.exists() {
+                eprintln!("preparing the paper bed into {}", state_path.display());
+                vibrodem::prepare::prepare(&gpu, &scene, &state_path, true)?;
+            }
+            let st = vibrodem::state::State::load(&state_path)?;
+            st.apply(&mut scene, &state_path.display().to_string())?;
+            let rows = vibrodem::bench::suite(&gpu, &sizes, Some((&scene, &st)), &replicas, steps)?;
+            print!("{}", vibrodem::bench::table(&gpu, &rows));
+        }
+        Cmd::Bench { steps, large: Some(n), .. } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let (setup, step, bytes) = vibrodem::bench::large_bed(&gpu, n, steps)?;
+            println!(
+                "lattice bed of {n} grains: set up in {setup:.1} s, {steps} steps at {:.3} s per step ({:.3e} particle-steps/s), {bytes:.0} B of GPU memory per grain",
+                step,
+                n as f64 / step
+            );
+        }
+        Cmd::Bench { steps, profile: Some(path), state, set, .. } => {
             let mut scene = scenario::load_file(&path, &set)?;
             let st = state.as_ref().map(|p| vibrodem::state::State::load(p)).transpose()?;
             if let Some(s) = &st {

@@ -61,3 +61,30 @@ fn scenes_turn_on_only_the_effects_they_use() {
     // a step without bodies is two passes (contacts, integration), whatever else the scene has
     assert_eq!(sim.step_plan(), ["contact.pair_forces", "integrate.step"]);
 }
+
+#[test]
+fn two_dimensional_dispatch_gives_the_same_numbers() {
+    // The default scene's 400 grains poured from a low box (32 mm) at 0.5 m/s, x 3 replicas, in 64-wide workgroups:
+    // 19 workgroups. With at most 4 per dimension the passes run as a 4 x 5 grid (the layout that
+    // spheres x replicas past 4,194,240 need on a 65,535 limit); every number must be the
+    // one-dimensional run's.
+    let gpu = gpu();
+    let s = vibrodem::scenario::load_str(
+        vibrodem::scenario::DEFAULT_SCENARIO,
+        "default",
+        std::path::Path::new("."),
+        &["particles.random.box_hi_m=[0.02, 0.02, 0.032]".to_string(), "particles.random.speed_m_s=0.5".to_string()],
+    )
+    .unwrap();
+    let scenes = vec![s.clone(), s.clone(), s];
+    let mut one = Simulation::new(gpu, &scenes).unwrap();
+    let mut two = Simulation::new(gpu, &scenes).unwrap();
+    two.dispatch_limit = 4;
+    let a = one.advance(2000, 100).unwrap();
+    let b = two.advance(2000, 100).unwrap();
+    let contacts: f64 = a.iter().map(|r| r.last().unwrap().get(vibrodem::observe::field::CONTACTS)).sum();
+    eprintln!("{} spheres in 3 replicas: {contacts} contacts at the end, 2-D grid equal to 1-D", one.n);
+    assert!(contacts > 50.0, "the bed must be in contact");
+    assert_eq!(a, b);
+    assert_eq!(one.read_state().unwrap(), two.read_state().unwrap());
+}

@@ -343,24 +343,23 @@ bindings! {
     HIST = 13, "hist", "array<vec4<f32>>", "[g * MAX_NBR + k]: tangential history s of the (lower, higher) pair (m)";
     NBR_TMP = 14, "nbr_tmp", "array<u32>", "the list being built";
     TOUCH = 15, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    HIST_TMP = 16, "hist_tmp", "array<vec4<f32>>", "";
-    WALL_HIST = 17, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_COUNT = 18, "cell_count", "array<atomic<u32>>", "spheres binned per cell";
-    CELL_ITEMS = 19, "cell_items", "array<u32>", "[c * CELL_CAP + k]: local index";
-    PAIRS = 20, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 21, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 22, "replicas", "array<ReplicaParams>", "";
-    STATUS = 23, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 24, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 25, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 26, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
-    LOCAL = 27, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
-    BODIES = 28, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 29, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    WALL_HIST = 16, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_COUNT = 17, "cell_count", "array<atomic<u32>>", "spheres binned per cell";
+    CELL_ITEMS = 18, "cell_items", "array<u32>", "[c * CELL_CAP + k]: local index";
+    PAIRS = 19, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 20, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 21, "replicas", "array<ReplicaParams>", "";
+    STATUS = 22, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 23, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 24, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 25, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
+    LOCAL = 26, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
+    BODIES = 27, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 28, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 30, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 31, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 32, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    TRACERS = 29, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 30, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 31, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
 }
 
 /// The WGSL every kernel starts with.

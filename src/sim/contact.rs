@@ -44,7 +44,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (HIST, RW),
         (NBR_TMP, RW),
         (TOUCH, RW),
-        (HIST_TMP, RW),
         (WALL_HIST, RW),
         (CELL_COUNT, RW),
         (CELL_ITEMS, RW),

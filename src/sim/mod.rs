@@ -97,6 +97,9 @@ pub struct Simulation<'g> {
     force_rebuild: bool,
     series_len: u64,
     pub counters: Counters,
+    /// Most workgroups per dispatch dimension (the adapter's; tests lower it to exercise 2-D
+    /// grids on small scenes).
+    pub dispatch_limit: u32,
 }
 
 /// The override constants of a run.
@@ -164,6 +167,7 @@ impl<'g> Simulation<'g> {
             force_rebuild: s0.rebuild_every_step,
             series_len,
             counters: Counters::default(),
+            dispatch_limit: gpu.limits.max_compute_workgroups_per_dimension,
             spec,
         };
         sim.prime()?;
@@ -213,6 +217,8 @@ impl<'g> Simulation<'g> {
         let total = (n * r) as u64;
         let v4 = 16u64;
         let nbr_slots = total * spec.max_nbr as u64;
+        // histories only where there is friction
+        let hist_slots = if spec.friction { nbr_slots } else { 1 };
         let cell_slots = cells as u64 * r as u64;
         let series_len = SAMPLES_PER_SUBMIT * r as u64 * Self::stride_of(spec) as u64;
         let mut status = vec![0u32; abi::STATUS_WORDS as usize];
@@ -235,10 +241,19 @@ impl<'g> Simulation<'g> {
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
         put(slot::NBR, gpu.storage("nbr", cast_slice(&lists.nbr)));
         put(slot::NBR_COUNT, gpu.storage("nbr_count", cast_slice(&lists.count)));
-        put(slot::HIST, gpu.storage("hist", cast_slice(&lists.hist)));
+        put(
+            slot::HIST,
+            if spec.friction {
+                gpu.storage("hist", cast_slice(&lists.hist))
+            } else {
+                gpu.storage_zeroed("hist", hist_slots * v4)
+            },
+        );
         put(slot::NBR_TMP, gpu.storage_zeroed("nbr_tmp", nbr_slots * 4));
-        put(slot::TOUCH, gpu.storage_zeroed("touch", total * spec.mask_words() as u64 * 4));
-        put(slot::HIST_TMP, gpu.storage_zeroed("hist_tmp", nbr_slots * v4));
+        put(
+            slot::TOUCH,
+            gpu.storage_zeroed("touch", if spec.friction { total * spec.mask_words() as u64 * 4 } else { 4 }),
+        );
         put(slot::WALL_HIST, gpu.storage("wall_hist", cast_slice(&lists.wall_hist)));
         put(slot::CELL_COUNT, gpu.storage_zeroed("cell_count", cell_slots * 4));
         put(slot::CELL_ITEMS, gpu.storage_zeroed("cell_items", cell_slots * grid.cell_cap as u64 * 4));
@@ -279,7 +294,7 @@ impl<'g> Simulation<'g> {
     }
 
     fn grain_groups(&self) -> [u32; 2] {
-        grid_for((self.n * self.replicas) as u64, self.gpu.limits.max_compute_workgroups_per_dimension)
+        grid_for((self.n * self.replicas) as u64, self.dispatch_limit)
     }
 
     fn imm(&self, level: u64, flags: u32) -> Immediates {

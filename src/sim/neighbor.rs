@@ -24,14 +24,17 @@ impl Grid {
 }
 
 /// Cells of at least one cut-off (2 R_max + skin) over the domain, coarsened for huge sparse
-/// domains to stay within 2^22 cells per replica (the capacity per cell grows to match).
+/// domains to stay within max(2^22, 2 N) cells per replica (the capacity per cell grows to
+/// match).
 pub fn plan_grid(s: &Scene) -> Grid {
     let mut cell = 2.0 * s.r_max() + s.skin_m;
     let ext: Vec<f64> = (0..3).map(|a| s.domain_hi_m[a] - s.domain_lo_m[a]).collect();
     let mut cap = s.cell_capacity;
+    let spheres = (s.particles.len() + s.n_members()) as f64;
+    let most = ((1u64 << 22) as f64).max(2.0 * spheres);
     loop {
         let n: f64 = ext.iter().map(|e| (e / cell).ceil().max(1.0)).product();
-        if n <= (1u64 << 22) as f64 {
+        if n <= most {
             break;
         }
         cell *= 1.25;
