@@ -5,6 +5,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+pub mod checkpoint;
 pub mod drive;
 pub mod error;
 pub mod files;
@@ -15,6 +16,7 @@ pub mod output;
 pub mod plot;
 pub mod prepare;
 pub mod progress;
+pub mod provenance;
 pub mod reference;
 pub mod report;
 pub mod run;

@@ -24,6 +24,16 @@ enum Cmd {
     Run {
         /// Scenario TOML file; omitted: the embedded default scene
         scenario: Option<PathBuf>,
+        /// Continue the run in this folder from its last checkpoint (its scenario, options and
+        /// state are the ones it recorded; other options are ignored)
+        #[arg(long, conflicts_with = "scenario")]
+        resume: Option<PathBuf>,
+        /// Write a checkpoint (OUT/checkpoint.bin) every N steps, for --resume
+        #[arg(long)]
+        checkpoint_every: Option<u64>,
+        /// Name of the dump file in OUT (default dump.lammpstrj; ending in .gz: compressed)
+        #[arg(long, default_value = "dump.lammpstrj")]
+        dump: String,
         /// Output folder
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -69,6 +79,30 @@ enum Cmd {
         /// Points per batch of replicas (overrides sweep.batch)
         #[arg(long)]
         batch: Option<usize>,
+        /// Checkpoint each batch every N steps: a rerun continues mid-point
+        #[arg(long)]
+        checkpoint_every: Option<u64>,
+        /// Run only slice I of N of the grid (1-based; default from SLURM_ARRAY_TASK_ID and
+        /// SLURM_ARRAY_TASK_COUNT when set); `vibrodem merge` combines the shards
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Write a state's grains as a particle CSV (particles.file reads it back), a LAMMPS dump
+    /// frame, or a VTU file for ParaView
+    Export {
+        state: PathBuf,
+        #[arg(long, value_enum)]
+        format: vibrodem::output::export::Format,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Combine the shards of one sweep into one folder (points.csv, points.json, points/, series/)
+    Merge {
+        /// The shards' folders
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Fit the driven-damped oscillator to K(f) of a sweep's points.csv, one fit per group of the
     /// other swept keys
@@ -132,6 +166,28 @@ enum Cmd {
     },
 }
 
+fn print_run(r: &run::RunResult, gpu: &Gpu, out: &std::path::Path) {
+    let s = &r.summary;
+    println!(
+        "{} grains + {} body spheres x {} steps in {:.2} s: {:.3e} particle-steps/s on {}",
+        s["grains"],
+        s["body_members"],
+        s["steps"],
+        s["wall_time_s"].as_f64().unwrap_or(0.0),
+        s["particle_steps_per_s"].as_f64().unwrap_or(0.0),
+        gpu.info.name
+    );
+    if let Some(f) = s.get("final") {
+        println!(
+            "final: K = {:.4e} J, K_rot = {:.4e} J, contacts = {}",
+            f["K_J"].as_f64().unwrap_or(0.0),
+            f["K_rot_J"].as_f64().unwrap_or(0.0),
+            f["contacts"]
+        );
+    }
+    println!("wrote {}/series.csv, {}/summary.json", out.display(), out.display());
+}
+
 fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
     match path {
         Some(p) => scenario::load_file(p, set),
@@ -147,7 +203,15 @@ fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
 fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Run { scenario, out, mut set, steps, dump_every, allow_large_dt, state } => {
+        Cmd::Run { resume: Some(dir), .. } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let r = run::resume(&gpu, &dir, true)?;
+            print_run(&r, &gpu, &dir);
+        }
+        Cmd::Run {
+            scenario, out, mut set, steps, dump_every, allow_large_dt, state, checkpoint_every, dump, ..
+        } => {
             if allow_large_dt {
                 set.push("run.allow_large_dt=true".into());
             }
@@ -170,32 +234,17 @@ fn real_main() -> Result<()> {
                 scene.dt_s,
                 steps.unwrap_or(scene.steps)
             );
-            let opt = run::RunOptions { out_dir: out.clone(), steps, dump_every, progress: true };
+            let opt = run::RunOptions {
+                out_dir: out.clone(),
+                steps,
+                dump_every,
+                dump_name: dump,
+                checkpoint_every,
+                state: state.clone(),
+                progress: true,
+            };
             let r = run::run_scene(&gpu, &scene, start.as_ref(), &opt)?;
-            let s = &r.summary;
-            println!(
-                "{} grains + {} body spheres x {} steps in {:.2} s: {:.3e} particle-steps/s on {}",
-                s["grains"],
-                s["body_members"],
-                s["steps"],
-                s["wall_time_s"].as_f64().unwrap_or(0.0),
-                s["particle_steps_per_s"].as_f64().unwrap_or(0.0),
-                gpu.info.name
-            );
-            if let Some(f) = s.get("final") {
-                println!(
-                    "final: K = {:.4e} J, K_rot = {:.4e} J, contacts = {}",
-                    f["K_J"].as_f64().unwrap_or(0.0),
-                    f["K_rot_J"].as_f64().unwrap_or(0.0),
-                    f["contacts"]
-                );
-            }
-            println!(
-                "wrote {}/series.csv, {}/summary.json{}",
-                out.display(),
-                out.display(),
-                if dump_every.is_some() { format!(", {}/dump.lammpstrj", out.display()) } else { String::new() }
-            );
+            print_run(&r, &gpu, &out);
         }
         Cmd::Prepare { scenario, out, set } => {
             let scene = scenario::load_file(&scenario, &set)?;
@@ -213,7 +262,22 @@ fn real_main() -> Result<()> {
                 out.display()
             );
         }
-        Cmd::Sweep { scenario, over, out, state, set, batch } => {
+        Cmd::Export { state, format, out } => {
+            let st = vibrodem::state::State::load(&state)?;
+            vibrodem::output::export::export(&st, format, &out)?;
+            println!("wrote {} ({} grains)", out.display(), st.grains.len());
+        }
+        Cmd::Merge { dirs, out } => {
+            let rs = vibrodem::sweep::merge(&dirs, &out)?;
+            println!(
+                "merged {} points from {} folders into {}/points.csv, points.json",
+                rs.len(),
+                dirs.len(),
+                out.display()
+            );
+        }
+        Cmd::Sweep { scenario, over, out, state, set, batch, checkpoint_every, shard } => {
+            let shard = vibrodem::sweep::parse_shard(shard.as_deref())?;
             let axes = over
                 .iter()
                 .map(|o| vibrodem::sweep::parse_over(o))
@@ -236,6 +300,10 @@ fn real_main() -> Result<()> {
                     set: &set,
                     axes: &axes,
                     state: st.as_ref(),
+                    state_path: state.as_deref(),
+                    checkpoint_every,
+                    shard,
+                    adapter: &gpu.describe(),
                     out_dir: &out,
                     batch,
                     progress: true,

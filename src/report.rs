@@ -92,8 +92,12 @@ fn run_sweep(
             set,
             axes,
             state: Some(state),
+            state_path: None,
             out_dir: out,
             batch: None,
+            checkpoint_every: Some(100_000),
+            shard: None,
+            adapter: "",
             progress: true,
         },
     )

@@ -1,24 +1,48 @@
-//! The `run` job: one scene on the GPU, sampled series, summary, optional dumps. Every result
-//! file is staged under a temporary name and renamed only when the run has succeeded.
+//! The `run` job: one scene on the GPU, sampled series, summary, optional dumps and checkpoints.
+//!
+//! Files in the output folder:
+//! - scenario.resolved.toml and run.json (what was asked): written first, so that a killed run
+//!   can be resumed (`vibrodem run --resume DIR`);
+//! - checkpoint.bin every --checkpoint-every steps (atomic); removed when the run succeeds;
+//! - dump.lammpstrj[.gz] grows as dump.lammpstrj[.gz].partial (a resumed run truncates it to
+//!   the checkpoint's length) and takes its name when the run succeeds;
+//! - series.csv and summary.json, written only when the run has succeeded.
+//!
+//! A run that fails with an error leaves no result file; a run that is killed leaves its
+//! checkpoint and partial dump for resuming.
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
+use crate::checkpoint::Checkpoint;
 use crate::files;
 use crate::gpu::Gpu;
 use crate::observe::{self, Sample};
 use crate::output;
-use crate::scenario::Scene;
+use crate::provenance;
+use crate::scenario::{self, Scene};
 use crate::sim::Simulation;
 use crate::state::State;
 
+/// What a run was asked to do (DIR/run.json), so that `--resume DIR` does the same.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RunOptions {
+    #[serde(skip)]
     pub out_dir: PathBuf,
     pub steps: Option<u64>,
     pub dump_every: Option<u64>,
+    /// the dump's file name in the folder; ending in .gz: compressed (one gzip member per frame)
+    pub dump_name: String,
+    pub checkpoint_every: Option<u64>,
+    /// The state file the run started from (provenance; a resumed run starts from its checkpoint
+    /// or, if it was killed before the first one, from this state again).
+    pub state: Option<PathBuf>,
+    #[serde(skip)]
     pub progress: bool,
 }
 
@@ -27,110 +51,226 @@ pub struct RunResult {
     pub summary: serde_json::Value,
 }
 
-/// Staged result files: removed unless committed.
-struct Staged {
-    files: Vec<(PathBuf, PathBuf)>,
-    committed: bool,
+pub const RESOLVED: &str = "scenario.resolved.toml";
+pub const RUN_JSON: &str = "run.json";
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+fn partial(p: &Path) -> PathBuf {
+    let mut n = p.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    n.push(".partial");
+    p.with_file_name(n)
 }
 
-impl Drop for Staged {
-    fn drop(&mut self) {
-        if !self.committed {
-            for (tmp, _) in &self.files {
-                let _ = std::fs::remove_file(tmp);
-            }
-        }
+/// The dump being written: frames appended to the .partial file.
+struct Dump {
+    file: std::fs::File,
+    path: PathBuf,
+    gz: bool,
+    bytes: u64,
+    layout: (Vec<u64>, [f64; 3], [f64; 3]),
+}
+
+impl Dump {
+    fn frame(&mut self, sim: &Simulation) -> Result<()> {
+        let st = sim.read_state()?;
+        let props = sim.sphere_props()?;
+        let (ids, lo, hi) = &self.layout;
+        let mols = sim.molecule_ids();
+        let layout = output::DumpLayout { lo: *lo, hi: *hi, ids, mols: &mols[0] };
+        let mut text = String::new();
+        output::dump_frame(&mut text, sim.step, sim.step as f64 * sim.dt_s, &layout, &st[0], &props[0]);
+        let bytes = if self.gz {
+            let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+            e.write_all(text.as_bytes())?;
+            e.finish()?
+        } else {
+            text.into_bytes()
+        };
+        self.file.write_all(&bytes).with_context(|| format!("cannot write {}", self.path.display()))?;
+        self.bytes += bytes.len() as u64;
+        Ok(())
     }
 }
 
 /// Runs `scene`, continuing `start` (a saved state, already applied to the scene) if given.
 pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptions) -> Result<RunResult> {
+    begin(scene, opt)?;
+    execute(gpu, scene, start, None, opt)
+}
+
+/// Continues the run in `dir` from its last checkpoint (or from its start, if it was killed
+/// before the first one).
+pub fn resume(gpu: &Gpu, dir: &Path, progress: bool) -> Result<RunResult> {
+    let bad = |m: String| crate::error::bad_input(anyhow::anyhow!(m));
+    let text = std::fs::read_to_string(dir.join(RESOLVED))
+        .map_err(|e| bad(format!("{}: not a run folder to resume ({e})", dir.join(RESOLVED).display())))?;
+    let mut opt: RunOptions = serde_json::from_slice(
+        &std::fs::read(dir.join(RUN_JSON))
+            .map_err(|e| bad(format!("{}: cannot read ({e})", dir.join(RUN_JSON).display())))?,
+    )
+    .map_err(|e| bad(format!("{}: {e}", dir.join(RUN_JSON).display())))?;
+    opt.out_dir = dir.to_path_buf();
+    opt.progress = progress;
+    let origin = dir.join(RESOLVED).display().to_string();
+    let mut scene = scenario::load_str(&text, &origin, Path::new("."), &[])?;
+    let start = match &opt.state {
+        Some(p) => {
+            let st = State::load(p)?;
+            st.apply(&mut scene, &p.display().to_string())?;
+            Some(st)
+        }
+        None => None,
+    };
+    if dir.join("summary.json").exists() && !dir.join(CHECKPOINT).exists() {
+        bail!(bad(format!("{}: this run has finished (summary.json is there); nothing to resume", dir.display())));
+    }
+    let ckpt = match dir.join(CHECKPOINT).exists() {
+        true => Some(Checkpoint::load(&dir.join(CHECKPOINT), &[provenance::scenario_hash(&scene)])?),
+        false => None,
+    };
+    execute(gpu, &scene, start.as_ref(), ckpt, &opt)
+}
+
+/// Writes what the run is asked to do into its folder.
+fn begin(scene: &Scene, opt: &RunOptions) -> Result<()> {
     let steps = opt.steps.unwrap_or(scene.steps);
     anyhow::ensure!(steps >= 1, "--steps must be >= 1");
-    if let Some(d) = opt.dump_every {
-        anyhow::ensure!(d >= 1, "--dump-every must be >= 1");
+    let dump_ok = !opt.dump_name.is_empty() && !opt.dump_name.contains('/') && !opt.dump_name.ends_with(".partial");
+    if !dump_ok {
+        bail!(crate::error::BadInput(format!("--dump {:?}: a file name inside the output folder", opt.dump_name)));
+    }
+    for (name, v) in [("--dump-every", opt.dump_every), ("--checkpoint-every", opt.checkpoint_every)] {
+        if v == Some(0) {
+            bail!(crate::error::BadInput(format!("{name} must be >= 1 (steps)")));
+        }
     }
     std::fs::create_dir_all(&opt.out_dir)
         .with_context(|| format!("cannot create output folder {}", opt.out_dir.display()))?;
-    let path = |name: &str| opt.out_dir.join(name);
-    let mut staged = Staged { files: Vec::new(), committed: false };
+    for stale in [CHECKPOINT, "series.csv", "summary.json"] {
+        let _ = std::fs::remove_file(opt.out_dir.join(stale));
+    }
+    files::write_atomic(&opt.out_dir.join(RESOLVED), scene.resolved.as_bytes())?;
+    files::write_atomic(&opt.out_dir.join(RUN_JSON), &serde_json::to_vec_pretty(opt)?)
+}
 
+fn execute(
+    gpu: &Gpu,
+    scene: &Scene,
+    start: Option<&State>,
+    ckpt: Option<Checkpoint>,
+    opt: &RunOptions,
+) -> Result<RunResult> {
+    let steps = opt.steps.unwrap_or(scene.steps);
+    let path = |name: &str| opt.out_dir.join(name);
     let t_setup = Instant::now();
     let mut sim = Simulation::with_states(gpu, std::slice::from_ref(scene), start.as_slice())?;
+    let resumed_from = ckpt.as_ref().map(|c| c.step);
+    let mut series = match &ckpt {
+        Some(c) => {
+            sim.set_gpu_state(c.step, &c.buffers)?;
+            c.samples[0].clone()
+        }
+        None => sim.sample_now()?,
+    };
     let setup_s = t_setup.elapsed().as_secs_f64();
 
-    let ids: Vec<u64> = sim.ids(0).to_vec();
-    let mut types: Vec<usize> = scene.particles.iter().map(|p| p.material).collect();
-    let mut radii: Vec<f64> = scene.particles.iter().map(|p| p.radius_m).collect();
-    for b in &scene.bodies {
-        types.extend(b.members.iter().map(|_| b.material));
-        radii.extend(b.members.iter().map(|m| m.1));
-    }
-    let mut dump = String::new();
-    let mut dump_file = None;
-    if opt.dump_every.is_some() {
-        let fin = path("dump.lammpstrj");
-        let tmp = files::tmp_path(&fin);
-        dump_file = Some(std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?);
-        staged.files.push((tmp, fin));
-    }
-    let write_dump = |sim: &Simulation, dump: &mut String, file: &mut Option<std::fs::File>| -> Result<()> {
-        if let Some(f) = file {
-            use std::io::Write;
-            let st = sim.read_state()?;
-            let layout = output::DumpLayout {
-                lo: scene.domain_lo_m,
-                hi: scene.domain_hi_m,
-                ids: &ids,
-                types: &types,
-                radii: &radii,
+    let dump_fin = path(&opt.dump_name);
+    let gz = opt.dump_name.ends_with(".gz");
+    let mut dump = match opt.dump_every {
+        None => None,
+        Some(_) => {
+            let p = partial(&dump_fin);
+            let file = match &ckpt {
+                Some(c) => {
+                    let f = std::fs::OpenOptions::new()
+                        .write(true)
+                        .open(&p)
+                        .with_context(|| format!("cannot reopen {}", p.display()))?;
+                    f.set_len(c.dump_bytes.unwrap_or(0))?;
+                    let mut f = f;
+                    std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0))?;
+                    f
+                }
+                None => std::fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?,
             };
-            output::dump_frame(dump, sim.step, &layout, &st[0]);
-            f.write_all(dump.as_bytes())?;
-            dump.clear();
+            let layout = (sim.ids(0).to_vec(), scene.domain_lo_m, scene.domain_hi_m);
+            let bytes = ckpt.as_ref().and_then(|c| c.dump_bytes).unwrap_or(0);
+            Some(Dump { file, path: p, gz, bytes, layout })
         }
-        Ok(())
     };
-
-    let mut series = sim.sample_now()?;
-    write_dump(&sim, &mut dump, &mut dump_file)?;
-    let mut bar = crate::progress::Progress::new(opt.progress, Some(steps), "run");
-    let chunk = opt.dump_every.unwrap_or(u64::MAX).min((steps / 100).max(2000)).max(1);
-    let t_run = Instant::now();
-    let mut done = 0;
-    while done < steps {
-        let n = chunk.min(steps - done);
-        let mut got = sim.advance(n, scene.sample_every)?;
-        series.append(&mut got[0]);
-        done += n;
-        if let Some(d) = opt.dump_every {
-            if done % d == 0 {
-                write_dump(&sim, &mut dump, &mut dump_file)?;
+    let result = (|| -> Result<(f64, u64)> {
+        if ckpt.is_none() {
+            if let Some(d) = &mut dump {
+                d.frame(&sim)?;
             }
         }
-        bar.update(done, "");
-    }
-    let run_s = t_run.elapsed().as_secs_f64();
-    bar.finish();
-    drop(dump_file);
+        let mut bar = crate::progress::Progress::new(opt.progress, Some(steps), "run");
+        let tick = (steps / 100).max(2000);
+        let t_run = Instant::now();
+        let first = sim.step;
+        while sim.step < steps {
+            let next = |every: Option<u64>| every.map(|e| (sim.step / e + 1) * e).unwrap_or(u64::MAX);
+            let stop = steps.min(next(opt.dump_every)).min(next(opt.checkpoint_every)).min(next(Some(tick)));
+            let mut got = sim.advance(stop - sim.step, scene.sample_every)?;
+            series.append(&mut got[0]);
+            if let (Some(d), Some(every)) = (&mut dump, opt.dump_every) {
+                if sim.step % every == 0 {
+                    d.frame(&sim)?;
+                }
+            }
+            if let Some(every) = opt.checkpoint_every {
+                if sim.step % every == 0 && sim.step < steps {
+                    if let Some(d) = &mut dump {
+                        d.file.sync_data()?;
+                    }
+                    Checkpoint {
+                        scenario_hashes: vec![provenance::scenario_hash(scene)],
+                        step: sim.step,
+                        buffers: sim.gpu_state()?,
+                        samples: vec![series.clone()],
+                        dump_bytes: dump.as_ref().map(|d| d.bytes),
+                    }
+                    .save(&path(CHECKPOINT))?;
+                }
+            }
+            bar.update(sim.step, "");
+        }
+        bar.finish();
+        Ok((t_run.elapsed().as_secs_f64(), sim.step - first))
+    })();
+    let (run_s, stepped) = match result {
+        Ok(x) => x,
+        Err(e) => {
+            // an error (not a kill): no half-written results, and nothing to resume
+            if let Some(d) = dump.take() {
+                let _ = std::fs::remove_file(&d.path);
+            }
+            for f in [CHECKPOINT, RESOLVED, RUN_JSON] {
+                let _ = std::fs::remove_file(path(f));
+            }
+            return Err(e);
+        }
+    };
 
     let names: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();
     let fields = observe::field_names(scene.walls.len(), &names, scene.tracers.len());
     let last = series.last().cloned();
     let n = scene.particles.len() + scene.n_members();
     let summary = json!({
+        "provenance": provenance::record(&gpu.describe(), scene),
         "scenario": scene.source,
         "name": scene.name,
         "adapter": gpu.describe(),
         "grains": scene.particles.len(),
         "body_members": scene.n_members(),
         "steps": steps,
+        "resumed_from_step": resumed_from,
         "dt_s": scene.dt_s,
         "simulated_time_s": steps as f64 * scene.dt_s,
         "setup_wall_time_s": setup_s,
         "wall_time_s": run_s,
-        "particle_steps_per_s": (n as f64 * steps as f64) / run_s,
-        "steps_per_s": steps as f64 / run_s,
+        "particle_steps_per_s": (n as f64 * stepped as f64) / run_s,
+        "steps_per_s": stepped as f64 / run_s,
         "neighbor_rebuilds": sim.counters.rebuilds,
         "longest_neighbor_list": sim.counters.max_neighbors_seen,
         "neighbor_list_capacity": sim.spec.max_nbr,
@@ -147,15 +287,13 @@ pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptio
         }),
     });
     let csv = output::series_csv(&fields, std::slice::from_ref(&series));
-    for (name, bytes) in [("series.csv", csv.into_bytes()), ("summary.json", serde_json::to_vec_pretty(&summary)?)] {
-        let fin = path(name);
-        let tmp = files::tmp_path(&fin);
-        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-        staged.files.push((tmp, fin));
+    if let Some(d) = dump.take() {
+        d.file.sync_all().ok();
+        std::fs::rename(&d.path, &dump_fin)
+            .with_context(|| format!("cannot rename {} to {}", d.path.display(), dump_fin.display()))?;
     }
-    for (tmp, fin) in &staged.files {
-        std::fs::rename(tmp, fin).with_context(|| format!("cannot rename {} to {}", tmp.display(), fin.display()))?;
-    }
-    staged.committed = true;
+    files::write_atomic(&path("series.csv"), csv.as_bytes())?;
+    files::write_atomic(&path("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
+    let _ = std::fs::remove_file(path(CHECKPOINT));
     Ok(RunResult { series, summary })
 }

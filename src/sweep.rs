@@ -244,8 +244,16 @@ pub struct SweepInput<'a> {
     pub set: &'a [String],
     pub axes: &'a [Axis],
     pub state: Option<&'a State>,
+    /// The state file `state` came from (recorded in sweep.json)
+    pub state_path: Option<&'a Path>,
     pub out_dir: &'a Path,
     pub batch: Option<usize>,
+    /// Write each batch's checkpoint every N steps (DIR/checkpoints/): a rerun continues mid-point
+    pub checkpoint_every: Option<u64>,
+    /// Run only the I-th of N slices of the grid (0-based I)
+    pub shard: Option<(usize, usize)>,
+    /// Adapter description, for the points' provenance
+    pub adapter: &'a str,
     pub progress: bool,
 }
 
@@ -253,56 +261,127 @@ fn point_path(dir: &Path, i: usize) -> PathBuf {
     dir.join("points").join(format!("p{i:04}.json"))
 }
 
-/// Runs (or resumes) a sweep; returns every point's result in grid order.
+/// The identity of a sweep (DIR/sweep.json): a folder only resumes, and `merge` only combines,
+/// the same sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct SweepId {
+    /// hash of the resolved scenario (--set overrides applied), as in provenance
+    pub scenario_hash: String,
+    pub axes: Vec<(String, Vec<f64>)>,
+    pub state: Option<String>,
+    pub points: usize,
+}
+
+/// The points of slice `i` of `n` of a grid of `len` points (contiguous: batched points share
+/// one shape).
+pub fn shard_range(len: usize, i: usize, n: usize) -> std::ops::Range<usize> {
+    (i * len / n)..((i + 1) * len / n)
+}
+
+/// `I/N` (1-based I on the command line), or from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT.
+pub fn parse_shard(spec: Option<&str>) -> Result<Option<(usize, usize)>> {
+    let bad = |m: String| crate::error::bad_input(anyhow!(m));
+    let (i, n) = match spec {
+        Some(s) => {
+            let (i, n) = s.split_once('/').ok_or_else(|| bad(format!("--shard {s:?}: expected I/N, e.g. 3/16")))?;
+            (i.trim().parse::<usize>().ok(), n.trim().parse::<usize>().ok())
+        }
+        None => match (std::env::var("SLURM_ARRAY_TASK_ID"), std::env::var("SLURM_ARRAY_TASK_COUNT")) {
+            (Ok(i), Ok(n)) => {
+                let min = std::env::var("SLURM_ARRAY_TASK_MIN").ok().and_then(|m| m.parse::<usize>().ok()).unwrap_or(0);
+                (i.parse::<usize>().ok().map(|i| i - min + 1), n.parse().ok())
+            }
+            _ => return Ok(None),
+        },
+    };
+    match (i, n) {
+        (Some(i), Some(n)) if n >= 1 && (1..=n).contains(&i) => Ok(Some((i - 1, n))),
+        _ => Err(bad(format!("shard {i:?} of {n:?}: I must be in 1..=N"))),
+    }
+}
+
+fn read_point(dir: &Path, i: usize, params: &BTreeMap<String, f64>) -> Result<Option<PointResult>> {
+    let Ok(bytes) = std::fs::read(point_path(dir, i)) else { return Ok(None) };
+    let v: serde_json::Value = serde_json::from_slice(&bytes)
+        .with_context(|| format!("{} is damaged: delete it to rerun the point", point_path(dir, i).display()))?;
+    let same = v["params"]
+        .as_object()
+        .map(|o| {
+            o.len() == params.len()
+                && params.iter().all(|(k, x)| {
+                    o.get(k).and_then(|y| y.as_f64()).map(|y| (y - x).abs() <= 1e-12 * x.abs()).unwrap_or(false)
+                })
+        })
+        .unwrap_or(false);
+    if !same {
+        bail!("{} holds another sweep's point {i}: use a new --out folder", point_path(dir, i).display());
+    }
+    Ok(Some(serde_json::from_value(v).map_err(|e| anyhow!("{}: {e}", point_path(dir, i).display()))?))
+}
+
+/// Records the sweep's identity in `dir`, or checks it against the one there.
+fn check_identity(dir: &Path, id: &SweepId) -> Result<()> {
+    let p = dir.join("sweep.json");
+    match std::fs::read(&p) {
+        Ok(bytes) => {
+            let old: SweepId = serde_json::from_slice(&bytes).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            if &old != id {
+                bail!(crate::error::BadInput(format!(
+                    "{} belongs to another sweep (scenario {} / axes {:?} / state {:?}, this one {} / {:?} / {:?}): \
+                     resume it with the same scenario, --set, --over and --state, or use a new --out folder",
+                    p.display(),
+                    old.scenario_hash,
+                    old.axes,
+                    old.state,
+                    id.scenario_hash,
+                    id.axes,
+                    id.state
+                )));
+            }
+            Ok(())
+        }
+        Err(_) => files::write_atomic(&p, &serde_json::to_vec_pretty(id)?),
+    }
+}
+
+/// Runs (or resumes) a sweep, or its shard; returns the results of the points it holds, in grid
+/// order (all of them once the folder has every point).
 pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
     // the plan and the alias expansion see the scenario with its --set overrides applied
-    let mut table: toml::Table = toml::from_str(inp.text).map_err(|e| anyhow!("{}: {e}", inp.origin))?;
-    for o in inp.set {
-        scenario::apply_override(&mut table, o).map_err(|e| anyhow!("{}: --set {o}: {e}", inp.origin))?;
-    }
-    let file: ScenarioFile = toml::from_str(&toml::to_string(&table)?).map_err(|e| anyhow!("{}: {e}", inp.origin))?;
+    let resolved =
+        scenario::resolved_text(inp.text, inp.origin, inp.base_dir, inp.set).map_err(crate::error::bad_input)?;
+    let file: ScenarioFile =
+        toml::from_str(&resolved).map_err(|e| crate::error::bad_input(anyhow!("{}: {e}", inp.origin)))?;
     let pl = plan(&file, inp.origin)?;
     let batch = inp.batch.unwrap_or(pl.batch).max(1);
     let pts = grid(inp.axes);
-    std::fs::create_dir_all(inp.out_dir.join("points"))
-        .with_context(|| format!("cannot create {}", inp.out_dir.display()))?;
-    std::fs::create_dir_all(inp.out_dir.join("series"))?;
+    for d in ["points", "series", "checkpoints"] {
+        std::fs::create_dir_all(inp.out_dir.join(d))
+            .with_context(|| format!("cannot create {}", inp.out_dir.display()))?;
+    }
+    let id = SweepId {
+        scenario_hash: format!("{:016x}", scenario::text_hash(&resolved)),
+        axes: inp.axes.iter().map(|a| (a.key.clone(), a.values.clone())).collect(),
+        state: inp.state_path.map(|p| p.display().to_string()),
+        points: pts.len(),
+    };
+    check_identity(inp.out_dir, &id)?;
+    files::write_atomic(&inp.out_dir.join(crate::run::RESOLVED), resolved.as_bytes())?;
+    let mine = match inp.shard {
+        Some((i, n)) => shard_range(pts.len(), i, n),
+        None => 0..pts.len(),
+    };
     let mut results: Vec<Option<PointResult>> = vec![None; pts.len()];
     let mut todo = Vec::new();
     for (i, p) in pts.iter().enumerate() {
         let params: BTreeMap<String, f64> = p.iter().cloned().collect();
-        match std::fs::read(point_path(inp.out_dir, i)) {
-            Ok(bytes) => {
-                let v: serde_json::Value = serde_json::from_slice(&bytes).with_context(|| {
-                    format!("{} is damaged: delete it to rerun the point", point_path(inp.out_dir, i).display())
-                })?;
-                let same = v["params"]
-                    .as_object()
-                    .map(|o| {
-                        o.len() == params.len()
-                            && params.iter().all(|(k, x)| {
-                                o.get(k)
-                                    .and_then(|y| y.as_f64())
-                                    .map(|y| (y - x).abs() <= 1e-12 * x.abs())
-                                    .unwrap_or(false)
-                            })
-                    })
-                    .unwrap_or(false);
-                if !same {
-                    bail!(
-                        "{} holds another sweep's point {i}: use a new --out folder",
-                        point_path(inp.out_dir, i).display()
-                    );
-                }
-                results[i] = Some(
-                    serde_json::from_value(v).map_err(|e| anyhow!("{}: {e}", point_path(inp.out_dir, i).display()))?,
-                );
-            }
-            Err(_) => todo.push(i),
+        results[i] = read_point(inp.out_dir, i, &params)?;
+        if results[i].is_none() && mine.contains(&i) {
+            todo.push(i);
         }
     }
-    if inp.progress && todo.len() < pts.len() {
-        eprintln!("resuming: {} of {} points already done", pts.len() - todo.len(), pts.len());
+    if inp.progress && todo.len() < mine.len() {
+        eprintln!("resuming: {} of {} points already done", mine.len() - todo.len(), mine.len());
     }
     for chunk in todo.chunks(batch) {
         let mut scenes = Vec::new();
@@ -318,39 +397,7 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
             s.choose_tracers(pl.tracers);
             scenes.push(s);
         }
-        let dt = scenes[0].dt_s;
-        let every = scenes[0].sample_every;
-        let transient = (pl.transient_s / dt).round() as u64;
-        let window = ((pl.window_s / dt).round() as u64).div_ceil(every) * every;
-        if inp.progress {
-            eprintln!("points {:?}: {} replicas x ({transient} + {window}) steps", chunk, scenes.len());
-        }
-        let states: Vec<&State> = inp.state.map(|st| vec![st; scenes.len()]).unwrap_or_default();
-        let mut sim = Simulation::with_states(gpu, &scenes, &states)?;
-        let mut bar = crate::progress::Progress::new(
-            inp.progress,
-            Some(transient + window),
-            &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]),
-        );
-        let mut done = 0;
-        while done < transient {
-            let n = (transient - done).min(20_000);
-            sim.advance(n, n)?;
-            done += n;
-            bar.update(done, "transient");
-        }
-        let mut got: Vec<Vec<Sample>> = vec![Vec::new(); scenes.len()];
-        let step = (20_000 / every).max(1) * every;
-        let mut w = 0;
-        while w < window {
-            let n = (window - w).min(step);
-            for (g, mut v) in got.iter_mut().zip(sim.advance(n, every)?) {
-                g.append(&mut v);
-            }
-            w += n;
-            bar.update(transient + w, "window");
-        }
-        bar.finish();
+        let got = run_batch(gpu, inp, &pl, chunk, &scenes)?;
         for (k, &i) in chunk.iter().enumerate() {
             let params: BTreeMap<String, f64> = pts[i].iter().cloned().collect();
             let r = reduce(&scenes[k], &got[k], i, params);
@@ -360,13 +407,151 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
                 &inp.out_dir.join("series").join(format!("p{i:04}.csv")),
                 output::series_csv(&fields, std::slice::from_ref(&got[k])).as_bytes(),
             )?;
-            files::write_atomic(&point_path(inp.out_dir, i), &serde_json::to_vec_pretty(&r)?)?;
+            let mut v = serde_json::to_value(&r)?;
+            v["provenance"] = crate::provenance::record(inp.adapter, &scenes[k]);
+            files::write_atomic(&point_path(inp.out_dir, i), &serde_json::to_vec_pretty(&v)?)?;
             results[i] = Some(r);
         }
+        let _ = std::fs::remove_file(batch_checkpoint(inp.out_dir, chunk));
     }
-    let results: Vec<PointResult> = results.into_iter().map(|r| r.expect("every point ran")).collect();
-    files::write_atomic(&inp.out_dir.join("points.json"), &serde_json::to_vec_pretty(&results)?)?;
-    files::write_atomic(&inp.out_dir.join("points.csv"), points_csv(&results).as_bytes())?;
+    if results.iter().all(Option::is_some) {
+        let all: Vec<PointResult> = results.into_iter().map(|r| r.expect("every point")).collect();
+        write_points(inp.out_dir, &all)?;
+        return Ok(all);
+    }
+    Ok(results.into_iter().flatten().collect())
+}
+
+fn batch_checkpoint(dir: &Path, chunk: &[usize]) -> PathBuf {
+    let name = chunk.iter().map(|i| format!("{i}")).collect::<Vec<_>>().join("-");
+    dir.join("checkpoints").join(format!("batch-{name}.bin"))
+}
+
+/// Runs one batch of points as replicas (transient, then the sampled window), continuing its
+/// checkpoint if one is there; returns each replica's window samples.
+fn run_batch(gpu: &Gpu, inp: &SweepInput, pl: &Plan, chunk: &[usize], scenes: &[Scene]) -> Result<Vec<Vec<Sample>>> {
+    let dt = scenes[0].dt_s;
+    let every = scenes[0].sample_every;
+    let transient = (pl.transient_s / dt).round() as u64;
+    let window = ((pl.window_s / dt).round() as u64).div_ceil(every) * every;
+    let hashes: Vec<String> = scenes.iter().map(crate::provenance::scenario_hash).collect();
+    let ckpt_path = batch_checkpoint(inp.out_dir, chunk);
+    if inp.progress {
+        eprintln!("points {:?}: {} replicas x ({transient} + {window}) steps", chunk, scenes.len());
+    }
+    let states: Vec<&State> = inp.state.map(|st| vec![st; scenes.len()]).unwrap_or_default();
+    let mut sim = Simulation::with_states(gpu, scenes, &states)?;
+    let mut got: Vec<Vec<Sample>> = vec![Vec::new(); scenes.len()];
+    if ckpt_path.exists() {
+        let c = crate::checkpoint::Checkpoint::load(&ckpt_path, &hashes)?;
+        sim.set_gpu_state(c.step, &c.buffers)?;
+        got = c.samples;
+        if inp.progress {
+            eprintln!("continuing points {chunk:?} from their checkpoint at step {}", c.step);
+        }
+    }
+    let mut bar = crate::progress::Progress::new(
+        inp.progress,
+        Some(transient + window),
+        &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]),
+    );
+    let end = transient + window;
+    while sim.step < end {
+        let next = |e: Option<u64>| e.map(|e| (sim.step / e + 1) * e).unwrap_or(u64::MAX);
+        let mut stop = end.min(next(inp.checkpoint_every)).min(next(Some(20_000)));
+        if sim.step < transient {
+            stop = stop.min(transient);
+        }
+        let in_window = sim.step >= transient;
+        let out = sim.advance(stop - sim.step, if in_window { every } else { stop - sim.step })?;
+        if in_window {
+            for (g, mut v) in got.iter_mut().zip(out) {
+                g.append(&mut v);
+            }
+        }
+        if let Some(e) = inp.checkpoint_every {
+            if sim.step % e == 0 && sim.step < end {
+                let c = crate::checkpoint::Checkpoint {
+                    scenario_hashes: hashes.clone(),
+                    step: sim.step,
+                    buffers: sim.gpu_state()?,
+                    samples: got.clone(),
+                    dump_bytes: None,
+                };
+                c.save(&ckpt_path)?;
+            }
+        }
+        bar.update(sim.step, if in_window { "window" } else { "transient" });
+    }
+    bar.finish();
+    Ok(got)
+}
+
+/// points.json and points.csv of a complete sweep.
+pub fn write_points(dir: &Path, results: &[PointResult]) -> Result<()> {
+    files::write_atomic(&dir.join("points.json"), &serde_json::to_vec_pretty(results)?)?;
+    files::write_atomic(&dir.join("points.csv"), points_csv(results).as_bytes())
+}
+
+/// `vibrodem merge`: the points of shards of one sweep (folders with the same sweep.json)
+/// gathered into `out` (its points/, series/, points.json, points.csv).
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PointResult>> {
+    let bad = |m: String| crate::error::bad_input(anyhow!(m));
+    let read_id = |d: &Path| -> Result<SweepId> {
+        let p = d.join("sweep.json");
+        let b = std::fs::read(&p).map_err(|e| bad(format!("{}: not a sweep folder ({e})", p.display())))?;
+        serde_json::from_slice(&b).map_err(|e| bad(format!("{}: {e}", p.display())))
+    };
+    let first = dirs.first().ok_or_else(|| bad("merge needs at least one sweep folder".into()))?;
+    let id = read_id(first)?;
+    for d in &dirs[1..] {
+        let other = read_id(d)?;
+        if other != id {
+            return Err(bad(format!(
+                "{} and {} hold different sweeps (scenario {} vs {}, axes {:?} vs {:?}): refusing to merge",
+                first.display(),
+                d.display(),
+                id.scenario_hash,
+                other.scenario_hash,
+                id.axes,
+                other.axes
+            )));
+        }
+    }
+    let axes: Vec<Axis> = id.axes.iter().map(|(k, v)| Axis { key: k.clone(), values: v.clone() }).collect();
+    let pts = grid(&axes);
+    for d in ["points", "series"] {
+        std::fs::create_dir_all(out.join(d))?;
+    }
+    let mut results = Vec::new();
+    for (i, p) in pts.iter().enumerate() {
+        let params: BTreeMap<String, f64> = p.iter().cloned().collect();
+        let mut found = None;
+        for d in dirs {
+            if let Some(r) = read_point(d, i, &params)? {
+                if d.as_path() != out {
+                    std::fs::copy(point_path(d, i), point_path(out, i))?;
+                    let series = d.join("series").join(format!("p{i:04}.csv"));
+                    if series.exists() {
+                        std::fs::copy(&series, out.join("series").join(format!("p{i:04}.csv")))?;
+                    }
+                }
+                found = Some(r);
+                break;
+            }
+        }
+        results.push(found.ok_or_else(|| {
+            bad(format!("point {i} of {} is in none of the folders: a shard has not finished", pts.len()))
+        })?);
+    }
+    if dirs.iter().all(|d| d.as_path() != out) {
+        files::write_atomic(&out.join("sweep.json"), &serde_json::to_vec_pretty(&id)?)?;
+        let resolved = first.join(crate::run::RESOLVED);
+        if resolved.exists() {
+            std::fs::copy(&resolved, out.join(crate::run::RESOLVED))?;
+        }
+    }
+    write_points(out, &results)?;
     Ok(results)
 }
 

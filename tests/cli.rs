@@ -54,7 +54,7 @@ fn same_scenario_and_seed_give_identical_series() {
         csv.push(std::fs::read(out.join("series.csv")).unwrap());
         let dump = std::fs::read_to_string(out.join("dump.lammpstrj")).unwrap();
         assert_eq!(dump.matches("ITEM: TIMESTEP").count(), 3, "dumps at steps 0, 10000, 20000");
-        assert!(dump.contains("ITEM: ATOMS id type x y z vx vy vz wx wy wz fx fy fz"));
+        assert!(dump.contains("ITEM: ATOMS id type mol x y z vx vy vz omegax omegay omegaz fx fy fz"));
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
         assert_eq!(summary["steps"], 20000);
@@ -63,7 +63,7 @@ fn same_scenario_and_seed_give_identical_series() {
             (summary["neighbor_rebuilds"].as_u64().unwrap(), summary["final"]["contacts"].as_f64().unwrap());
         eprintln!("run {k}: {rebuilds} list rebuilds, {contacts} contacts at the end");
         assert!(rebuilds >= 100 && contacts >= 300.0, "the determinism check needs a dense bed and many rebuilds");
-        assert!(files_in(&out).iter().all(|f| !f.ends_with(".tmp")), "temporary files left: {:?}", files_in(&out));
+        assert!(files_in(&out).iter().all(|f| !f.contains(".tmp")), "temporary files left: {:?}", files_in(&out));
     }
     assert!(csv[0].len() > 10_000);
     assert_eq!(csv[0], csv[1], "two runs of the same scenario and seed differ");
@@ -158,4 +158,188 @@ fn unstable_run_stops_with_a_diagnostic_and_no_results() {
     let text = SMALL.replace("k_n = 6.1e7", "k_n = 1e3").replace("speed_m_s = 0.1", "speed_m_s = 3.0");
     let err = expect_error("unstable", &text, &["--allow-large-dt"], 3);
     assert!(err.contains("run stopped") && err.contains("grain id"), "diagnostic must say what and where");
+}
+
+/// Waits until `path` exists (a child's first checkpoint), at most 60 s.
+fn wait_for(path: &Path) {
+    let t = std::time::Instant::now();
+    while !path.exists() {
+        assert!(t.elapsed().as_secs() < 60, "{} never appeared", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// A pseudo-random delay of 0..max_ms (from the clock): the kill lands at an arbitrary step.
+fn random_delay(max_ms: u64) -> std::time::Duration {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos() as u64;
+    std::time::Duration::from_millis(nanos % max_ms)
+}
+
+#[test]
+fn a_run_killed_and_resumed_gives_the_uninterrupted_series() {
+    // The default scene (2e4 steps) with a checkpoint every 1000 steps and a gzipped dump every
+    // 5000, killed with SIGKILL at a random moment after its first checkpoint, then resumed:
+    // series.csv and the dump are bitwise the uninterrupted run's.
+    let d = tmpdir("resume");
+    let (full, cut) = (d.join("full"), d.join("cut"));
+    let common = ["--dump-every", "5000", "--dump", "frames.lammpstrj.gz"];
+    let o = bin().arg("run").arg("--out").arg(&full).args(common).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut child =
+        bin().arg("run").arg("--out").arg(&cut).args(common).args(["--checkpoint-every", "1000"]).spawn().unwrap();
+    wait_for(&cut.join("checkpoint.bin"));
+    std::thread::sleep(random_delay(2500));
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    if status.success() {
+        eprintln!("the run finished before the kill: nothing to resume; the test proves less this time");
+        return;
+    }
+    assert!(!cut.join("series.csv").exists(), "a killed run left results");
+    let ck = std::fs::read(cut.join("checkpoint.bin")).unwrap();
+    let step: String = String::from_utf8_lossy(&ck[..ck.iter().position(|&c| c == b'}').unwrap() + 1]).into_owned();
+    eprintln!(
+        "killed; last checkpoint header: {}",
+        step.lines().nth(1).unwrap_or("").chars().take(120).collect::<String>()
+    );
+    let o = bin().arg("run").arg("--resume").arg(&cut).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(full.join("series.csv")).unwrap(),
+        std::fs::read(cut.join("series.csv")).unwrap(),
+        "resumed series differs"
+    );
+    assert_eq!(
+        std::fs::read(full.join("frames.lammpstrj.gz")).unwrap(),
+        std::fs::read(cut.join("frames.lammpstrj.gz")).unwrap(),
+        "resumed dump differs"
+    );
+    assert!(!cut.join("checkpoint.bin").exists(), "a finished run keeps no checkpoint");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(cut.join("summary.json")).unwrap()).unwrap();
+    let from = summary["resumed_from_step"].as_u64().unwrap();
+    eprintln!("resumed from step {from}: series and dump bitwise equal");
+    assert!(from >= 1000 && from.is_multiple_of(1000));
+    for key in ["vibrodem_version", "git_commit", "adapter", "scenario_hash"] {
+        assert!(summary["provenance"][key].is_string(), "provenance lacks {key}");
+    }
+}
+
+#[test]
+fn damaged_or_foreign_checkpoints_are_refused() {
+    let d = tmpdir("ckpt-refusals");
+    let out = d.join("run");
+    let mut child = bin().arg("run").arg("--out").arg(&out).args(["--checkpoint-every", "500"]).spawn().unwrap();
+    wait_for(&out.join("checkpoint.bin"));
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let good = std::fs::read(out.join("checkpoint.bin")).unwrap();
+    // damaged
+    let mut bad = good.clone();
+    let k = bad.len() - 40;
+    bad[k] ^= 0x10;
+    std::fs::write(out.join("checkpoint.bin"), &bad).unwrap();
+    let o = bin().arg("run").arg("--resume").arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("checksum") && err.contains("checkpoint.bin"), "{err}");
+    // made by another scenario
+    std::fs::write(out.join("checkpoint.bin"), &good).unwrap();
+    let resolved = std::fs::read_to_string(out.join("scenario.resolved.toml")).unwrap();
+    std::fs::write(out.join("scenario.resolved.toml"), resolved.replace("seed = 7", "seed = 8")).unwrap();
+    let o = bin().arg("run").arg("--resume").arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("another scenario"), "{err}");
+}
+
+#[test]
+fn dumps_come_every_n_steps_with_time_and_ovito_columns() {
+    // --dump-every 3000 on the 20000-step default scene: frames at 0, 3000, ..., 18000
+    let d = tmpdir("dump-cadence");
+    let out = d.join("run");
+    let o = bin().arg("run").arg("--out").arg(&out).args(["--dump-every", "3000"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dump = std::fs::read_to_string(out.join("dump.lammpstrj")).unwrap();
+    let steps: Vec<u64> =
+        dump.split("ITEM: TIMESTEP\n").skip(1).map(|f| f.lines().next().unwrap().parse().unwrap()).collect();
+    assert_eq!(steps, (0..=18000).step_by(3000).collect::<Vec<u64>>());
+    assert_eq!(dump.matches("ITEM: TIME\n").count(), steps.len());
+    assert!(
+        dump.contains("ITEM: ATOMS id type mol x y z vx vy vz omegax omegay omegaz fx fy fz tqx tqy tqz radius mass")
+    );
+    let t: f64 = dump.split("ITEM: TIME\n").nth(2).unwrap().lines().next().unwrap().parse().unwrap();
+    assert!((t - 3000.0 * 5e-6).abs() < 1e-12, "time of frame 1: {t}");
+}
+
+#[test]
+fn a_state_exported_as_csv_reads_back_as_the_same_grains() {
+    let d = tmpdir("export");
+    let scen = d.join("scene.toml");
+    std::fs::write(&scen, SMALL).unwrap();
+    let st = d.join("bed.state");
+    let o = bin()
+        .args(["prepare"])
+        .arg(&scen)
+        .arg("--out")
+        .arg(&st)
+        .args(["--set", "prepare.max_steps=4000", "--set", "prepare.settled_ke_j=1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (fmt, name) in [("csv", "grains.csv"), ("lammps", "grains.lammpstrj"), ("vtu", "grains.vtu")] {
+        let o = bin().arg("export").arg(&st).args(["--format", fmt]).arg("--out").arg(d.join(name)).output().unwrap();
+        assert!(o.status.success(), "{fmt}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let vtu = std::fs::read_to_string(d.join("grains.vtu")).unwrap();
+    assert!(vtu.contains("<Piece NumberOfPoints=\"30\" NumberOfCells=\"30\">") && vtu.contains("velocity_m_s"));
+    assert!(std::fs::read_to_string(d.join("grains.lammpstrj")).unwrap().contains("ITEM: NUMBER OF ATOMS\n30\n"));
+    // the CSV as the particle source of the same scene gives the state's grains
+    let from_csv =
+        SMALL.split("[particles.random]").next().unwrap().to_string() + "[particles]\nfile = \"grains.csv\"\n";
+    let scen2 = d.join("from_csv.toml");
+    std::fs::write(&scen2, from_csv).unwrap();
+    let a = vibrodem::state::State::load(&st).unwrap();
+    let s = vibrodem::scenario::load_file(&scen2, &[]).unwrap();
+    assert_eq!(s.particles.len(), a.grains.len());
+    for (p, q) in s.particles.iter().zip(&a.grains) {
+        assert_eq!(
+            (p.id, p.x_m, p.v_m_s, p.w_rad_s, p.radius_m, p.mass_kg),
+            (q.id, q.x_m, q.v_m_s, q.w_rad_s, q.radius_m, q.mass_kg)
+        );
+    }
+}
+
+#[test]
+fn a_sweep_killed_mid_point_continues_from_its_checkpoint() {
+    let d = tmpdir("sweep-resume");
+    let scen = d.join("sweep.toml");
+    std::fs::write(&scen, include_str!("data/sweep_bed.toml")).unwrap();
+    let args = |out: &Path| {
+        let mut c = bin();
+        c.arg("sweep")
+            .arg(&scen)
+            .args(["--over", "f=100,200", "--set", "sweep.window_s=0.05", "--checkpoint-every", "1000", "--out"])
+            .arg(out);
+        c
+    };
+    let (full, cut) = (d.join("full"), d.join("cut"));
+    let o = args(&full).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut child = args(&cut).spawn().unwrap();
+    wait_for(&cut.join("checkpoints/batch-0-1.bin"));
+    std::thread::sleep(random_delay(300));
+    child.kill().unwrap();
+    let finished = child.wait().unwrap().success();
+    let o = args(&cut).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let line = err.lines().find(|l| l.contains("continuing points")).unwrap_or("the first run had finished");
+    eprintln!("rerun: {line}");
+    assert!(finished || err.contains("continuing points"), "the rerun did not use the checkpoint: {err}");
+    assert_eq!(std::fs::read(full.join("points.csv")).unwrap(), std::fs::read(cut.join("points.csv")).unwrap());
+    assert_eq!(
+        std::fs::read(full.join("series/p0001.csv")).unwrap(),
+        std::fs::read(cut.join("series/p0001.csv")).unwrap()
+    );
 }

@@ -176,8 +176,7 @@ fn sweep_batched_equals_sequential_and_resumes() {
     assert_eq!(axes[0].values.len(), 3);
     let root = std::env::temp_dir().join(format!("vibrodem-sweep-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let run = |dir: &str, batch: usize| {
-        let out = root.join(dir);
+    let input = |out: &std::path::Path, batch: usize, shard: Option<(usize, usize)>| {
         let r = sweep::run(
             gpu(),
             &SweepInput {
@@ -187,12 +186,20 @@ fn sweep_batched_equals_sequential_and_resumes() {
                 set: &[],
                 axes: &axes,
                 state: None,
-                out_dir: &out,
+                state_path: None,
+                out_dir: out,
                 batch: Some(batch),
+                checkpoint_every: None,
+                shard,
+                adapter: "test",
                 progress: false,
             },
-        )
-        .unwrap();
+        );
+        r.unwrap()
+    };
+    let run = |dir: &str, batch: usize| {
+        let out = root.join(dir);
+        let r = input(&out, batch, None);
         (out, r)
     };
     let (_, batched) = run("batched", 3);
@@ -206,6 +213,42 @@ fn sweep_batched_equals_sequential_and_resumes() {
         assert_eq!(a.floor_collisions_per_s, b.floor_collisions_per_s);
         assert_eq!(a.s_c_m, b.s_c_m);
     }
+    // two shards of the same sweep (one folder each, as two cluster jobs), merged: the unsharded
+    // sweep's points, bitwise
+    let (s1, s2) = (root.join("shard1"), root.join("shard2"));
+    assert_eq!(input(&s1, 3, Some((0, 2))).len(), 1);
+    assert_eq!(input(&s2, 3, Some((1, 2))).len(), 2);
+    assert!(!s1.join("points.csv").exists(), "a shard alone has no aggregate");
+    let merged = sweep::merge(&[s1.clone(), s2.clone()], &root.join("merged")).unwrap();
+    assert_eq!(merged.iter().map(|r| r.k_j).collect::<Vec<_>>(), seq.iter().map(|r| r.k_j).collect::<Vec<_>>());
+    assert_eq!(
+        std::fs::read(root.join("merged/points.csv")).unwrap(),
+        std::fs::read(seq_dir.join("points.csv")).unwrap(),
+        "merged shards differ from the unsharded sweep"
+    );
+    // a folder of another sweep is refused, by merge and by a rerun
+    let other = vec![sweep::parse_over("f=100..400:log:4").unwrap()];
+    let e = sweep::run(
+        gpu(),
+        &SweepInput {
+            text: SWEEP_SCENE,
+            origin: "<sweep>",
+            base_dir: std::path::Path::new("."),
+            set: &["run.seed=4".to_string()],
+            axes: &other,
+            state: None,
+            state_path: None,
+            out_dir: &s1,
+            batch: Some(3),
+            checkpoint_every: None,
+            shard: None,
+            adapter: "test",
+            progress: false,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("another sweep"), "{e}");
     // interrupt after the first point: points 1 and 2 gone; the rerun keeps point 0 as it was
     let p0 = seq_dir.join("points/p0000.json");
     let before = std::fs::read(&p0).unwrap();

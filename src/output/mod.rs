@@ -1,5 +1,7 @@
-//! Result file formats: the sampled series (CSV) and LAMMPS text dumps. Files are written
-//! atomically (crate::files).
+//! Result file formats: the sampled series (CSV) and LAMMPS text dumps; export of states
+//! (export.rs). Files are written atomically (crate::files).
+
+pub mod export;
 
 use crate::observe::Sample;
 use crate::sim::GrainState;
@@ -25,45 +27,52 @@ pub fn series_csv(fields: &[String], series: &[Vec<Sample>]) -> String {
     s
 }
 
-/// What every frame of a dump shares: the box and the spheres' fixed attributes.
+/// What every frame of a dump shares: the box and the spheres' ids and molecule ids.
 pub struct DumpLayout<'a> {
     pub lo: [f64; 3],
     pub hi: [f64; 3],
     pub ids: &'a [u64],
-    /// material indices (0-based; written 1-based)
-    pub types: &'a [usize],
-    pub radii: &'a [f64],
+    /// 0 for a free grain, b + 1 for a member of body b
+    pub mols: &'a [u64],
 }
 
-/// Appends one LAMMPS text-dump frame (OVITO/ParaView read it).
-pub fn dump_frame(out: &mut String, step: u64, layout: &DumpLayout, st: &[GrainState]) {
-    let DumpLayout { lo, hi, ids, types, radii } = *layout;
+/// The per-atom columns of a dump, named as OVITO maps them to its own properties.
+pub const DUMP_COLUMNS: &str = "id type mol x y z vx vy vz omegax omegay omegaz fx fy fz tqx tqy tqz radius mass";
+
+/// Appends one LAMMPS text-dump frame (OVITO and ParaView read it). `props` are (radius, mass,
+/// material) per sphere; types are written 1-based.
+pub fn dump_frame(
+    out: &mut String,
+    step: u64,
+    t_s: f64,
+    layout: &DumpLayout,
+    st: &[GrainState],
+    props: &[(f64, f64, usize)],
+) {
     use std::fmt::Write as _;
-    let _ = writeln!(out, "ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{}", st.len());
+    let DumpLayout { lo, hi, ids, mols } = *layout;
+    let _ = writeln!(out, "ITEM: TIMESTEP\n{step}\nITEM: TIME\n{t_s}\nITEM: NUMBER OF ATOMS\n{}", st.len());
     let _ = writeln!(out, "ITEM: BOX BOUNDS ff ff ff");
     for a in 0..3 {
         let _ = writeln!(out, "{} {}", lo[a], hi[a]);
     }
-    let _ = writeln!(out, "ITEM: ATOMS id type x y z vx vy vz wx wy wz fx fy fz radius");
+    let _ = writeln!(out, "ITEM: ATOMS {DUMP_COLUMNS}");
     for (k, g) in st.iter().enumerate() {
+        let (r, m, ty) = props[k];
+        let v = |a: [f64; 3]| format!("{} {} {}", a[0], a[1], a[2]);
         let _ = writeln!(
             out,
-            "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {}",
+            "{} {} {} {} {} {} {} {} {} {}",
             ids[k],
-            types[k] + 1,
-            g.x_m[0],
-            g.x_m[1],
-            g.x_m[2],
-            g.v_m_s[0],
-            g.v_m_s[1],
-            g.v_m_s[2],
-            g.w_rad_s[0],
-            g.w_rad_s[1],
-            g.w_rad_s[2],
-            g.f_n[0],
-            g.f_n[1],
-            g.f_n[2],
-            radii[k]
+            ty + 1,
+            mols[k],
+            v(g.x_m),
+            v(g.v_m_s),
+            v(g.w_rad_s),
+            v(g.f_n),
+            v(g.tau_n_m),
+            r,
+            m
         );
     }
 }

@@ -207,6 +207,8 @@ pub struct Scene {
     pub prepare: Prepare,
     /// Local indices of the grains whose xy positions each sample records (MSD).
     pub tracers: Vec<u32>,
+    /// The scenario as loaded, --set overrides applied, in canonical TOML (scenario::resolved_text).
+    pub resolved: String,
 }
 
 impl Scene {
@@ -267,18 +269,35 @@ pub fn load_str(text: &str, origin: &str, base_dir: &Path, overrides: &[String])
     parse_and_resolve(text, origin, base_dir, overrides).map_err(crate::error::bad_input)
 }
 
-fn parse_and_resolve(text: &str, origin: &str, base_dir: &Path, overrides: &[String]) -> Result<Scene> {
-    let file: ScenarioFile = if overrides.is_empty() {
-        toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?
-    } else {
-        let mut value: toml::Table = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
-        for o in overrides {
-            apply_override(&mut value, o).map_err(|e| anyhow!("{origin}: --set {o}: {e}"))?;
+/// The scenario text with its `--set` overrides applied, in canonical TOML, with a relative
+/// particle file made absolute: what a run records as scenario.resolved.toml, and what resuming
+/// it reloads.
+pub fn resolved_text(text: &str, origin: &str, base_dir: &Path, overrides: &[String]) -> Result<String> {
+    let mut value: toml::Table = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+    for o in overrides {
+        apply_override(&mut value, o).map_err(|e| anyhow!("{origin}: --set {o}: {e}"))?;
+    }
+    if let Some(toml::Value::Table(p)) = value.get_mut("particles") {
+        if let Some(toml::Value::String(f)) = p.get_mut("file") {
+            let full = base_dir.join(&*f);
+            *f = std::path::absolute(&full).unwrap_or(full).display().to_string();
         }
-        let patched = toml::to_string(&value).map_err(|e| anyhow!("{origin}: {e}"))?;
-        toml::from_str(&patched).map_err(|e| anyhow!("{origin} (after --set overrides): {e}"))?
-    };
-    resolve(file, origin, base_dir)
+    }
+    toml::to_string(&value).map_err(|e| anyhow!("{origin}: {e}"))
+}
+
+/// FNV-1a (64 bits) of a text: the identity of a resolved scenario.
+pub fn text_hash(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+fn parse_and_resolve(text: &str, origin: &str, base_dir: &Path, overrides: &[String]) -> Result<Scene> {
+    let resolved = resolved_text(text, origin, base_dir, overrides)?;
+    let what = if overrides.is_empty() { origin.to_string() } else { format!("{origin} (after --set overrides)") };
+    let file: ScenarioFile = toml::from_str(&resolved).map_err(|e| anyhow!("{what}: {e}"))?;
+    let mut scene = resolve(file, origin, base_dir)?;
+    scene.resolved = resolved;
+    Ok(scene)
 }
 
 pub fn load_file(path: &Path, overrides: &[String]) -> Result<Scene> {
@@ -424,6 +443,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         bodies,
         tracers: Vec::new(),
         prepare,
+        resolved: String::new(),
     };
     check_time_step(&scene, &f.run, file)?;
     Ok(scene)

@@ -100,6 +100,8 @@ pub struct Simulation<'g> {
     /// Most workgroups per dispatch dimension (the adapter's; tests lower it to exercise 2-D
     /// grids on small scenes).
     pub dispatch_limit: u32,
+    /// Member spheres of each body.
+    body_sizes: Vec<usize>,
 }
 
 /// The override constants of a run.
@@ -168,6 +170,7 @@ impl<'g> Simulation<'g> {
             series_len,
             counters: Counters::default(),
             dispatch_limit: gpu.limits.max_compute_workgroups_per_dimension,
+            body_sizes: s0.bodies.iter().map(|b| b.members.len()).collect(),
             spec,
         };
         sim.prime()?;
@@ -551,6 +554,48 @@ impl<'g> Simulation<'g> {
         })
     }
 
+    /// The slots a checkpoint saves: every buffer that changes during a run (all but the
+    /// uniform, the scratch list and the series buffer; the tables of the scene are saved too,
+    /// so that a resumed run does not depend on rebuilding them the same way).
+    fn checkpointed() -> impl Iterator<Item = u32> {
+        (0..abi::BINDINGS.len() as u32).filter(|&s| s != slot::SIM && s != slot::NBR_TMP && s != slot::SERIES)
+    }
+
+    /// The GPU's state for a checkpoint: (slot, raw bytes) of every checkpointed buffer. The
+    /// state must be at a full step (as `advance` leaves it).
+    pub fn gpu_state(&self) -> Result<Vec<(u32, Vec<u8>)>> {
+        let slots: Vec<u32> = Self::checkpointed().collect();
+        let ranges: Vec<(&wgpu::Buffer, u64, u64)> =
+            slots.iter().map(|&s| (&self.bufs[s as usize], 0, self.bufs[s as usize].size())).collect();
+        let data = self.gpu.read(&ranges)?;
+        Ok(slots.into_iter().zip(data).collect())
+    }
+
+    /// Puts back the state of a checkpoint made by the same scenes: the run continues from time
+    /// level `step` as it would have.
+    pub fn set_gpu_state(&mut self, step: u64, bufs: &[(u32, Vec<u8>)]) -> Result<()> {
+        let want: Vec<u32> = Self::checkpointed().collect();
+        let have: Vec<u32> = bufs.iter().map(|b| b.0).collect();
+        if want != have {
+            bail!("the checkpoint holds buffers {have:?}, this simulation {want:?}: made by another version or scene");
+        }
+        for (s, bytes) in bufs {
+            let b = &self.bufs[*s as usize];
+            if b.size() != bytes.len() as u64 {
+                bail!(
+                    "the checkpoint's buffer `{}` has {} bytes, this simulation's {}: made by another scene",
+                    abi::binding(*s).name,
+                    bytes.len(),
+                    b.size()
+                );
+            }
+            self.gpu.queue.write_buffer(b, 0, bytes);
+        }
+        self.step = step;
+        self.check_status(&[])?;
+        Ok(())
+    }
+
     /// Bytes of GPU memory this simulation allocated, every buffer counted.
     pub fn gpu_bytes(&self) -> u64 {
         self.bufs.iter().map(|b| b.size()).sum()
@@ -631,6 +676,30 @@ impl<'g> Simulation<'g> {
         let bytes = (self.n * self.replicas * 4) as u64;
         let d = self.gpu.read(&[(&self.bufs[slot::NBR_COUNT as usize], 0, bytes)])?;
         Ok(bytemuck::pod_collect_to_vec(&d[0]))
+    }
+
+    /// Radius (m), mass (kg; a member's share of its body) and material of every sphere of every
+    /// replica, as the GPU holds them.
+    pub fn sphere_props(&self) -> Result<Vec<Vec<(f64, f64, usize)>>> {
+        let bytes = (self.n * self.replicas * 16) as u64;
+        let d = self
+            .gpu
+            .read(&[(&self.bufs[slot::POS_FRAC as usize], 0, bytes), (&self.bufs[slot::PROPS as usize], 0, bytes)])?;
+        let (fr, pr): (Vec<f32>, Vec<f32>) = (bytemuck::pod_collect_to_vec(&d[0]), bytemuck::pod_collect_to_vec(&d[1]));
+        let mut out = vec![Vec::with_capacity(self.n); self.replicas];
+        for g in 0..self.n * self.replicas {
+            out[g / self.n].push((fr[4 * g + 3] as f64, pr[4 * g] as f64, pr[4 * g + 3].to_bits() as usize));
+        }
+        Ok(out)
+    }
+
+    /// Per replica and sphere: 0 for a free grain, b + 1 for a member of body b (LAMMPS's `mol`).
+    pub fn molecule_ids(&self) -> Vec<Vec<u64>> {
+        let mut v = vec![0u64; self.n_grains];
+        for (b, &count) in self.body_sizes.iter().enumerate() {
+            v.extend(std::iter::repeat_n(b as u64 + 1, count));
+        }
+        vec![v; self.replicas]
     }
 
     /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
