@@ -28,7 +28,8 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         return;
     }
     var count = nbr_count[g];
-    var wmask = wall_mask[g];
+    var wmask = 0u;
+    if (N_WALLS > 0u) { wmask = wall_mask[g]; }
     if (stage == STAGE_BINNED) {
         count = build_list(g, r);
         if (N_WALLS > 0u && !is_member(g)) { wmask = wall_candidates(g, r); wall_mask[g] = wmask; }
@@ -130,7 +131,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         if (FRICTION) { s = hist[list + k].xyz; }
         let cf = contact_force(pp, c, &s, update);
         if (FRICTION) { hist[list + k] = vec4<f32>(s, 0.0); }
-        if (i_is_a && update) { wk += energy_terms(cf, 0.0); }
+        if (ENERGY && i_is_a && update) { wk += energy_terms(cf, 0.0); }
         // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
         let nxft = cross(c.n, cf.ft);
         if (i_is_a) {
@@ -147,9 +148,10 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     }
     var new_floor = 0.0;
     if (N_WALLS > 0u && !is_member(g)) { new_floor = wall_contacts(g, r, wmask, &f, &tau, &wk); }   // walls act on free grains
-    if (update) { work[g] = work[g] + wk; }
+    if (ENERGY && update) { work[g] = work[g] + wk; }
     force[g] = vec4<f32>(f, 0.0);
-    torque[g] = vec4<f32>(tau, 0.0);
+    // bodies take their members' torques even when grains do not spin
+    if (ROTATION || N_BODIES > 0u) { torque[g] = vec4<f32>(tau, 0.0); }
     pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w + new_floor);   // w: cleared by observe
 
     // a rebuild was triggered at this level: bin now (the forces above used the exact old lists)

@@ -26,7 +26,7 @@ fn wall_candidates(g: u32, r: u32) -> u32 {
         if (gap.h < ri + sim.skin_m + 2.0 * abs(wall.amplitude_m)) {
             mask |= 1u << w;
         } else {
-            wall_hist[g * N_WALLS + w] = vec4<f32>(0.0);
+            if (FRICTION) { wall_hist[g * N_WALLS + w] = vec4<f32>(0.0); }
             wall_obs[g * N_WALLS + w] = vec4<f32>(0.0);
         }
     }
@@ -52,11 +52,11 @@ fn wall_contacts(g: u32, r: u32, mask: u32, f: ptr<function, vec3<f32>>, tau: pt
         let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, ri);
         let xi = ri - gap.h;
         if (xi <= 0.0) {
-            wall_hist[slot] = vec4<f32>(0.0);
+            if (FRICTION) { wall_hist[slot] = vec4<f32>(0.0); }
             wall_obs[slot] = vec4<f32>(0.0);
             continue;
         }
-        if (w == 0u && update && wall_obs[slot].w == 0.0) { new_floor += 1.0; }
+        if (FLOOR_COUNT && w == 0u && update && wall_obs[slot].w == 0.0) { new_floor += 1.0; }
         // the wall is a sphere of infinite radius (R_eff from the wall's shape) and mass
         var c: Contact;
         c.n = gap.n;
@@ -75,7 +75,7 @@ fn wall_contacts(g: u32, r: u32, mask: u32, f: ptr<function, vec3<f32>>, tau: pt
             *tau = *tau - ri * cross(c.n, cf.ft);
         }
         // power the moving wall puts into the grain, and what the contact dissipates
-        *wk += energy_terms(cf, dot(cf.f, ws.vel));
+        if (ENERGY) { *wk += energy_terms(cf, dot(cf.f, ws.vel)); }
         *f = *f + cf.f;
         wall_obs[slot] = vec4<f32>(cf.f, cf.energy_j);
         if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }

@@ -32,7 +32,7 @@ fn store_wall_motion(k: u32) {
 fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
         @builtin(local_invocation_index) lid: u32) {
     let g = sphere_index(wid, nwg, lid);
-    if (g < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(g); }
+    if (N_WALLS > 0u && g < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(g); }
     if (g >= n_total() || is_member(g)) { return; }
     release_cell(g);
     let r = g / N_PER_REPLICA;

@@ -64,7 +64,7 @@ fn build_list(g: u32, r: u32) -> u32 {
                     let j = cell_items[ci * CELL_CAP + k];
                     if (j == i) { continue; }
                     let gj = base + j;
-                    if (my_body != NO_BODY && body_of[gj] == my_body) { continue; }   // glued: no contact
+                    if (N_BODIES > 0u && my_body != NO_BODY && body_of[gj] == my_body) { continue; }   // glued: no contact
                     let cut = ri + radius(gj) + sim.skin_m;
                     let d = xi - x_build[gj].xyz;
                     if (dot(d, d) < cut * cut) {
@@ -114,7 +114,7 @@ fn build_list(g: u32, r: u32) -> u32 {
             if (!(o < old_n && nbr[out + o] == j)) { hist[out + k] = vec4<f32>(0.0); }
         }
     }
-    for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
+    if (FRICTION) { for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; } }
     for (var k = 0u; k < count; k++) {
         nbr[out + k] = nbr_tmp[out + k];
         if (FRICTION && any(hist[out + k] != vec4<f32>(0.0))) {

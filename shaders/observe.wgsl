@@ -55,12 +55,14 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         acc[F_U_ELASTIC] += po.z;
         acc[F_FLOOR_COLLISIONS] += po.w;
         pair_obs[g].w = 0.0;
-        let wk = work[g];
-        work[g] = vec4<f32>(0.0);
-        acc[F_E_IN] += wk.x;
-        acc[F_E_DAMP_N] += wk.y;
-        acc[F_E_TANGENTIAL] += wk.z;
-        acc[F_E_SLIDING] += wk.w;
+        if (ENERGY) {
+            let wk = work[g];
+            work[g] = vec4<f32>(0.0);
+            acc[F_E_IN] += wk.x;
+            acc[F_E_DAMP_N] += wk.y;
+            acc[F_E_TANGENTIAL] += wk.z;
+            acc[F_E_SLIDING] += wk.w;
+        }
         if (is_member(g)) { continue; }
         acc[F_K] += 0.5 * m * dot(v, v);
         if (inv_i > 0.0) { acc[F_K_ROT] += 0.5 * dot(w, w) / inv_i; }
@@ -86,10 +88,12 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         if (lid == 0u) { series[out + k] = v; }
     }
     if (lid == 0u) {
-        for (var b = 0u; b < N_BODIES; b++) {
+        for (var b = 0u; N_BODIES > 0u && b < N_BODIES; b++) {   // N_BODIES first: folds away when 0
             let bd = bodies[r * N_BODIES + b];
-            series[out + F_E_IN] += bd.drive_work_j;      // a driving torque injects energy too
-            bodies[r * N_BODIES + b].drive_work_j = 0.0;
+            if (ENERGY) {
+                series[out + F_E_IN] += bd.drive_work_j;      // a driving torque injects energy too
+                bodies[r * N_BODIES + b].drive_work_j = 0.0;
+            }
             let o = out + FIELDS_BASE + 3u * N_WALLS + BODY_FIELDS * b;
             series[o] = f32(bd.pos_int.z) * sim.unit_m + bd.pos_frac.z;
             series[o + 1u] = body_vz(bd);
@@ -99,7 +103,7 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         }
         // tracers: x and y as hi + lo (the integer part split exactly), so the host recovers
         // displacements far below an f32 ulp of the coordinate
-        for (var t = 0u; t < N_TRACERS; t++) {
+        for (var t = 0u; N_TRACERS > 0u && t < N_TRACERS; t++) {   // (likewise)
             let g = base + tracers[r * N_TRACERS + t];
             let o = out + FIELDS_BASE + 3u * N_WALLS + BODY_FIELDS * N_BODIES + TRACER_FIELDS * t;
             for (var c = 0u; c < 2u; c++) {

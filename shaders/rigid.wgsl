@@ -62,7 +62,7 @@ fn member_velocity(g: u32, b: Body) {
 // Second half-kick of a body from the reduced force (and torque) of its members' contacts.
 fn body_second_half(b: ptr<function, Body>, r: u32) {
     let half_dt = 0.5 * sim.dt_s;
-    (*b).drive_work_j = (*b).drive_work_j + sim.dt_s * (*b).drive_torque_n_m * body_omega(*b);
+    if (ENERGY) { (*b).drive_work_j = (*b).drive_work_j + sim.dt_s * (*b).drive_torque_n_m * body_omega(*b); }
     if ((*b).dof == DOF_Z) {
         var az = (*b).force.z / (*b).mass_kg;
         if (GRAVITY) { az = az + replicas[r].gravity.z; }

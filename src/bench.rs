@@ -298,3 +298,135 @@ pub fn suite(
     }
     Ok(rows)
 }
+
+/// What one effect costs in the step of `scene` (continuing `state`): the scene as given, then
+/// with one effect taken out at a time (the state adjusted to match), timed side by side with
+/// the scene's own sampling; the full scene comes first and last (their difference is the drift
+/// of the measurement).
+pub fn effects(gpu: &Gpu, scene: &Scene, state: &crate::state::State, steps: u64) -> Result<Vec<Row>> {
+    let mut variants: Vec<(String, Scene, crate::state::State)> = Vec::new();
+    let base = scene.clone();
+    let mut with = |name: &str, f: &dyn Fn(&mut Scene, &mut crate::state::State) -> Result<()>| -> Result<()> {
+        let (mut s, mut st) = (base.clone(), state.clone());
+        f(&mut s, &mut st)?;
+        variants.push((name.to_string(), s, st));
+        Ok(())
+    };
+    let desc = format!(
+        "{}: {} grains, {} walls, {} bodies, {} tracers, sampled every {} steps",
+        scene.name,
+        scene.particles.len(),
+        scene.walls.len(),
+        scene.bodies.len(),
+        scene.tracers.len(),
+        scene.sample_every
+    );
+    with(&desc, &|_, _| Ok(()))?;
+    with("  - rotation (grains do not spin)", &|s, _| {
+        s.effects.rotation = false;
+        Ok(())
+    })?;
+    with("  - tangential history (no tangential force)", &|s, _| {
+        s.effects.friction = false;
+        Ok(())
+    })?;
+    with("  - gravity", &|s, _| {
+        s.effects.gravity = false;
+        s.gravity_m_s2 = [0.0; 3];
+        Ok(())
+    })?;
+    for (w, wall) in scene.walls.iter().enumerate().rev() {
+        let kind = format!("{:?}", wall.kind).split([' ', '{', '(']).next().unwrap_or("").to_lowercase();
+        with(&format!("  - wall {w} ({kind})"), &|s, st| {
+            s.walls.remove(w);
+            *st = st.without_wall(w);
+            Ok(())
+        })?;
+    }
+    for b in &scene.bodies {
+        let name = b.name.clone();
+        with(&format!("  - body {name:?} ({} spheres)", b.members.len()), &|s, st| {
+            s.bodies.retain(|x| x.name != name);
+            *st = st.without_body(&name)?;
+            Ok(())
+        })?;
+    }
+    with("  - energy accounting", &|s, _| {
+        s.effects.energy = false;
+        Ok(())
+    })?;
+    with("  - floor-collision counter", &|s, _| {
+        s.effects.floor_count = false;
+        Ok(())
+    })?;
+    if !scene.tracers.is_empty() {
+        with("  - tracers", &|s, _| {
+            s.tracers.clear();
+            Ok(())
+        })?;
+    }
+    with("  - sampling (one sample per timed block)", &|s, _| {
+        s.sample_every = u64::MAX / 4;
+        Ok(())
+    })?;
+    with("  + sampling every step", &|s, _| {
+        s.sample_every = 1;
+        Ok(())
+    })?;
+    with("  - everything optional (no rotation, energy, counter, tracers, sampling)", &|s, _| {
+        s.effects.rotation = false;
+        s.effects.energy = false;
+        s.effects.floor_count = false;
+        s.tracers.clear();
+        s.sample_every = u64::MAX / 4;
+        Ok(())
+    })?;
+    let first = variants[0].clone();
+    variants.push(("  (full scene again: the drift of the measurement)".into(), first.1, first.2));
+    // all simulations first, then ROUNDS round-robin timings of each, keeping its fastest: a
+    // slow spell of the machine then costs one round of one row, not the table
+    const ROUNDS: usize = 5;
+    let mut sims = Vec::new();
+    for (_, s, st) in &variants {
+        let mut sim = Simulation::with_states(gpu, std::slice::from_ref(s), &[st])?;
+        sim.advance((steps / 5).max(1), s.sample_every.min(steps))?;
+        sims.push(sim);
+    }
+    let mut best = vec![f64::INFINITY; sims.len()];
+    for _ in 0..ROUNDS {
+        for (k, sim) in sims.iter_mut().enumerate() {
+            let t = Instant::now();
+            sim.advance(steps, variants[k].1.sample_every.min(steps))?;
+            best[k] = best[k].min(t.elapsed().as_secs_f64() / steps as f64);
+        }
+    }
+    Ok(variants
+        .iter()
+        .zip(&sims)
+        .zip(&best)
+        .map(|(((name, _, _), sim), &t)| Row {
+            name: name.clone(),
+            spheres: sim.n,
+            replicas: 1,
+            steps_per_s: 1.0 / t,
+            particle_steps_per_s: sim.n as f64 / t,
+        })
+        .collect())
+}
+
+/// The effects table: each row's step time and its difference from the full scene's.
+pub fn effects_table(gpu: &Gpu, rows: &[Row]) -> String {
+    let full = 1.0 / rows.first().map(|r| r.steps_per_s).unwrap_or(1.0);
+    let again = 1.0 / rows.last().map(|r| r.steps_per_s).unwrap_or(1.0);
+    let mut s = format!("adapter: {}\n", gpu.describe());
+    s += &format!("{:<76} {:>8} {:>12} {:>12}\n", "scene", "spheres", "us/step", "vs full");
+    for r in rows {
+        let t = 1.0 / r.steps_per_s;
+        s += &format!("{:<76} {:>8} {:>12.1} {:>+11.1}%\n", r.name, r.spheres, t * 1e6, (t / full - 1.0) * 100.0);
+    }
+    s += &format!(
+        "the full scene measured first and last differs by {:+.1}%: smaller differences are noise\n",
+        (again / full - 1.0) * 100.0
+    );
+    s
+}

@@ -163,6 +163,10 @@ enum Cmd {
         /// Folder for the paper bed's prepared state
         #[arg(long, default_value = "out/bench")]
         work: PathBuf,
+        /// Instead: the cost of each effect in the step of the paper bed with lid and vane
+        /// (prepared into --work if absent), or of --profile's scenario with --state
+        #[arg(long)]
+        effects: bool,
     },
 }
 
@@ -379,6 +383,31 @@ fn real_main() -> Result<()> {
                 step,
                 n as f64 / step
             );
+        }
+        Cmd::Bench { steps, effects: true, profile, state, set, work, .. } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let path = profile.unwrap_or_else(|| PathBuf::from("scenarios/paper/lid_vane.toml"));
+            let mut scene = scenario::load_file(&path, &set)?;
+            let state_path = match state {
+                Some(p) => p,
+                None => {
+                    std::fs::create_dir_all(&work)?;
+                    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
+                    let p = work.join(format!("{stem}.state"));
+                    if !p.exists() {
+                        eprintln!("preparing {} into {}", path.display(), p.display());
+                        vibrodem::prepare::prepare(&gpu, &scene, &p, true)?;
+                    }
+                    p
+                }
+            };
+            let st = vibrodem::state::State::load(&state_path)?;
+            st.apply(&mut scene, &state_path.display().to_string())?;
+            // as a sweep runs it: tracers followed, sampled at the scenario's interval
+            scene.choose_tracers(vibrodem::sweep::DEFAULT_TRACERS);
+            let rows = vibrodem::bench::effects(&gpu, &scene, &st, steps)?;
+            print!("{}", vibrodem::bench::effects_table(&gpu, &rows));
         }
         Cmd::Bench { steps, profile: Some(path), state, set, .. } => {
             let mut scene = scenario::load_file(&path, &set)?;

@@ -277,6 +277,39 @@ impl State {
     }
 }
 
+impl State {
+    /// This state without body `name`: its member spheres leave the layout, and the histories
+    /// of their contacts go with them (what `bench --effects` uses to time a bed without it).
+    pub fn without_body(&self, name: &str) -> Result<State> {
+        let k =
+            self.bodies.iter().position(|b| b.name == name).ok_or_else(|| anyhow!("no body {name:?} in the state"))?;
+        let first = (self.grains.len() + self.bodies[..k].iter().map(|b| b.members).sum::<usize>()) as u32;
+        let m = self.bodies[k].members as u32;
+        let gone = |i: u32| (first..first + m).contains(&i);
+        let shift = |i: u32| if i >= first + m { i - m } else { i };
+        let mut st = self.clone();
+        st.bodies.remove(k);
+        st.pairs.retain(|p| !gone(p.a) && !gone(p.b));
+        for p in &mut st.pairs {
+            (p.a, p.b) = (shift(p.a), shift(p.b));
+        }
+        Ok(st)
+    }
+
+    /// This state without wall `w` (walls after it move down by one).
+    pub fn without_wall(&self, w: usize) -> State {
+        let mut st = self.clone();
+        st.walls.retain(|h| h.wall as usize != w);
+        for h in &mut st.walls {
+            if h.wall as usize > w {
+                h.wall -= 1;
+            }
+        }
+        st.n_walls -= 1;
+        st
+    }
+}
+
 pub fn save(path: &Path, state: &State) -> Result<()> {
     crate::files::write_atomic(path, &state.to_bytes())
 }

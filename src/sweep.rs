@@ -19,7 +19,11 @@ use crate::sim::Simulation;
 use crate::state::State;
 
 /// One swept key and its values.
+/// Grains followed for the MSD when sweep.tracers is not given.
+pub const DEFAULT_TRACERS: usize = 20;
+
 #[derive(Debug, Clone, PartialEq)]
+
 pub struct Axis {
     pub key: String,
     pub values: Vec<f64>,
@@ -151,7 +155,7 @@ pub fn plan(file: &ScenarioFile, origin: &str) -> Result<Plan> {
     let p = Plan {
         transient_s: s.transient_s.unwrap_or(0.1),
         window_s: s.window_s.unwrap_or(0.5),
-        tracers: s.tracers.unwrap_or(20),
+        tracers: s.tracers.unwrap_or(DEFAULT_TRACERS),
         batch: s.batch.unwrap_or(16),
     };
     if !(p.transient_s >= 0.0) {

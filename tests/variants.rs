@@ -10,12 +10,14 @@ use vibrodem::sim::{self, Simulation};
 fn every_effect_combination_compiles() {
     let gpu = gpu();
     let mut n = 0;
-    for bits in 0..64u32 {
+    for bits in 0..128u32 {
         let spec = Specialisation {
             rotation: bits & 1 != 0,
             friction: bits & 2 != 0,
             gravity: bits & 4 != 0,
             compensated: bits & 8 != 0,
+            energy: bits & 64 != 0,
+            floor_count: bits & 64 == 0,
             n_per_replica: 7,
             n_replicas: 3,
             n_types: 2,
@@ -31,7 +33,7 @@ fn every_effect_combination_compiles() {
         }
     }
     eprintln!("{n} pipelines compiled");
-    assert_eq!(n, 64 * sim::all_kernels().len());
+    assert_eq!(n, 128 * sim::all_kernels().len());
 }
 
 #[test]
@@ -87,4 +89,80 @@ fn two_dimensional_dispatch_gives_the_same_numbers() {
     assert!(contacts > 50.0, "the bed must be in contact");
     assert_eq!(a, b);
     assert_eq!(one.read_state().unwrap(), two.read_state().unwrap());
+}
+
+#[test]
+fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
+    // Each kernel specialised as a scene without the effect (naga evaluates the override
+    // constants): the bindings that only the effect touches are no longer touched at all.
+    let base = Specialisation {
+        rotation: true,
+        friction: true,
+        gravity: true,
+        compensated: true,
+        energy: true,
+        floor_count: true,
+        n_per_replica: 100,
+        n_replicas: 1,
+        n_types: 2,
+        n_walls: 2,
+        n_bodies: 1,
+        n_tracers: 5,
+        max_nbr: 24,
+        cell_cap: 8,
+    };
+    let uses = |name: &str, spec: &Specialisation| -> Vec<&'static str> {
+        let def = sim::all_kernels().into_iter().find(|k| k.name == name).unwrap();
+        pipeline::specialised_bindings(def, spec).unwrap()
+    };
+    let off: [(&str, Specialisation, &[&str], &[&str]); 7] = [
+        (
+            "no friction",
+            Specialisation { friction: false, ..base.clone() },
+            &["contact.pair_forces"],
+            &["hist", "touch", "wall_hist"],
+        ),
+        // a body still takes its members' torques when grains do not spin
+        (
+            "no rotation",
+            Specialisation { rotation: false, ..base.clone() },
+            &["contact.pair_forces", "integrate.step"],
+            &["omega"],
+        ),
+        (
+            "no rotation, no bodies",
+            Specialisation { rotation: false, n_bodies: 0, ..base.clone() },
+            &["contact.pair_forces", "integrate.step"],
+            &["omega", "torque"],
+        ),
+        (
+            "no walls",
+            Specialisation { n_walls: 0, ..base.clone() },
+            &["contact.pair_forces", "integrate.step"],
+            &["walls", "wall_hist", "wall_obs", "wall_mask", "wall_now"],
+        ),
+        (
+            "no bodies",
+            Specialisation { n_bodies: 0, ..base.clone() },
+            &["contact.pair_forces", "integrate.step", "observe.reduce"],
+            &["body_of", "bodies", "local"],
+        ),
+        (
+            "no energy budget",
+            Specialisation { energy: false, ..base.clone() },
+            &["contact.pair_forces", "observe.reduce"],
+            &["work"],
+        ),
+        ("no tracers", Specialisation { n_tracers: 0, ..base.clone() }, &["observe.reduce"], &["tracers"]),
+    ];
+    for (what, spec, kernels, gone) in off {
+        for k in kernels {
+            let (with, without) = (uses(k, &base), uses(k, &spec));
+            eprintln!("{what}: {k} touches {} bindings instead of {}", without.len(), with.len());
+            for b in gone {
+                assert!(!without.contains(b), "{what}: {k} still touches `{b}`");
+            }
+            assert!(without.len() < with.len(), "{what}: {k} lost nothing");
+        }
+    }
 }

@@ -285,6 +285,8 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("FRICTION", "bool", "true", "tangential spring with history + Coulomb limit"),
     ("GRAVITY", "bool", "true", "body force g"),
     ("COMPENSATED", "bool", "true", "positions as integer units + f32 remainder (integrate.wgsl)"),
+    ("ENERGY", "bool", "true", "energy accounting: work of moving walls and torques, contact losses"),
+    ("FLOOR_COUNT", "bool", "true", "count new grain-floor (wall 0) contacts"),
     ("N_PER_REPLICA", "u32", "1u", "spheres per replica (grains, then body members)"),
     ("N_REPLICAS", "u32", "1u", ""),
     ("N_TYPES", "u32", "1u", "material types"),

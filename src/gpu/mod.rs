@@ -7,6 +7,7 @@
 
 pub mod abi;
 pub mod pipeline;
+pub mod prune;
 
 use std::sync::{Arc, Mutex};
 

@@ -38,6 +38,8 @@ pub struct Specialisation {
     pub friction: bool,
     pub gravity: bool,
     pub compensated: bool,
+    pub energy: bool,
+    pub floor_count: bool,
     pub n_per_replica: u32,
     pub n_replicas: u32,
     pub n_types: u32,
@@ -66,6 +68,8 @@ impl Specialisation {
             ("FRICTION", b(self.friction)),
             ("GRAVITY", b(self.gravity)),
             ("COMPENSATED", b(self.compensated)),
+            ("ENERGY", b(self.energy)),
+            ("FLOOR_COUNT", b(self.floor_count)),
             ("N_PER_REPLICA", self.n_per_replica as f64),
             ("N_REPLICAS", self.n_replicas as f64),
             ("N_TYPES", self.n_types as f64),
@@ -146,6 +150,34 @@ pub fn checked_module(def: &KernelDef) -> Result<naga::Module> {
     }
     validate(&module, &format!("kernel {} (read-only bindings)", def.name))?;
     Ok(module)
+}
+
+/// The bindings the kernel still uses once specialised with `spec` (naga evaluates the overrides
+/// and drops what they switch off): the proof that an effect a scene lacks costs nothing.
+pub fn specialised_bindings(def: &KernelDef, spec: &Specialisation) -> Result<Vec<&'static str>> {
+    let module = checked_module(def)?;
+    let info = validate(&module, def.name)?;
+    let mut constants = naga::back::PipelineConstants::default();
+    let kept: Vec<String> = module.overrides.iter().filter_map(|(_, o)| o.name.clone()).collect();
+    for (n, v) in spec.constants() {
+        if kept.iter().any(|k| k == n) {
+            constants.insert(n.to_string(), v);
+        }
+    }
+    let (m, _) = naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
+        .map_err(|e| anyhow!("kernel {}: {e}", def.name))?;
+    let mut m = m.into_owned();
+    // what the constant conditions cut off is dead code: fold it away, then let naga drop
+    // the functions and globals nothing reaches any more
+    super::prune::fold_constant_branches(&mut m);
+    naga::compact::compact(&mut m, naga::compact::KeepUnused::No);
+    let info = validate(&m, def.name)?;
+    let ep = info.get_entry_point(0);
+    Ok(m.global_variables
+        .iter()
+        .filter(|(h, gv)| gv.binding.is_some() && !ep[*h].is_empty())
+        .map(|(_, gv)| abi::binding(gv.binding.as_ref().unwrap().binding).name)
+        .collect())
 }
 
 pub struct Kernel {
@@ -283,6 +315,8 @@ mod tests {
             friction: true,
             gravity: true,
             compensated: true,
+            energy: true,
+            floor_count: true,
             n_per_replica: 1,
             n_replicas: 1,
             n_types: 1,

@@ -173,6 +173,10 @@ pub struct Effects {
     pub rotation: bool,
     pub friction: bool,
     pub gravity: bool,
+    /// energy accounting
+    pub energy: bool,
+    /// grain-floor collision counting
+    pub floor_count: bool,
 }
 
 /// A validated scene, everything resolved to indices and SI numbers.
@@ -316,7 +320,8 @@ pub fn apply_override(root: &mut toml::Table, spec: &str) -> Result<()> {
         Ok(mut t) => t.remove("v").unwrap(),
         Err(_) => toml::Value::String(raw.to_string()),
     };
-    let segs: Vec<&str> = path.trim().split('.').collect();
+    // `pairs."grain:wall".k_n` as written in TOML, or without the quotes
+    let segs: Vec<&str> = path.trim().split('.').map(|s| s.trim_matches('"')).collect();
     if segs.iter().any(|s| s.is_empty()) {
         bail!("empty key segment in `{path}`");
     }
@@ -416,6 +421,8 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         rotation: f.effects.rotation.unwrap_or(friction),
         friction,
         gravity: f.run.gravity_m_s2.iter().any(|g| *g != 0.0),
+        energy: f.effects.energy_budget.unwrap_or(true),
+        floor_count: f.effects.floor_collisions.unwrap_or(true),
     };
     let prepare = resolve_prepare(&f, file, particles.len())?;
     let scene = Scene {

@@ -120,6 +120,13 @@ pub struct EffectsSection {
     /// Tangential spring with history; default: on when any pair has mu > 0 and k_t > 0.
     #[serde(default)]
     pub tangential_history: Option<bool>,
+    /// Energy accounting (E_in, E_damp_n, E_tangential, E_sliding in the series); default on.
+    /// Off, its bookkeeping is compiled out of the step and those columns are zero.
+    #[serde(default)]
+    pub energy_budget: Option<bool>,
+    /// The grain-floor collision counter (floor_collisions); default on.
+    #[serde(default)]
+    pub floor_collisions: Option<bool>,
 }
 
 /// Hertz/Mindlin parameters of LAMMPS gran/hertz/history (PHYSICS.md §1).

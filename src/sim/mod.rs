@@ -111,6 +111,8 @@ fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32
         friction: s0.effects.friction,
         gravity: s0.effects.gravity,
         compensated: s0.positions == Positions::Compensated,
+        energy: s0.effects.energy,
+        floor_count: s0.effects.floor_count,
         n_per_replica: n as u32,
         n_replicas: replicas as u32,
         n_types: s0.n_types() as u32,
