@@ -146,11 +146,30 @@ fn begin(scene: &Scene, opt: &RunOptions) -> Result<()> {
     }
     std::fs::create_dir_all(&opt.out_dir)
         .with_context(|| format!("cannot create output folder {}", opt.out_dir.display()))?;
-    for stale in [CHECKPOINT, "series.csv", "summary.json"] {
+    for stale in [CHECKPOINT, LAST_GOOD, "series.csv", "summary.json"] {
         let _ = std::fs::remove_file(opt.out_dir.join(stale));
     }
     files::write_atomic(&opt.out_dir.join(RESOLVED), scene.resolved.as_bytes())?;
     files::write_atomic(&opt.out_dir.join(RUN_JSON), &serde_json::to_vec_pretty(opt)?)
+}
+
+/// The GPU's buffers at a step that passed its checks.
+type GoodState = (u64, Vec<(u32, Vec<u8>)>);
+
+/// File an unstable run leaves behind: its state at the last tick that passed its checks.
+pub const LAST_GOOD: &str = "last_good.state";
+
+fn save_last_good(
+    sim: &mut Simulation,
+    scene: &Scene,
+    step: u64,
+    bufs: &[(u32, Vec<u8>)],
+    p: PathBuf,
+) -> Result<PathBuf> {
+    sim.set_gpu_state(step, bufs)?;
+    let st = sim.snapshot(scene, 0, &format!("last good state of {} at step {step}", scene.source))?;
+    crate::state::save(&p, &st)?;
+    Ok(p)
 }
 
 fn execute(
@@ -198,7 +217,8 @@ fn execute(
             Some(Dump { file, path: p, gz, bytes, layout })
         }
     };
-    let result = (|| -> Result<(f64, u64)> {
+    let mut last_good = None;
+    let result = (|last_good: &mut Option<GoodState>| -> Result<(f64, u64)> {
         if ckpt.is_none() {
             if let Some(d) = &mut dump {
                 d.frame(&sim)?;
@@ -208,6 +228,9 @@ fn execute(
         let tick = (steps / 100).max(2000);
         let t_run = Instant::now();
         let first = sim.step;
+        // the GPU's state at the last tick that passed its checks: written out as
+        // last_good.state if the run goes unstable, so the moment before can be inspected
+        *last_good = Some((sim.step, sim.gpu_state()?));
         while sim.step < steps {
             let next = |every: Option<u64>| every.map(|e| (sim.step / e + 1) * e).unwrap_or(u64::MAX);
             let stop = steps.min(next(opt.dump_every)).min(next(opt.checkpoint_every)).min(next(Some(tick)));
@@ -233,11 +256,14 @@ fn execute(
                     .save(&path(CHECKPOINT))?;
                 }
             }
+            if sim.step % tick == 0 {
+                *last_good = Some((sim.step, sim.gpu_state()?));
+            }
             bar.update(sim.step, "");
         }
         bar.finish();
         Ok((t_run.elapsed().as_secs_f64(), sim.step - first))
-    })();
+    })(&mut last_good);
     let (run_s, stepped) = match result {
         Ok(x) => x,
         Err(e) => {
@@ -247,6 +273,20 @@ fn execute(
             }
             for f in [CHECKPOINT, RESOLVED, RUN_JSON] {
                 let _ = std::fs::remove_file(path(f));
+            }
+            if e.chain().any(|c| c.is::<crate::error::Unstable>()) {
+                if let Some((step, bufs)) = last_good {
+                    let saved = save_last_good(&mut sim, scene, step, &bufs, path(LAST_GOOD));
+                    let note = match saved {
+                        Ok(p) => format!(
+                            "the state at step {step}, the last that passed its checks, is in {} \
+                             (vibrodem export it, or run from it with --state)",
+                            p.display()
+                        ),
+                        Err(w) => format!("the last good state could not be saved: {w:#}"),
+                    };
+                    return Err(anyhow::Error::new(crate::error::Unstable(format!("{e:#}\n{note}"))));
+                }
             }
             return Err(e);
         }
@@ -276,7 +316,8 @@ fn execute(
         "neighbor_list_capacity": sim.spec.max_nbr,
         "gpu_bytes_per_sphere": sim.gpu_bytes() as f64 / n as f64,
         "effects": { "rotation": scene.effects.rotation, "tangential_history": scene.effects.friction,
-                     "gravity": scene.effects.gravity, "walls": scene.walls.len() },
+                     "gravity": scene.effects.gravity, "walls": scene.walls.len(),
+                     "energy_budget": scene.effects.energy, "floor_collisions": scene.effects.floor_count },
         "positions": format!("{:?}", scene.positions).to_lowercase(),
         "final": last.as_ref().map(|s| {
             let mut m = serde_json::Map::new();

@@ -156,8 +156,32 @@ fn missing_adapter_fails_loudly_with_install_hint() {
 fn unstable_run_stops_with_a_diagnostic_and_no_results() {
     // far too soft and too fast: the first impact overlaps beyond the bound
     let text = SMALL.replace("k_n = 6.1e7", "k_n = 1e3").replace("speed_m_s = 0.1", "speed_m_s = 3.0");
-    let err = expect_error("unstable", &text, &["--allow-large-dt"], 3);
-    assert!(err.contains("run stopped") && err.contains("grain id"), "diagnostic must say what and where");
+    let d = tmpdir("unstable");
+    let scen = d.join("scene.toml");
+    std::fs::write(&scen, &text).unwrap();
+    let out = d.join("out");
+    let o = bin().arg("run").arg(&scen).arg("--out").arg(&out).arg("--allow-large-dt").output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    eprintln!("unstable: exit {:?}, stderr: {}", o.status.code(), err.trim());
+    assert_eq!(o.status.code(), Some(3), "an unstable run exits with code 3");
+    assert!(
+        err.contains("run stopped") && err.contains("grain id") && err.contains("at step"),
+        "diagnostic must say what and where"
+    );
+    // no results, only the state it had at its last good check, which loads and exports
+    assert_eq!(files_in(&out), vec!["last_good.state".to_string()], "only the last good state is left");
+    assert!(err.contains("last_good.state"), "the message must say where the last good state is");
+    let st = vibrodem::state::State::load(&out.join("last_good.state")).unwrap();
+    assert!(st.info.contains("step"), "{}", st.info);
+    let dump = d.join("last_good.lammpstrj");
+    let o = bin()
+        .arg("export")
+        .arg(out.join("last_good.state"))
+        .args(["--format", "lammps", "--out"])
+        .arg(&dump)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// Waits until `path` exists (a child's first checkpoint), at most 60 s.

@@ -1,0 +1,444 @@
+//! Hard cases (issue 10): each must stay stable (finite, inside the container, energy bounded by
+//! the work put in, overlaps below a stated fraction of the radius, no tunnelling through the
+//! lid) or be refused before it starts by the stability check, with a message naming the key and
+//! the safe range. Shortened for CI where the case allows; each says by how much.
+
+mod common;
+use common::*;
+
+use vibrodem::observe::{field, Sample};
+use vibrodem::reference::Reference;
+use vibrodem::scenario::stability::{self, hertz_contact_time, hertz_max_overlap};
+use vibrodem::scenario::Scene;
+use vibrodem::sim::Simulation;
+use vibrodem::state::State;
+
+const G: f64 = 9.81;
+const PAPER_DT: f64 = 2.7e-6;
+
+/// What a watched run saw.
+#[derive(Debug, Default)]
+struct Watch {
+    /// smallest wall gap over all samples, in radii (negative: overlap)
+    worst_gap_r: f64,
+    /// smallest height of the lid's plane (its spheres' centres) above a grain centre (m); +inf
+    /// without lid. A grain nested in the hollow of three lid spheres sits 2.77 mm below it: one
+    /// that went through would be above it.
+    under_lid_m: f64,
+    /// largest grain-grain overlap, in radii
+    max_overlap_r: f64,
+    /// mechanical energy at the end minus at the start (J), and the work the container and
+    /// torques put in meanwhile (J)
+    d_mech_j: f64,
+    e_in_j: f64,
+    samples: Vec<Sample>,
+}
+
+/// Mechanical energy of a sample: grains' kinetic + potential + elastic, and each z-body's.
+fn mechanical(s: &Sample, scene: &Scene) -> f64 {
+    let mut e = s.energy();
+    let nw = scene.walls.len();
+    for (b, body) in scene.bodies.iter().enumerate() {
+        let (z, vz) = (s.get(field::body(nw, b, 0)), s.get(field::body(nw, b, 1)));
+        e += 0.5 * body.mass_kg * vz * vz + body.mass_kg * G * z;
+    }
+    e
+}
+
+/// Steps between the samples of a watched run.
+const SAMPLE: u64 = 5;
+
+/// Runs `steps` in chunks of `chunk`, checking every grain's gap to every (moving) wall and to
+/// the lid (body 0, if `lid`) after each chunk from the host's own geometry.
+fn watch(sim: &mut Simulation, scene: &Scene, steps: u64, chunk: u64, lid: bool) -> Watch {
+    let mut w = Watch { worst_gap_r: f64::INFINITY, under_lid_m: f64::INFINITY, ..Default::default() };
+    let first = sim.sample_now().unwrap().remove(0);
+    let mut done = 0;
+    while done < steps {
+        let n = chunk.min(steps - done);
+        // sampled every SAMPLE steps: a contact lasts ~100, so its peak overlap is seen to ~1%
+        let got = sim.advance(n, SAMPLE.min(n)).unwrap().remove(0);
+        done += n;
+        let last = got.last().unwrap().clone();
+        let state = sim.read_state().unwrap().remove(0);
+        for g in &state[..sim.n_grains] {
+            for x in g.x_m.iter().chain(&g.v_m_s) {
+                assert!(x.is_finite(), "a grain's position or velocity is not finite at t = {} s", last.t_s);
+            }
+            for wall in &scene.walls {
+                let (disp, axis) = match &wall.motion {
+                    Some(m) => {
+                        let ph = 2.0 * std::f64::consts::PI * m.frequency_hz * last.t_s + m.phase_rad;
+                        (m.amplitude_m * ph.sin(), m.axis)
+                    }
+                    None => (0.0, [0.0; 3]),
+                };
+                let rel = [0, 1, 2].map(|k| g.x_m[k] - wall.point_m[k] - disp * axis[k]);
+                let (h, _, _) = wall.gap(rel, GRAIN_R);
+                w.worst_gap_r = w.worst_gap_r.min((h - GRAIN_R) / GRAIN_R);
+            }
+            if lid {
+                let lid_z = last.get(field::body(scene.walls.len(), 0, 0));
+                w.under_lid_m = w.under_lid_m.min(lid_z - g.x_m[2]);
+            }
+        }
+        w.e_in_j += got.iter().map(|s| s.get(field::E_IN)).sum::<f64>();
+        w.max_overlap_r = got.iter().map(|s| s.get(field::MAX_OVERLAP) / GRAIN_R).fold(w.max_overlap_r, f64::max);
+        w.samples.extend(got);
+    }
+    w.d_mech_j = mechanical(w.samples.last().unwrap(), scene) - mechanical(&first, scene);
+    w
+}
+
+/// The stability verdict every watched case must pass: `bound_r` is the stated overlap bound.
+fn assert_stable(what: &str, w: &Watch, bound_r: f64, lid: bool) {
+    eprintln!(
+        "{what}: worst wall gap {:+.4} R, largest overlap {:.4} R (bound {bound_r} R), {} grain centre to lid {:.2e} m, \
+         change of mechanical energy {:.3e} J for {:.3e} J put in",
+        w.worst_gap_r,
+        w.max_overlap_r,
+        if lid { "closest" } else { "no lid:" },
+        w.under_lid_m,
+        w.d_mech_j,
+        w.e_in_j
+    );
+    assert!(w.worst_gap_r > -bound_r, "{what}: a grain overlaps a wall by more than {bound_r} R");
+    assert!(w.max_overlap_r < bound_r, "{what}: a grain-grain overlap exceeds {bound_r} R");
+    if lid {
+        assert!(w.under_lid_m > GRAIN_R, "{what}: a grain went through the lid");
+    }
+    // energy bounded: what the bed gains is at most what was put in (contacts only dissipate)
+    let scale = w.e_in_j.abs().max(1e-9);
+    assert!(w.d_mech_j <= w.e_in_j + 0.02 * scale, "{what}: energy grew beyond the work put in");
+}
+
+// ---------------------------------------------------------------- the small apparatus
+
+/// tests/data/small_apparatus.toml with `n` grains, the container driven at (amp, freq).
+fn apparatus(n: usize, amp: f64, freq: f64, extra: &[String]) -> Scene {
+    // the run's own overlap stop is set far out: each case asserts its stated bound itself
+    let mut set = vec![format!("particles.random.count={n}"), "run.max_overlap_ratio=0.9".into()];
+    for w in 0..2 {
+        set.push(format!("walls.{w}.motion.amplitude_m={amp:e}"));
+        set.push(format!("walls.{w}.motion.frequency_hz={freq:e}"));
+    }
+    set.extend(extra.iter().cloned());
+    let set: Vec<&str> = set.iter().map(String::as_str).collect();
+    scene_with(include_str!("data/small_apparatus.toml"), &set)
+}
+
+/// 60 grains and the 20 g lid settled in the small apparatus, once per test binary.
+fn settled() -> State {
+    use std::sync::OnceLock;
+    static ST: OnceLock<State> = OnceLock::new();
+    ST.get_or_init(|| {
+        let s = apparatus(60, 0.0, 0.0, &[]);
+        let path = std::env::temp_dir().join(format!("vibrodem-hard-{}.state", std::process::id()));
+        vibrodem::prepare::prepare(gpu(), &s, &path, false).unwrap_or_else(|e| panic!("{e:#}"));
+        State::load(&path).unwrap()
+    })
+    .clone()
+}
+
+fn continuing(mut s: Scene, st: &State) -> (Scene, Simulation<'static>) {
+    st.apply(&mut s, "<settled>").unwrap();
+    let sim = Simulation::with_states(gpu(), std::slice::from_ref(&s), &[st]).unwrap();
+    (s, sim)
+}
+
+/// The lid's mass hitting one grain backed rigidly, at relative speed v: the largest overlap
+/// of any contact in a bed under the lid (grain radii). A chain of grains behind it is softer,
+/// so the real overlaps are smaller: the stated bound of the cases with a lid in motion.
+fn lid_impact_bound_r(v: f64) -> f64 {
+    let (lid_kg, r_lid) = (0.02, 1e-3);
+    hertz_max_overlap(lid_kg, K_N, GRAIN_R * r_lid / (GRAIN_R + r_lid), v) / GRAIN_R
+}
+
+/// `set` on the materials and pairs the grains touch.
+fn on_all_contacts(key: &str, value: f64) -> Vec<String> {
+    ["grain", "wall", "lid"]
+        .iter()
+        .map(|m| format!("materials.{m}.{key}={value:e}"))
+        .chain(["grain:wall", "grain:lid"].iter().map(|p| format!("pairs.{p}.{key}={value:e}")))
+        .collect()
+}
+
+#[test]
+fn overdamped_and_elastic_contacts_in_the_driven_bed_stay_stable() {
+    // gamma_n = 2.9e8 (ten times the paper's: overdamped contacts) and gamma_n = 0 (elastic),
+    // the settled bed under its lid, the container shaking at 200 Hz, A = 0.053 mm (Gamma =
+    // 8.5) for 0.1 s (37,000 steps; the paper runs 78 s). Overlap bound 0.1 R.
+    for gamma in [2.9e8, 0.0] {
+        let (s, mut sim) = continuing(apparatus(60, 5.3e-5, 200.0, &on_all_contacts("gamma_n", gamma)), &settled());
+        let w = watch(&mut sim, &s, 37_000, 1850, true);
+        assert_stable(&format!("gamma_n = {gamma:e}"), &w, 0.1, true);
+    }
+}
+
+#[test]
+fn stiff_grains_run_at_the_largest_accepted_dt_and_are_refused_just_above() {
+    // k_n = 1.2e8 (twice the paper's): the stability check's dt_max for the small apparatus; at
+    // 0.99 dt_max the settled bed, driven at 200 Hz, A = 0.053 mm, stays stable for 20,000 steps
+    // (0.2 s); at 1.02 dt_max the scenario is refused with the file, the key and the safe range.
+    let set = on_all_contacts("k_n", 1.2e8);
+    let probe = apparatus(60, 5.3e-5, 200.0, &[set.clone(), vec!["run.dt_s=1e-8".into()]].concat());
+    let rep = stability::check(&probe, None);
+    eprintln!("k_n = 1.2e8: dt_max = {:.4e} s", rep.dt_max_s);
+    assert!(rep.dt_max_s > 1e-7 && rep.dt_max_s < 1e-4);
+
+    let above = [set.clone(), vec![format!("run.dt_s={:e}", 1.02 * rep.dt_max_s)]].concat();
+    let text = include_str!("data/small_apparatus.toml");
+    let e = vibrodem::scenario::load_str(text, "hard.toml", std::path::Path::new("."), &above)
+        .map(|_| ())
+        .expect_err("a dt above the stability limit must be refused");
+    let msg = format!("{e:#}");
+    eprintln!("refused: {msg}");
+    assert!(msg.contains("hard.toml") && msg.contains("run.dt_s") && msg.contains("dt_s <="), "{msg}");
+    assert!(msg.contains(&format!("{:.3e}", rep.dt_max_s)), "the message must give the safe range: {msg}");
+
+    let at = [set, vec![format!("run.dt_s={:e}", 0.99 * rep.dt_max_s)]].concat();
+    let (s, mut sim) = continuing(apparatus(60, 5.3e-5, 200.0, &at), &settled());
+    let w = watch(&mut sim, &s, 20_000, 2000, true);
+    assert_stable("k_n = 1.2e8 at 0.99 dt_max", &w, 0.1, true);
+}
+
+#[test]
+fn a_bed_that_takes_off_at_20_hz_stays_contained() {
+    // 20 Hz, A = 2 mm: Gamma = A w^2 / g = 3.2, so the bed and the lid leave the floor each
+    // period. Two periods (0.1 s, 37,000 steps) from the settled bed. The container starts at
+    // its full speed A w = 0.25 m/s; the lid can meet grains at up to 2 A w: the bound.
+    let (amp, freq) = (2e-3, 20.0);
+    let bound = lid_impact_bound_r(2.0 * amp * 2.0 * std::f64::consts::PI * freq);
+    let (s, mut sim) = continuing(apparatus(60, amp, freq, &[]), &settled());
+    let w = watch(&mut sim, &s, 37_000, 925, true);
+    assert_stable("20 Hz, Gamma 3.2", &w, bound, true);
+    let lid: Vec<f64> = w.samples.iter().map(|x| x.get(field::body(2, 0, 0))).collect();
+    let rise = lid.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - lid[0];
+    eprintln!("the lid rose {rise:.2e} m above its rest");
+    assert!(rise > amp, "the bed never took off");
+}
+
+#[test]
+fn the_lid_dropped_from_5_mm_lands_on_the_bed_without_tunnelling() {
+    // The settled bed with its lid lifted 5 mm: it falls (0.31 m/s at impact), lands, and comes
+    // to rest on the grains, none of which passes through it. 0.1 s = 37,000 steps.
+    let mut st = settled();
+    let z0 = st.bodies[0].center_m[2];
+    st.bodies[0].center_m[2] += 5e-3;
+    let bound = lid_impact_bound_r((2.0 * G * 5e-3).sqrt());
+    let (s, mut sim) = continuing(apparatus(60, 0.0, 0.0, &[]), &st);
+    let w = watch(&mut sim, &s, 37_000, 370, true);
+    assert_stable("lid dropped from 5 mm", &w, bound, true);
+    let end = w.samples.last().unwrap();
+    let (z, vz) = (end.get(field::body(2, 0, 0)), end.get(field::body(2, 0, 1)));
+    eprintln!("lid: rest z {z0:.5} m, dropped from {:.5} m, at the end z = {z:.5} m, vz = {vz:.2e} m/s", z0 + 5e-3);
+    assert!((z - z0).abs() < 1e-3, "the lid did not come back to rest on the bed");
+    assert!(vz.abs() < 0.02, "the lid is still moving");
+}
+
+#[test]
+fn a_bed_at_rest_stays_at_rest() {
+    // The settled bed in a still container for 200,000 steps (0.54 s; the issue asks 1e6: 1/5
+    // of it here, for CI). No creep: over the second half every grain stays within 1 um of
+    // where it was, less than it moved in the first (what is left of the settling decays), and
+    // the kinetic energy stays at its floor (below the settled threshold, 1e-7 J).
+    let (s, mut sim) = continuing(apparatus(60, 0.0, 0.0, &[]), &settled());
+    let at = |sim: &Simulation| sim.read_state().unwrap().remove(0);
+    let moved = |a: &[vibrodem::sim::GrainState], b: &[vibrodem::sim::GrainState]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (0..3).map(|k| (p.x_m[k] - q.x_m[k]).powi(2)).sum::<f64>().sqrt())
+            .fold(0.0, f64::max)
+    };
+    let x0 = at(&sim);
+    let w1 = watch(&mut sim, &s, 100_000, 20_000, true);
+    let x1 = at(&sim);
+    let w2 = watch(&mut sim, &s, 100_000, 20_000, true);
+    let x2 = at(&sim);
+    let n = sim.n_grains;
+    let (first, second) = (moved(&x0[..n], &x1[..n]), moved(&x1[..n], &x2[..n]));
+    let k_max = w1.samples.iter().chain(&w2.samples).map(|x| x.get(field::K)).fold(0.0, f64::max);
+    eprintln!("largest displacement: {first:.3e} m in the first 1e5 steps, {second:.3e} m in the second; K at most {k_max:.2e} J");
+    assert_stable("bed at rest, first half", &w1, 0.1, true);
+    assert_stable("bed at rest, second half", &w2, 0.1, true);
+    assert!(second < 1e-6 && second <= first, "the bed creeps");
+    assert!(k_max < 1e-7, "the bed at rest gained kinetic energy");
+}
+
+// ---------------------------------------------------------------- single grains and bodies
+
+fn funnel_or_cone(apex_up: bool, grains: &str, amp: f64) -> String {
+    let mut t = run_header(PAPER_DT, 1, [0.0, 0.0, -G], [-0.016, -0.016, -0.008], [0.016, 0.016, 0.03]);
+    t += "sample_every = 100\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &material("wall", 6e7, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += "[pairs.\"grain:wall\"]\nk_n = 6e7\nk_t = 1.3e8\ngamma_n = 2.9e7\ngamma_t = 2.3e5\nmu = 0.5\n";
+    t += &format!(
+        "[[walls]]\nkind = \"cone\"\npoint_m = [0.0, 0.0, 0.0]\nhalf_angle_deg = 67.11\napex_up = {apex_up}\nmaterial = \"wall\"\n\
+         motion = {{ amplitude_m = {amp:e}, frequency_hz = 200.0 }}\n\
+         [[walls]]\nkind = \"cylinder\"\npoint_m = [0.0, 0.0, 0.0]\nradius_m = 0.015\nmaterial = \"wall\"\n\
+         motion = {{ amplitude_m = {amp:e}, frequency_hz = 200.0 }}\n"
+    );
+    t + grains
+}
+
+#[test]
+fn a_single_grain_follows_the_f64_reference() {
+    // One grain (a batch of one sphere: every reduction and dispatch at its smallest), dropped on
+    // the apex-up cone off its axis, bounces and rolls down: it follows the f64 reference of
+    // the same force law for 5000 steps (13.5 ms), to 1e-6 m.
+    let t = funnel_or_cone(true, &particle([0.004, 0.001, 0.006], [0.0; 3], [0.0; 3]), 0.0);
+    let s = scene(&t);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let mut twin = Reference::new(&s);
+    let mut worst: f64 = 0.0;
+    for _ in 0..50 {
+        sim.advance(100, 100).unwrap();
+        twin.run(100);
+        let g = sim.read_state().unwrap()[0][0];
+        worst = worst.max((0..3).map(|k| (g.x_m[k] - twin.x[0][k]).powi(2)).sum::<f64>().sqrt());
+    }
+    let g = sim.read_state().unwrap()[0][0];
+    eprintln!("single grain: at {:?} m after 5000 steps, largest distance to the f64 twin {worst:.2e} m", g.x_m);
+    assert!(g.x_m[2] < 0.006 - 1e-4, "the grain did not fall");
+    assert!(worst < 1e-6, "the single grain leaves the f64 reference");
+}
+
+#[test]
+fn grains_jammed_at_the_funnel_apex_and_in_the_floor_wall_corner_stay_put_under_drive() {
+    // One grain resting in the apex of a funnel (cone apex down: it touches the cone on a
+    // circle, where the surface normal is singular) and one in the corner of the apex-up cone and
+    // the cylinder; both containers shake at 200 Hz, A = 0.053 mm (Gamma 8.5) for 37,000 steps.
+    let beta = (90.0f64 - 67.11).to_radians();
+    let apex_h = GRAIN_R / beta.cos() + 2e-5;
+    let rho = 0.015 - GRAIN_R - 2e-5;
+    let corner_z = -rho * beta.tan() + GRAIN_R / beta.cos() + 2e-5;
+    for (what, apex_up, x) in
+        [("funnel apex", false, [0.0, 0.0, apex_h]), ("floor-wall corner", true, [rho, 0.0, corner_z])]
+    {
+        let s = scene(&funnel_or_cone(apex_up, &particle(x, [0.0; 3], [0.0; 3]), 5.3e-5));
+        let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+        let w = watch(&mut sim, &s, 37_000, 1000, false);
+        assert_stable(what, &w, 0.1, false);
+        let g = sim.read_state().unwrap()[0][0];
+        let moved = (0..3).map(|k| (g.x_m[k] - x[k]).powi(2)).sum::<f64>().sqrt();
+        eprintln!("{what}: ends {moved:.2e} m from where it started");
+        assert!(moved < 2e-3, "{what}: the grain left its place");
+    }
+}
+
+fn two_body_scene(body: &str, grain_x: [f64; 3], grain_v: [f64; 3]) -> Scene {
+    let mut t = run_header(PAPER_DT, 1, [0.0; 3], [-0.03, -0.03, -0.03], [0.03, 0.03, 0.03]);
+    t += "sample_every = 1\nimpact_speed_m_s = 1.0\nmax_overlap_ratio = 0.3\n";
+    t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
+    t += body;
+    t += &particle(grain_x, grain_v, [0.0; 3]);
+    scene(&t)
+}
+
+#[test]
+fn a_grain_hitting_the_lid_and_the_vane_bounces_as_two_bodies() {
+    // Elastic, frictionless, no gravity. A grain moving up at v hits one sphere of a free lid
+    // (mass M, free along z): m_eff = m M / (m + M), and after the impact the lid moves at
+    // 2 m v / (m + M) and the grain at (m - M) v / (m + M). A grain moving at v along y hits the
+    // outer sphere of a vane (inertia I, turning about z) at lever arm rho: the vane's mass at
+    // the contact is I / rho^2. Both within 1%, and the contact lasts the Hertz time of m_eff.
+    let (m, v) = (GRAIN_MASS, 0.5);
+    let (big_m, r_lid) = (0.02, 1e-3);
+    let lid = format!(
+        "[[bodies]]\nname = \"lid\"\nkind = \"disc\"\ncenter_m = [0.0, 0.0, 0.0]\nsphere_radius_m = {r_lid:e}\n\
+         disc_radius_m = 0.015\nmass_kg = {big_m:e}\ndof = \"z\"\nmaterial = \"grain\"\n"
+    );
+    let gap = 1e-5;
+    let s = two_body_scene(&lid, [0.0, 0.0, -(GRAIN_R + r_lid + gap)], [0.0, 0.0, v]);
+    assert!(s.bodies[0].members.iter().any(|(p, _)| p[0] == 0.0 && p[1] == 0.0), "a lid sphere on the axis");
+    let m_eff = m * big_m / (m + big_m);
+    let r_eff = GRAIN_R * r_lid / (GRAIN_R + r_lid);
+    let tc = hertz_contact_time(m_eff, K_N, r_eff, v);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let steps = ((gap / v + 1.5 * tc) / PAPER_DT) as u64;
+    let ser = sim.advance(steps, 1).unwrap().remove(0);
+    let lid_v = ser.last().unwrap().get(field::body(0, 0, 1));
+    let grain_v = sim.read_state().unwrap()[0][0].v_m_s[2];
+    let touching = ser.iter().filter(|x| x.get(field::MAX_OVERLAP) > 0.0).count() as f64 * PAPER_DT;
+    let xi = ser.iter().map(|x| x.get(field::MAX_OVERLAP)).fold(0.0, f64::max);
+    let (lid_want, grain_want) = (2.0 * m * v / (m + big_m), (m - big_m) * v / (m + big_m));
+    eprintln!(
+        "lid: v {lid_v:.5e} (closed form {lid_want:.5e}), grain {grain_v:.5e} ({grain_want:.5e}) m/s; \
+         contact {touching:.4e} s ({tc:.4e}), overlap {xi:.4e} m ({:.4e})",
+        hertz_max_overlap(m_eff, K_N, r_eff, v)
+    );
+    assert!((lid_v / lid_want - 1.0).abs() < 0.01, "lid speed after the impact");
+    assert!((grain_v / grain_want - 1.0).abs() < 0.01, "grain speed after the impact");
+    assert!((touching / tc - 1.0).abs() < 0.03, "contact time with m_eff of grain and lid");
+
+    let (inertia, r_v) = (3.53e-7, 2.25e-3);
+    let vane = format!(
+        "[[bodies]]\nname = \"vane\"\nkind = \"vane\"\ncenter_m = [0.0, 0.0, 0.0]\nsphere_radius_m = {r_v:e}\nrows = 2\ncolumns = 6\n\
+         mass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = {inertia:e}\ntorque_n_m = 0.0\nmaterial = \"grain\"\n"
+    );
+    let probe = two_body_scene(&vane, [0.0, 0.02, 0.0], [0.0; 3]);
+    let (outer, _) =
+        probe.bodies[0].members.iter().cloned().fold(([0.0; 3], 0.0), |a, b| if b.0[0] > a.0[0] { b } else { a });
+    let rho = outer[0];
+    let s = two_body_scene(&vane, [rho, -(GRAIN_R + r_v + gap), outer[2]], [0.0, v, 0.0]);
+    let m_star = inertia / (rho * rho);
+    let m_eff = m * m_star / (m + m_star);
+    let r_eff = GRAIN_R * r_v / (GRAIN_R + r_v);
+    let tc = hertz_contact_time(m_eff, K_N, r_eff, v);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let steps = ((gap / v + 1.5 * tc) / PAPER_DT) as u64;
+    let ser = sim.advance(steps, 1).unwrap().remove(0);
+    let omega = ser.last().unwrap().get(field::body(0, 0, 2));
+    let grain_v = sim.read_state().unwrap()[0][0].v_m_s[1];
+    let touching = ser.iter().filter(|x| x.get(field::MAX_OVERLAP) > 0.0).count() as f64 * PAPER_DT;
+    let (w_want, grain_want) = (2.0 * m * v / ((m + m_star) * rho), (m - m_star) * v / (m + m_star));
+    eprintln!(
+        "vane: lever {rho:.4e} m, I/rho^2 = {m_star:.4e} kg; omega {omega:.5e} (closed form {w_want:.5e}) rad/s, \
+         grain {grain_v:.5e} ({grain_want:.5e}) m/s; contact {touching:.4e} s ({tc:.4e})"
+    );
+    assert!((omega / w_want - 1.0).abs() < 0.01, "vane spin after the impact");
+    assert!((grain_v / grain_want - 1.0).abs() < 0.01, "grain speed after hitting the vane");
+    assert!((touching / tc - 1.0).abs() < 0.03, "contact time with m_eff of grain and vane");
+}
+
+#[test]
+fn head_on_impacts_at_5_m_s_at_the_paper_dt_match_the_f64_reference() {
+    // Grain on grain and grain on wall at 5 m/s with the paper's contact set (a) and dt: the
+    // stability check accepts them (the contact spans ~75 steps); the restitution matches the
+    // f64 reference to 0.5%, the overlap stays below the stated 0.25 R (closed form 0.17 R), and
+    // the grains come apart (no tunnelling).
+    let v = 5.0;
+    let mut t = run_header(PAPER_DT, 1, [0.0; 3], [-0.01; 3], [0.01; 3]);
+    t += "impact_speed_m_s = 5.0\nmax_overlap_ratio = 0.25\nsample_every = 1\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &wall([0.0, 0.0, -0.008], [0.0, 0.0, 1.0], "grain");
+    t += &particle([-GRAIN_R - 1e-6, 0.0, 0.0], [v / 2.0, 0.0, 0.0], [0.0; 3]);
+    t += &particle([GRAIN_R + 1e-6, 0.0, 0.0], [-v / 2.0, 0.0, 0.0], [0.0; 3]);
+    t += &particle([0.006, 0.0, -0.008 + GRAIN_R + 1e-6], [0.0, 0.0, -v], [0.0; 3]);
+    let s = scene(&t);
+    assert!(stability::check(&s, None).ok);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let mut twin = Reference::new(&s);
+    // the wall contact (m_eff = m, R_eff = R) lasts 15% longer than the pair's
+    let steps = (2.0 * hertz_contact_time(GRAIN_MASS / 2.0, K_N, GRAIN_R / 2.0, v) / PAPER_DT) as u64;
+    let ser = sim.advance(steps, 1).unwrap().remove(0);
+    twin.run(steps);
+    let g = sim.read_state().unwrap().remove(0);
+    let xi = ser.iter().map(|x| x.get(field::MAX_OVERLAP)).fold(0.0, f64::max);
+    let e_pair = (g[1].v_m_s[0] - g[0].v_m_s[0]) / v;
+    let e_pair_ref = (twin.v[1][0] - twin.v[0][0]) / v;
+    let e_wall = g[2].v_m_s[2] / v;
+    let e_wall_ref = twin.v[2][2] / v;
+    eprintln!(
+        "5 m/s: grain-grain e = {e_pair:.5} (f64 {e_pair_ref:.5}), grain-wall e = {e_wall:.5} (f64 {e_wall_ref:.5}), \
+         largest overlap {:.4} R (closed form, undamped {:.4} R)",
+        xi / GRAIN_R,
+        hertz_max_overlap(GRAIN_MASS / 2.0, K_N, GRAIN_R / 2.0, v) / GRAIN_R
+    );
+    assert!(e_pair > 0.0 && e_pair < 1.0 && e_wall > 0.0 && e_wall < 1.0, "restitution outside (0, 1)");
+    assert!((e_pair / e_pair_ref - 1.0).abs() < 5e-3 && (e_wall / e_wall_ref - 1.0).abs() < 5e-3);
+    assert!(xi < 0.25 * GRAIN_R);
+    assert!(g[1].x_m[0] - g[0].x_m[0] > 2.0 * GRAIN_R, "the grains did not come apart");
+    assert!(g[2].x_m[2] > -0.008 + GRAIN_R, "the grain did not leave the wall");
+}
