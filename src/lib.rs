@@ -18,6 +18,7 @@ pub mod prepare;
 pub mod progress;
 pub mod provenance;
 pub mod reference;
+pub mod render;
 pub mod report;
 pub mod run;
 pub mod scenario;

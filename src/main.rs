@@ -52,6 +52,8 @@ enum Cmd {
         /// Start from a state saved by `vibrodem prepare` (replaces the scenario's grains)
         #[arg(long)]
         state: Option<PathBuf>,
+        #[command(flatten)]
+        frames: vibrodem::render::FrameArgs,
     },
     /// Pour and settle the scenario's bed (container at rest, torques off) and save its state
     Prepare {
@@ -86,6 +88,8 @@ enum Cmd {
         /// SLURM_ARRAY_TASK_COUNT when set); `vibrodem merge` combines the shards
         #[arg(long)]
         shard: Option<String>,
+        #[command(flatten)]
+        frames: vibrodem::render::FrameArgs,
     },
     /// Write a state's grains as a particle CSV (particles.file reads it back), a LAMMPS dump
     /// frame, or a VTU file for ParaView
@@ -103,6 +107,20 @@ enum Cmd {
         dirs: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Render a state file, a run folder (its dump's last frame) or a LAMMPS dump to a PNG
+    Snapshot {
+        /// State file (vibrodem prepare), run folder or dump file
+        input: PathBuf,
+        /// PNG file to write
+        #[arg(long)]
+        out: PathBuf,
+        /// The scenario of the input: required for a state file; for a run folder it defaults
+        /// to the one its summary.json names; a dump without it is drawn without the container
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        #[command(flatten)]
+        args: vibrodem::render::SnapshotArgs,
     },
     /// Fit the driven-damped oscillator to K(f) of a sweep's points.csv, one fit per group of the
     /// other swept keys
@@ -214,8 +232,19 @@ fn real_main() -> Result<()> {
             print_run(&r, &gpu, &dir);
         }
         Cmd::Run {
-            scenario, out, mut set, steps, dump_every, allow_large_dt, state, checkpoint_every, dump, ..
+            scenario,
+            out,
+            mut set,
+            steps,
+            dump_every,
+            allow_large_dt,
+            state,
+            checkpoint_every,
+            dump,
+            frames,
+            ..
         } => {
+            let snapshots = frames.spec()?;
             if allow_large_dt {
                 set.push("run.allow_large_dt=true".into());
             }
@@ -246,6 +275,7 @@ fn real_main() -> Result<()> {
                 checkpoint_every,
                 state: state.clone(),
                 progress: true,
+                snapshots,
             };
             let r = run::run_scene(&gpu, &scene, start.as_ref(), &opt)?;
             print_run(&r, &gpu, &out);
@@ -280,8 +310,9 @@ fn real_main() -> Result<()> {
                 out.display()
             );
         }
-        Cmd::Sweep { scenario, over, out, state, set, batch, checkpoint_every, shard } => {
+        Cmd::Sweep { scenario, over, out, state, set, batch, checkpoint_every, shard, frames } => {
             let shard = vibrodem::sweep::parse_shard(shard.as_deref())?;
+            let snapshots = frames.spec()?;
             let axes = over
                 .iter()
                 .map(|o| vibrodem::sweep::parse_over(o))
@@ -311,6 +342,7 @@ fn real_main() -> Result<()> {
                     out_dir: &out,
                     batch,
                     progress: true,
+                    snapshots: snapshots.as_ref(),
                 },
             )?;
             println!(
@@ -325,6 +357,21 @@ fn real_main() -> Result<()> {
                     r.params, r.s, r.k_j.mean, r.k_j.se, r.floor_collisions_per_s.mean
                 );
             }
+        }
+        Cmd::Snapshot { input, out, scenario, args } => {
+            let frame = vibrodem::render::scene::load_input(&input, scenario.as_deref())?;
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            let t = vibrodem::render::snapshot_command(&gpu, &frame, &args.options(), &out)?;
+            println!(
+                "wrote {} ({} spheres, {}x{}) in {:.3} s + {:.3} s PNG encoding on {}",
+                out.display(),
+                frame.balls.len(),
+                args.size.width,
+                args.size.height,
+                t.render_s,
+                t.encode_s,
+                gpu.info.name
+            );
         }
         Cmd::Fit { points, fix_alpha, fix_fk_hz } => {
             let groups = vibrodem::model::read_k_of_f(&points).map_err(vibrodem::error::bad_input)?;

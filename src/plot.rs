@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use crate::model::{self, Params};
 use crate::sweep::PointResult;
 
-const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSansMono.ttf");
+pub(crate) const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSansMono.ttf");
 const W: u32 = 900;
 const H: u32 = 640;
 

@@ -99,6 +99,7 @@ fn run_sweep(
             shard: None,
             adapter: "",
             progress: true,
+            snapshots: None,
         },
     )
 }

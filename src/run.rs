@@ -44,6 +44,10 @@ pub struct RunOptions {
     pub state: Option<PathBuf>,
     #[serde(skip)]
     pub progress: bool,
+    /// Frames every N steps into OUT/frames/ (staged like the other results). Not kept in
+    /// run.json: a resumed run draws no frames (their numbering would restart).
+    #[serde(skip)]
+    pub snapshots: Option<crate::render::FrameSpec>,
 }
 
 pub struct RunResult {
@@ -217,11 +221,17 @@ fn execute(
             Some(Dump { file, path: p, gz, bytes, layout })
         }
     };
+    // frames (staged like the other results; a resumed run draws none: see RunOptions)
+    let mut frames = opt.snapshots.as_ref().map(|s| crate::render::Frames::new(gpu, s)).transpose()?;
+    let frames_dir = [path("frames")];
     let mut last_good = None;
     let result = (|last_good: &mut Option<GoodState>| -> Result<(f64, u64)> {
         if ckpt.is_none() {
             if let Some(d) = &mut dump {
                 d.frame(&sim)?;
+            }
+            if let Some(f) = &mut frames {
+                f.capture(gpu, &sim, std::slice::from_ref(scene), &frames_dir, 0)?;
             }
         }
         let mut bar = crate::progress::Progress::new(opt.progress, Some(steps), "run");
@@ -233,13 +243,20 @@ fn execute(
         *last_good = Some((sim.step, sim.gpu_state()?));
         while sim.step < steps {
             let next = |every: Option<u64>| every.map(|e| (sim.step / e + 1) * e).unwrap_or(u64::MAX);
-            let stop = steps.min(next(opt.dump_every)).min(next(opt.checkpoint_every)).min(next(Some(tick)));
+            let stop = steps
+                .min(next(opt.dump_every))
+                .min(next(opt.checkpoint_every))
+                .min(next(Some(tick)))
+                .min(sim.step.saturating_add(crate::render::until_next(frames.as_ref(), sim.step)));
             let mut got = sim.advance(stop - sim.step, scene.sample_every)?;
             series.append(&mut got[0]);
             if let (Some(d), Some(every)) = (&mut dump, opt.dump_every) {
                 if sim.step % every == 0 {
                     d.frame(&sim)?;
                 }
+            }
+            if let Some(f) = &mut frames {
+                f.capture(gpu, &sim, std::slice::from_ref(scene), &frames_dir, sim.step)?;
             }
             if let Some(every) = opt.checkpoint_every {
                 if sim.step % every == 0 && sim.step < steps {
@@ -262,7 +279,9 @@ fn execute(
             bar.update(sim.step, "");
         }
         bar.finish();
-        Ok((t_run.elapsed().as_secs_f64(), sim.step - first))
+        // the frames' rendering is not the engine's time
+        let run_s = t_run.elapsed().as_secs_f64() - frames.as_ref().map_or(0.0, |f| f.seconds);
+        Ok((run_s, sim.step - first))
     })(&mut last_good);
     let (run_s, stepped) = match result {
         Ok(x) => x,
@@ -336,5 +355,8 @@ fn execute(
     files::write_atomic(&path("series.csv"), csv.as_bytes())?;
     files::write_atomic(&path("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     let _ = std::fs::remove_file(path(CHECKPOINT));
+    if let Some(f) = &mut frames {
+        f.commit()?;
+    }
     Ok(RunResult { series, summary })
 }

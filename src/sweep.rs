@@ -259,6 +259,8 @@ pub struct SweepInput<'a> {
     /// Adapter description, for the points' provenance
     pub adapter: &'a str,
     pub progress: bool,
+    /// Frames every N steps of each point into OUT/frames/pNNNN/, committed with the point.
+    pub snapshots: Option<&'a crate::render::FrameSpec>,
 }
 
 fn point_path(dir: &Path, i: usize) -> PathBuf {
@@ -387,6 +389,7 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
     if inp.progress && todo.len() < mine.len() {
         eprintln!("resuming: {} of {} points already done", mine.len() - todo.len(), mine.len());
     }
+    let mut frames = inp.snapshots.map(|s| crate::render::Frames::new(gpu, s)).transpose()?;
     for chunk in todo.chunks(batch) {
         let mut scenes = Vec::new();
         for &i in chunk {
@@ -401,7 +404,7 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
             s.choose_tracers(pl.tracers);
             scenes.push(s);
         }
-        let got = run_batch(gpu, inp, &pl, chunk, &scenes)?;
+        let got = run_batch(gpu, inp, &pl, chunk, &scenes, frames.as_mut())?;
         for (k, &i) in chunk.iter().enumerate() {
             let params: BTreeMap<String, f64> = pts[i].iter().cloned().collect();
             let r = reduce(&scenes[k], &got[k], i, params);
@@ -417,6 +420,9 @@ pub fn run(gpu: &Gpu, inp: &SweepInput) -> Result<Vec<PointResult>> {
             results[i] = Some(r);
         }
         let _ = std::fs::remove_file(batch_checkpoint(inp.out_dir, chunk));
+        if let Some(f) = &mut frames {
+            f.commit()?;
+        }
     }
     if results.iter().all(Option::is_some) {
         let all: Vec<PointResult> = results.into_iter().map(|r| r.expect("every point")).collect();
@@ -433,7 +439,14 @@ fn batch_checkpoint(dir: &Path, chunk: &[usize]) -> PathBuf {
 
 /// Runs one batch of points as replicas (transient, then the sampled window), continuing its
 /// checkpoint if one is there; returns each replica's window samples.
-fn run_batch(gpu: &Gpu, inp: &SweepInput, pl: &Plan, chunk: &[usize], scenes: &[Scene]) -> Result<Vec<Vec<Sample>>> {
+fn run_batch(
+    gpu: &Gpu,
+    inp: &SweepInput,
+    pl: &Plan,
+    chunk: &[usize],
+    scenes: &[Scene],
+    mut frames: Option<&mut crate::render::Frames>,
+) -> Result<Vec<Vec<Sample>>> {
     let dt = scenes[0].dt_s;
     let every = scenes[0].sample_every;
     let transient = (pl.transient_s / dt).round() as u64;
@@ -460,9 +473,21 @@ fn run_batch(gpu: &Gpu, inp: &SweepInput, pl: &Plan, chunk: &[usize], scenes: &[
         &format!("sweep points {}..={}", chunk[0], chunk[chunk.len() - 1]),
     );
     let end = transient + window;
+    // each point's frames (a batch continued from its checkpoint draws none: their numbering
+    // would restart)
+    let dirs: Vec<PathBuf> = chunk.iter().map(|i| inp.out_dir.join("frames").join(format!("p{i:04}"))).collect();
+    if sim.step > 0 {
+        frames = None;
+    }
+    if let Some(f) = frames.as_deref_mut() {
+        f.capture(gpu, &sim, scenes, &dirs, 0)?;
+    }
     while sim.step < end {
         let next = |e: Option<u64>| e.map(|e| (sim.step / e + 1) * e).unwrap_or(u64::MAX);
-        let mut stop = end.min(next(inp.checkpoint_every)).min(next(Some(20_000)));
+        let mut stop = end
+            .min(next(inp.checkpoint_every))
+            .min(next(Some(20_000)))
+            .min(sim.step.saturating_add(crate::render::until_next(frames.as_deref(), sim.step)));
         if sim.step < transient {
             stop = stop.min(transient);
         }
@@ -472,6 +497,9 @@ fn run_batch(gpu: &Gpu, inp: &SweepInput, pl: &Plan, chunk: &[usize], scenes: &[
             for (g, mut v) in got.iter_mut().zip(out) {
                 g.append(&mut v);
             }
+        }
+        if let Some(f) = frames.as_deref_mut() {
+            f.capture(gpu, &sim, scenes, &dirs, sim.step)?;
         }
         if let Some(e) = inp.checkpoint_every {
             if sim.step % e == 0 && sim.step < end {

@@ -193,6 +193,7 @@ fn sweep_batched_equals_sequential_and_resumes() {
                 shard,
                 adapter: "test",
                 progress: false,
+                snapshots: None,
             },
         );
         r.unwrap()
@@ -243,6 +244,7 @@ fn sweep_batched_equals_sequential_and_resumes() {
             checkpoint_every: None,
             shard: None,
             adapter: "test",
+            snapshots: None,
             progress: false,
         },
     )
