@@ -98,6 +98,9 @@ impl Dump {
 
 /// Runs `scene`, continuing `start` (a saved state, already applied to the scene) if given.
 pub fn run_scene(gpu: &Gpu, scene: &Scene, start: Option<&State>, opt: &RunOptions) -> Result<RunResult> {
+    if let Some(s) = &opt.snapshots {
+        crate::render::Renderer::check_size(gpu, s.options.size)?; // bad input: before any file
+    }
     begin(scene, opt)?;
     execute(gpu, scene, start, None, opt)
 }

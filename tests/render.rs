@@ -452,8 +452,9 @@ fn runs_refuse_bad_frame_options_and_a_failed_run_leaves_no_frames() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    // only the state at its last good check (tests/cli.rs), no frames
     assert!(
-        files_in(&out).is_empty(),
+        files_in(&out) == vec!["last_good.state".to_string()],
         "a failed run left {:?} (frames: {:?})",
         files_in(&out),
         files_in(&out.join("frames"))

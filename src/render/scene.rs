@@ -182,6 +182,8 @@ fn parse_last_frame(text: &str, origin: &str) -> Result<DumpFrame> {
         if l.starts_with("ITEM: NUMBER OF ATOMS") {
             let (ln, s) = next("the number of atoms")?;
             n = Some(s.trim().parse::<usize>().map_err(|_| anyhow!("{origin}:{ln}: {s:?} is not a count"))?);
+        } else if l.starts_with("ITEM: TIME") && !l.starts_with("ITEM: TIMESTEP") {
+            next("the time")?; // LAMMPS `dump_modify time yes`, as vibrodem writes it
         } else if let Some(c) = l.strip_prefix("ITEM: ATOMS") {
             break c.split_whitespace().map(str::to_string).collect();
         } else if l.starts_with("ITEM:") && !l.starts_with("ITEM: BOX") {
@@ -195,7 +197,8 @@ fn parse_last_frame(text: &str, origin: &str) -> Result<DumpFrame> {
     };
     let (ty, x, r) = (need("type")?, [need("x")?, need("y")?, need("z")?], need("radius")?);
     let v = [col("vx"), col("vy"), col("vz")];
-    let w = [col("wx"), col("wy"), col("wz")];
+    // angular velocity as vibrodem writes it (omegax, LAMMPS's name) or as wx
+    let w = [col("omegax").or(col("wx")), col("omegay").or(col("wy")), col("omegaz").or(col("wz"))];
     let mut atoms = Vec::with_capacity(n);
     for _ in 0..n {
         let (ln, l) = next("all its atoms (truncated)")?;
