@@ -4,6 +4,7 @@
 // Validation writes `!(x > 0.0)` on purpose: NaN fails it, where `x <= 0.0` would let NaN through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod accuracy;
 pub mod bench;
 pub mod checkpoint;
 pub mod drive;

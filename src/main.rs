@@ -145,6 +145,18 @@ enum Cmd {
         #[arg(long, default_value = "docs/reproduction.md")]
         out: PathBuf,
     },
+    /// What accuracy costs in time: sweep dt, positions, skin, rebuilds; write docs/accuracy.md
+    /// with its Pareto figure, the recommended settings and the cost of each effect
+    Accuracy {
+        /// Minutes on a CPU adapter (short windows, fewer settings): what CI runs
+        #[arg(long)]
+        quick: bool,
+        #[arg(long, default_value = "docs/accuracy.md")]
+        out: PathBuf,
+        /// Folder for the settled bed
+        #[arg(long, default_value = "out/accuracy")]
+        work: PathBuf,
+    },
     /// Draw a sweep's figures (PNG) into its folder
     Plot { dir: PathBuf },
     /// Validate a scenario and print its stability report, without running it
@@ -386,6 +398,12 @@ fn real_main() -> Result<()> {
             let r = vibrodem::report::run(&gpu, &p, &work)?;
             let d = vibrodem::report::write_markdown(&p, &r, &work, &out, &gpu.describe())?;
             println!("wrote {} in {:.0} s", d.display(), r.seconds);
+        }
+        Cmd::Accuracy { quick, out, work } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            eprintln!("adapter: {}", gpu.describe());
+            let p = vibrodem::accuracy::write(&gpu, &vibrodem::accuracy::Options { quick, out, work })?;
+            println!("wrote {}", p.display());
         }
         Cmd::Plot { dir } => {
             for p in vibrodem::plot::plot_dir(&dir)? {

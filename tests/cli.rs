@@ -367,3 +367,43 @@ fn a_sweep_killed_mid_point_continues_from_its_checkpoint() {
         std::fs::read(cut.join("series/p0001.csv")).unwrap()
     );
 }
+
+/// `vibrodem accuracy --quick`, the form CI runs: the report, its figure and the effects table are
+/// written, and the numbers in its table say what the physics says they must: the damped
+/// restitution error falls with dt (a first-order error in the damping force), the analytic cases
+/// at the paper's dt are within their stated bounds, split positions keep the cluster far closer
+/// to its f64 twin than plain f32, and the skin and rebuild knobs change no number.
+#[test]
+fn accuracy_quick_writes_its_report_and_its_numbers_hold() {
+    let d = tmpdir("accuracy");
+    let md = d.join("docs/accuracy.md");
+    let o =
+        bin().arg("accuracy").arg("--quick").arg("--out").arg(&md).arg("--work").arg(d.join("work")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&md).unwrap();
+    let png = std::fs::read(d.join("docs/figures/accuracy_pareto.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "the Pareto figure is not a PNG");
+    let row = |name: &str| -> Vec<String> {
+        let line =
+            text.lines().find(|l| l.starts_with(&format!("| {name} |"))).unwrap_or_else(|| panic!("no row {name}"));
+        line.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect()
+    };
+    let num = |r: &[String], col: usize| -> f64 { r[col].parse().unwrap_or_else(|_| panic!("{:?} column {col}", r)) };
+    let paper = row("dt 1x (paper)");
+    eprintln!("paper row: {paper:?}");
+    assert!(num(&paper, 2).abs() < 1e-3, "contact time error {}", paper[2]);
+    assert!(num(&paper, 3).abs() < 3e-3, "restitution error {}", paper[3]);
+    assert!(num(&paper, 4).abs() < 2e-3, "5/7 rolling error {}", paper[4]);
+    assert!(num(&paper, 5) < 1e-7, "cluster distance {} m", paper[5]);
+    let e: Vec<f64> = ["dt 0.25x", "dt 1x (paper)", "dt 2x"].iter().map(|n| num(&row(n), 3).abs()).collect();
+    assert!(e[0] < e[1] && e[1] < e[2], "restitution error does not fall with dt: {e:?}");
+    let plain = row("plain f32 positions");
+    assert!(num(&plain, 5) > 10.0 * num(&paper, 5), "split positions gain nothing: {} vs {}", plain[5], paper[5]);
+    for knob in ["skin 0.05 d", "skin 0.5 d", "rebuild every step"] {
+        assert_eq!(row(knob)[2..9], paper[2..9], "{knob} changed a number");
+    }
+    for use_ in ["quick look", "production sweep", "validation"] {
+        assert!(text.contains(&format!("- **{use_}**: dt ")), "no recommendation for {use_}");
+    }
+    assert!(text.contains("vs full") && text.contains("- body \"lid\""), "no effects table");
+}
