@@ -525,7 +525,7 @@ pub fn markdown(r: &Report, opt: &Options, adapter: &str, figure: &str) -> Strin
     let _ = writeln!(s, "\n![accuracy against cost]({figure})\n");
     let _ = writeln!(s, "## Recommended settings\n");
     for (use_, name, why) in recommend(&r.rows, r.dt_max_s) {
-        let _ = writeln!(s, "- **{use_}**: {name}. {why}.");
+        let _ = writeln!(s, "- **{use_}**: {name}, {why}.");
     }
     let _ = writeln!(
         s,
