@@ -26,3 +26,4 @@ pub mod scenario;
 pub mod sim;
 pub mod state;
 pub mod sweep;
+pub mod verdict;

@@ -144,6 +144,10 @@ enum Cmd {
         work: PathBuf,
         #[arg(long, default_value = "docs/reproduction.md")]
         out: PathBuf,
+        /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A
+        /// or vane. Killed, it continues from its checkpoints: the full profile runs in chunks
+        #[arg(long)]
+        only: Option<String>,
     },
     /// What accuracy costs in time: sweep dt, positions, skin, rebuilds; write docs/accuracy.md
     /// with its Pareto figure, the recommended settings and the cost of each effect
@@ -390,11 +394,16 @@ fn real_main() -> Result<()> {
             let report = vibrodem::model::fit_groups(&points, groups, fix_alpha, fix_fk_hz)?;
             print!("{report}");
         }
-        Cmd::Report { quick, work, out } => {
+        Cmd::Report { quick, work, out, only } => {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             let p = vibrodem::report::profile(quick);
             let work = work.join(p.name);
+            if let Some(part) = only {
+                let pts = vibrodem::report::run_part(&gpu, &p, &work, &part)?;
+                println!("{part}: {} points finished in {}", pts.len(), work.join(&part).display());
+                return Ok(());
+            }
             let r = vibrodem::report::run(&gpu, &p, &work)?;
             let d = vibrodem::report::write_markdown(&p, &r, &work, &out, &gpu.describe())?;
             println!("wrote {} in {:.0} s", d.display(), r.seconds);

@@ -237,6 +237,22 @@ pub fn fit_points_csv(path: &std::path::Path, fix_alpha: Option<f64>, fix_fk_hz:
     fit_groups(path, read_k_of_f(path)?, fix_alpha, fix_fk_hz)
 }
 
+/// Fits K(f) at amplitude `amp`, starting from the paper's fit with m_eff scaled to the data's
+/// peak; alpha and f_k are held where given.
+pub fn fit_k_of_f(f: &[f64], k: &[f64], amp: f64, fix_alpha: Option<f64>, fix_fk_hz: Option<f64>) -> Result<Fit> {
+    let mp = measured_peak_hz(f, k).unwrap_or(f64::NAN);
+    let mut start = Params {
+        a: 100.0,
+        alpha: fix_alpha.unwrap_or(2.0 / 3.0),
+        f_k_hz: fix_fk_hz.unwrap_or(11905.0 / (2.0 * std::f64::consts::PI)),
+        m_eff_kg: 0.9126,
+    };
+    let kmax = k.iter().cloned().fold(0.0, f64::max);
+    let kmodel = kinetic(&start, amp, mp);
+    start.m_eff_kg *= kmax / kmodel.max(1e-300);
+    fit(f, k, amp, start, [false, fix_alpha.is_some(), fix_fk_hz.is_some(), false])
+}
+
 /// Fits every group of K(f) rows read from `path`; writes fit.json beside it.
 pub fn fit_groups(
     path: &std::path::Path,
@@ -255,17 +271,7 @@ pub fn fit_groups(
         let f: Vec<f64> = rows.iter().map(|r| r.0).collect();
         let k: Vec<f64> = rows.iter().map(|r| r.2).collect();
         let mp = measured_peak_hz(&f, &k).unwrap_or(f64::NAN);
-        // start from the paper's fit, with m_eff scaled to the data's peak
-        let mut start = Params {
-            a: 100.0,
-            alpha: fix_alpha.unwrap_or(2.0 / 3.0),
-            f_k_hz: fix_fk_hz.unwrap_or(11905.0 / (2.0 * std::f64::consts::PI)),
-            m_eff_kg: 0.9126,
-        };
-        let kmax = k.iter().cloned().fold(0.0, f64::max);
-        let kmodel = kinetic(&start, amp, mp);
-        start.m_eff_kg *= kmax / kmodel.max(1e-300);
-        let r = fit(&f, &k, amp, start, [false, fix_alpha.is_some(), fix_fk_hz.is_some(), false])?;
+        let r = fit_k_of_f(&f, &k, amp, fix_alpha, fix_fk_hz)?;
         let (p, e) = (&r.params, &r.errors);
         out += &format!(
             "{g}: a = {:.4e} +- {:.1e}, alpha = {:.4} +- {:.2}, f_k = {:.1} +- {:.1} Hz, m_eff = {:.4e} +- {:.1e} kg; ",

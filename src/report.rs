@@ -13,6 +13,7 @@ use crate::gpu::Gpu;
 use crate::model;
 use crate::state::State;
 use crate::sweep::{self, Axis, PointResult, SweepInput};
+use crate::verdict::{self, Interval, Verdict};
 
 pub struct Profile {
     pub name: &'static str,
@@ -24,7 +25,19 @@ pub struct Profile {
     pub amp_freqs: Vec<f64>,
     pub set: Vec<String>,
     pub notes: Vec<String>,
+    /// The vane sweep that judges claim 5; None where the profile has none
+    pub vane: Option<VaneSweep>,
 }
+
+/// K_v and <Omega> against f for a few gamma_n, on the bed with lid and vane.
+pub struct VaneSweep {
+    pub scenario: &'static str,
+    pub freqs: Vec<f64>,
+    pub gammas: Vec<f64>,
+}
+
+/// The sweeps of a report by name, in the order it runs them (`vibrodem report --only NAME`).
+pub const PARTS: [&str; 4] = ["gamma_n", "k_n", "A", "vane"];
 
 pub fn profile(quick: bool) -> Profile {
     let logspace =
@@ -48,6 +61,7 @@ pub fn profile(quick: bool) -> Profile {
                  A: 0.014, 0.026, 0.053 mm at 200 and 800 Hz"
                     .into(),
             ],
+            vane: None,
         }
     } else {
         Profile {
@@ -59,7 +73,15 @@ pub fn profile(quick: bool) -> Profile {
             amps: vec![1.4e-5, 2.6e-5, 3.9e-5, 5.3e-5],
             amp_freqs: vec![200.0, 400.0, 800.0],
             set: vec!["sweep.transient_s=2.0".into(), "sweep.window_s=78.0".into()],
-            notes: vec!["the paper's bed (2600 grains, lid 218 g), 2 s transient, 78 s average".into()],
+            notes: vec![
+                "the paper's bed (2600 grains, lid 218 g), 2 s transient, 78 s average".into(),
+                "vane: scenarios/paper/lid_vane.toml, 16 frequencies 20..1000 Hz at gamma_n = 2.9e6 and 2.9e7".into(),
+            ],
+            vane: Some(VaneSweep {
+                scenario: "scenarios/paper/lid_vane.toml",
+                freqs: logspace(20.0, 1000.0, 16),
+                gammas: vec![2.9e6, 2.9e7],
+            }),
         }
     }
 }
@@ -69,6 +91,8 @@ pub struct Results {
     pub gamma_sweep: Vec<PointResult>,
     pub kn_sweep: Vec<PointResult>,
     pub amp_sweep: Vec<PointResult>,
+    /// empty where the profile has no vane sweep
+    pub vane_sweep: Vec<PointResult>,
     pub fits: String,
     pub seconds: f64,
 }
@@ -104,39 +128,53 @@ fn run_sweep(
     )
 }
 
+/// The settled state of `scenario` in `path`, prepared there first if missing.
+fn settled(gpu: &Gpu, scenario: &str, set: &[String], path: &Path) -> Result<State> {
+    if !path.exists() {
+        let scene = crate::scenario::load_file(Path::new(scenario), set)?;
+        crate::prepare::prepare(gpu, &scene, path, true)?;
+    }
+    State::load(path)
+}
+
+/// Runs (or resumes, or just reads back when finished) one sweep of the report, in
+/// `work/<part>`; a killed run continues from its checkpoints, so a long profile runs in chunks.
+pub fn run_part(gpu: &Gpu, p: &Profile, work: &Path, part: &str) -> Result<Vec<PointResult>> {
+    std::fs::create_dir_all(work)?;
+    let ax = |k: &str, v: &[f64]| Axis { key: k.into(), values: v.to_vec() };
+    let (scenario, axes) = match part {
+        "gamma_n" => (p.scenario, vec![ax("gamma_n", &p.gammas), ax("f", &p.freqs)]),
+        "k_n" => (p.scenario, vec![ax("k_n", &p.k_ns), ax("f", &p.freqs)]),
+        "A" => (p.scenario, vec![ax("f", &p.amp_freqs), ax("A", &p.amps)]),
+        "vane" => match &p.vane {
+            Some(v) => (v.scenario, vec![ax("gamma_n", &v.gammas), ax("f", &v.freqs)]),
+            None => return Ok(Vec::new()),
+        },
+        _ => anyhow::bail!("report --only: `{part}` is not a sweep of the report (valid: {})", PARTS.join(", ")),
+    };
+    let text = std::fs::read_to_string(scenario).with_context(|| format!("cannot read {scenario}"))?;
+    let state_file = if part == "vane" { "vane.state" } else { "bed.state" };
+    let state = settled(gpu, scenario, &p.set, &work.join(state_file))?;
+    run_sweep(gpu, &text, scenario, &p.set, &axes, &state, &work.join(part))
+}
+
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
     let t0 = Instant::now();
-    std::fs::create_dir_all(work)?;
-    let text = std::fs::read_to_string(p.scenario).with_context(|| format!("cannot read {}", p.scenario))?;
-    let state_path = work.join("bed.state");
-    if !state_path.exists() {
-        let scene = crate::scenario::load_file(Path::new(p.scenario), &p.set)?;
-        crate::prepare::prepare(gpu, &scene, &state_path, true)?;
-    }
-    let state = State::load(&state_path)?;
-    let ax = |k: &str, v: &[f64]| Axis { key: k.into(), values: v.to_vec() };
-    let gamma_sweep = run_sweep(
-        gpu,
-        &text,
-        p.scenario,
-        &p.set,
-        &[ax("gamma_n", &p.gammas), ax("f", &p.freqs)],
-        &state,
-        &work.join("gamma_n"),
-    )?;
-    let kn_sweep =
-        run_sweep(gpu, &text, p.scenario, &p.set, &[ax("k_n", &p.k_ns), ax("f", &p.freqs)], &state, &work.join("k_n"))?;
-    let amp_sweep =
-        run_sweep(gpu, &text, p.scenario, &p.set, &[ax("f", &p.amp_freqs), ax("A", &p.amps)], &state, &work.join("A"))?;
+    let gamma_sweep = run_part(gpu, p, work, "gamma_n")?;
+    let kn_sweep = run_part(gpu, p, work, "k_n")?;
+    let amp_sweep = run_part(gpu, p, work, "A")?;
+    let vane_sweep = run_part(gpu, p, work, "vane")?;
     let fits = model::fit_points_csv(
         &work.join("gamma_n").join("points.csv"),
         Some(2.0 / 3.0),
         Some(11905.0 / (2.0 * std::f64::consts::PI)),
     )?;
-    for d in ["gamma_n", "k_n", "A"] {
-        crate::plot::plot_dir(&work.join(d))?;
+    for d in PARTS {
+        if d != "vane" || !vane_sweep.is_empty() {
+            crate::plot::plot_dir(&work.join(d))?;
+        }
     }
-    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, fits, seconds: t0.elapsed().as_secs_f64() })
+    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, fits, seconds: t0.elapsed().as_secs_f64() })
 }
 
 fn group<'a>(rs: &'a [PointResult], key: &str, v: f64) -> Vec<&'a PointResult> {
@@ -146,147 +184,342 @@ fn group<'a>(rs: &'a [PointResult], key: &str, v: f64) -> Vec<&'a PointResult> {
     g
 }
 
-fn peak(g: &[&PointResult]) -> f64 {
-    let f: Vec<f64> = g.iter().map(|r| r.frequency_hz).collect();
-    let k: Vec<f64> = g.iter().map(|r| r.k_j.mean).collect();
-    model::measured_peak_hz(&f, &k).unwrap_or(f64::NAN)
+/// Frequencies, K means and K errors of a group sorted by f.
+fn k_series(g: &[&PointResult]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    (
+        g.iter().map(|r| r.frequency_hz).collect(),
+        g.iter().map(|r| r.k_j.mean).collect(),
+        g.iter().map(|r| r.k_j.se).collect(),
+    )
 }
 
-/// Least-squares slope of ln y against ln x over the points where both are positive.
-fn slope(x: &[f64], y: &[f64]) -> f64 {
-    let (lx, ly): (Vec<f64>, Vec<f64>) =
-        x.iter().zip(y).filter(|(a, b)| **a > 0.0 && **b > 0.0).map(|(a, b)| (a.ln(), b.ln())).unzip();
-    let n = lx.len() as f64;
-    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
-    lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum::<f64>() / lx.iter().map(|a| (a - mx).powi(2)).sum::<f64>()
+fn peak_of(f: &[f64], k: &[f64]) -> f64 {
+    model::measured_peak_hz(f, k).unwrap_or(f64::NAN)
 }
 
-/// The claims table: (claim, measured, verdict).
+/// ">= " or "<= " where the largest K of the group is at the last or first frequency (the peak is
+/// then at or beyond the sweep's edge), else "".
+fn edge_mark(g: &[&PointResult]) -> &'static str {
+    let (_, k, _) = k_series(g);
+    match (0..k.len()).max_by(|&a, &b| k[a].total_cmp(&k[b])) {
+        Some(0) => "<= ",
+        Some(i) if i + 1 == k.len() => ">= ",
+        _ => "",
+    }
+}
+
+/// The measured peak frequency of a group, with its bootstrap interval.
+fn peak_interval(g: &[&PointResult], seed: u64) -> Interval {
+    let (f, k, se) = k_series(g);
+    verdict::bootstrap(&k, &se, seed, |kk| peak_of(&f, kk))
+}
+
+/// Several groups drawn together: their K means and errors end to end, and where each starts.
+struct Joint {
+    f: Vec<Vec<f64>>,
+    mean: Vec<f64>,
+    se: Vec<f64>,
+}
+
+impl Joint {
+    fn new(groups: &[Vec<&PointResult>]) -> Joint {
+        let mut j = Joint { f: Vec::new(), mean: Vec::new(), se: Vec::new() };
+        for g in groups {
+            let (f, k, se) = k_series(g);
+            j.f.push(f);
+            j.mean.extend(k);
+            j.se.extend(se);
+        }
+        j
+    }
+
+    /// Each group's slice of a draw.
+    fn split<'a>(&self, y: &'a [f64]) -> Vec<&'a [f64]> {
+        let mut out = Vec::new();
+        let mut at = 0;
+        for f in &self.f {
+            out.push(&y[at..at + f.len()]);
+            at += f.len();
+        }
+        out
+    }
+
+    /// How ln(peak f) moves with ln(key) across the groups.
+    fn peak_slope(&self, keys: &[f64], seed: u64) -> Interval {
+        verdict::bootstrap(&self.mean, &self.se, seed, |y| {
+            let peaks: Vec<f64> = self.split(y).iter().zip(&self.f).map(|(k, f)| peak_of(f, k)).collect();
+            verdict::loglog_slope(keys, &peaks, None)
+        })
+    }
+}
+
+/// Points in the fluidised range, Gamma > 1: below it the bed does not leave the floor.
+fn fluidised<'a>(g: &[&'a PointResult]) -> Vec<&'a PointResult> {
+    g.iter().copied().filter(|r| r.gamma > 1.0).collect()
+}
+
+/// The frequency above the peak where y falls to half its maximum (interpolated in ln f); NaN
+/// if it never does within the sweep.
+fn half_max_above_peak(f: &[f64], y: &[f64]) -> f64 {
+    let i = (0..y.len()).max_by(|&a, &b| y[a].total_cmp(&y[b])).unwrap_or(0);
+    let half = 0.5 * y[i];
+    for j in i + 1..y.len() {
+        if y[j] <= half {
+            let t = (y[j - 1] - half) / (y[j - 1] - y[j]);
+            return (f[j - 1].ln() + t * (f[j].ln() - f[j - 1].ln())).exp();
+        }
+    }
+    f64::NAN
+}
+
+/// Claim 5, the vane: for each gamma_n, K_v below f_1 = sqrt(g / A) / (2 pi) stays under a tenth of
+/// its maximum, K_v has an interior peak, and falls to half its maximum at f_2 above it; f_2
+/// moves with gamma_n (by more than 10% between the extreme gamma_n).
+fn claim_vane(p: &Profile, r: &Results) -> (String, String, String) {
+    let claim = "5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n".to_string();
+    let Some(v) = &p.vane else {
+        return (
+            claim,
+            "this profile cannot judge it: it has no vane (the full profile sweeps scenarios/paper/lid_vane.toml)"
+                .into(),
+            "not judged".into(),
+        );
+    };
+    let groups: Vec<Vec<&PointResult>> = v.gammas.iter().map(|&x| group(&r.vane_sweep, "gamma_n", x)).collect();
+    if groups.iter().any(|g| g.len() < 3 || g.iter().any(|x| x.vane_k_v_j.is_none())) {
+        return (claim, "the vane sweep has not run (vibrodem report --only vane)".into(), "not judged".into());
+    }
+    let mut verdict = Verdict::Holds;
+    let mut txt = Vec::new();
+    let mut f2s = Vec::new();
+    let mut all = (Vec::new(), Vec::new());
+    for (j, (gm, g)) in v.gammas.iter().zip(&groups).enumerate() {
+        let f: Vec<f64> = g.iter().map(|x| x.frequency_hz).collect();
+        let kv: Vec<f64> = g.iter().map(|x| x.vane_k_v_j.unwrap_or(f64::NAN)).collect();
+        let se: Vec<f64> = g.iter().map(|x| x.vane_k_v_se.unwrap_or(0.0)).collect();
+        let amp = g[0].amplitude_m;
+        let f1 = (9.81 / amp).sqrt() / (2.0 * std::f64::consts::PI);
+        let n = kv.len();
+        let below: Vec<usize> = (0..n).filter(|&i| f[i] < f1).collect();
+        let quiet = verdict::bootstrap(&kv, &se, 50 + j as u64, |y| {
+            let m = y.iter().cloned().fold(f64::MIN, f64::max);
+            below.iter().map(|&i| y[i]).fold(f64::MIN, f64::max) / m
+        });
+        let peaked = verdict::bootstrap(&kv, &se, 60 + j as u64, |y| {
+            y[1..n - 1].iter().cloned().fold(f64::MIN, f64::max) - y[0].max(y[n - 1])
+        });
+        let f2 = verdict::bootstrap(&kv, &se, 70 + j as u64, |y| half_max_above_peak(&f, y));
+        let v_quiet = if below.is_empty() { Verdict::NotResolved } else { quiet.below(0.1) };
+        verdict = verdict.and(v_quiet).and(peaked.above(0.0)).and(f2.within(0.0, f64::MAX));
+        txt.push(format!(
+            "gamma_n {gm:.1e}: f_1 = {f1:.0} Hz, largest K_v below f_1 / max K_v = {} (criterion: < 0.1), peak excess \
+             {} J (> 0), f_2 = {} Hz",
+            if below.is_empty() { "- (no point below f_1)".to_string() } else { quiet.show(2) },
+            peaked.show(2),
+            f2.show(3)
+        ));
+        f2s.push(f2);
+        all.0.extend(kv);
+        all.1.extend(se);
+    }
+    // f_2 moves with gamma_n: |ln f_2(last) / f_2(first)| > 0.1, both drawn together
+    let sizes: Vec<usize> = groups.iter().map(|g| g.len()).collect();
+    let fs: Vec<Vec<f64>> = groups.iter().map(|g| g.iter().map(|x| x.frequency_hz).collect()).collect();
+    let moved = verdict::bootstrap(&all.0, &all.1, 80, |y| {
+        let (a, rest) = y.split_at(sizes[0]);
+        let b = &rest[rest.len() - sizes[sizes.len() - 1]..];
+        (half_max_above_peak(&fs[fs.len() - 1], b) / half_max_above_peak(&fs[0], a)).ln().abs()
+    });
+    verdict = verdict.and(moved.above(0.1));
+    txt.push(format!("|ln f_2 ratio| between the extreme gamma_n = {} (criterion: > 0.1)", moved.show(2)));
+    (claim, txt.join("; "), verdict.text().into())
+}
+
+/// The claims table: (claim, measured with 95% intervals, verdict). Each claim is judged by
+/// the interval of the statistic it is about (see `verdict`), over the range it is about.
 pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
     let mut rows = Vec::new();
-    let verdict = |ok: bool| if ok { "holds".to_string() } else { "does not hold".to_string() };
     let typical = 2.9e7;
     let g = group(&r.gamma_sweep, "gamma_n", typical);
-    // 1. non-monotonic K(f)
-    let k: Vec<f64> = g.iter().map(|x| x.k_j.mean).collect();
-    let imax = (0..k.len()).max_by(|&a, &b| k[a].partial_cmp(&k[b]).unwrap()).unwrap_or(0);
-    let se = g.get(imax).map(|x| x.k_j.se).unwrap_or(0.0);
-    let interior = imax > 0 && imax + 1 < k.len() && k[imax] - 2.0 * se > k[0] && k[imax] - 2.0 * se > k[k.len() - 1];
+    let (f, k, se) = k_series(&g);
+    let n = k.len();
+    // 1. non-monotonic K(f): the largest interior K exceeds both end points
+    let excess = |kk: &[f64]| kk[1..n - 1].iter().cloned().fold(f64::MIN, f64::max) - kk[0].max(kk[n - 1]);
+    let i1 = verdict::bootstrap(&k, &se, 1, excess);
+    let imax = (0..n).max_by(|&a, &b| k[a].total_cmp(&k[b])).unwrap_or(0);
     rows.push((
         "1. K(f) at fixed A rises, peaks, falls".into(),
         format!(
-            "gamma_n = 2.9e7: K from {:.3e} J at {:.0} Hz to a maximum {:.3e} J at {:.0} Hz, {:.3e} J at {:.0} Hz",
+            "gamma_n = 2.9e7: K = {:.3e} J at {:.0} Hz, largest {:.3e} J at {:.0} Hz, {:.3e} J at {:.0} Hz; the largest \
+             interior K exceeds both ends by {} J (criterion: > 0)",
             k[0],
-            g[0].frequency_hz,
+            f[0],
             k[imax],
-            g[imax].frequency_hz,
-            k[k.len() - 1],
-            g[k.len() - 1].frequency_hz
+            f[imax],
+            k[n - 1],
+            f[n - 1],
+            i1.show(3)
         ),
-        verdict(interior),
+        i1.above(0.0).text().into(),
     ));
-    // 2. peak vs gamma_n, not k_n
-    let peaks: Vec<(f64, f64)> = p.gammas.iter().map(|&gm| (gm, peak(&group(&r.gamma_sweep, "gamma_n", gm)))).collect();
-    let falls = peaks.windows(2).all(|w| w[1].1 <= w[0].1 * 1.05)
-        && peaks.first().map(|a| a.1).unwrap_or(0.0) > peaks.last().map(|a| a.1).unwrap_or(0.0);
-    let kp: Vec<(f64, f64, f64)> = p
-        .k_ns
-        .iter()
-        .map(|&kn| {
-            let gk = group(&r.kn_sweep, "k_n", kn);
-            (kn, peak(&gk), gk.iter().map(|x| x.k_j.mean).fold(0.0, f64::max))
-        })
-        .collect();
-    let step = (p.freqs[1] / p.freqs[0]).ln();
-    let kn_still = kp.windows(2).all(|w| (w[1].1 / w[0].1).ln().abs() < step);
-    let kn_scales = kp.windows(2).all(|w| w[1].2 > w[0].2);
+    // 2. peak vs gamma_n (it falls) and k_n (it stays; K scales)
+    let gg: Vec<Vec<&PointResult>> = p.gammas.iter().map(|&x| group(&r.gamma_sweep, "gamma_n", x)).collect();
+    let kg: Vec<Vec<&PointResult>> = p.k_ns.iter().map(|&x| group(&r.kn_sweep, "k_n", x)).collect();
+    let s_gamma = Joint::new(&gg).peak_slope(&p.gammas, 2);
+    let s_kn = Joint::new(&kg).peak_slope(&p.k_ns, 3);
+    let kj = Joint::new(&kg);
+    let s_kmax = verdict::bootstrap(&kj.mean, &kj.se, 4, |y| {
+        let m: Vec<f64> = kj.split(y).iter().map(|k| k.iter().cloned().fold(f64::MIN, f64::max)).collect();
+        verdict::loglog_slope(&p.k_ns, &m, None)
+    });
+    let peaks_txt = |keys: &[f64], groups: &[Vec<&PointResult>], seed: u64| {
+        keys.iter()
+            .zip(groups)
+            .map(|(x, g)| format!("{x:.1e}: {}{} Hz", edge_mark(g), peak_interval(g, seed).show(3)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let v_gamma = s_gamma.below(-0.05);
+    let v_kn = s_kn.within(-0.1, 0.1).and(s_kmax.above(0.0));
     rows.push((
         "2. the peak moves to lower f as gamma_n grows; k_n does not move it, only scales K".into(),
         format!(
-            "peak f by gamma_n: {}; by k_n: {} (max K {})",
-            peaks.iter().map(|(g, f)| format!("{g:.1e}: {f:.0} Hz")).collect::<Vec<_>>().join(", "),
-            kp.iter().map(|(k, f, _)| format!("{k:.1e}: {f:.0} Hz")).collect::<Vec<_>>().join(", "),
-            kp.iter().map(|(_, _, m)| format!("{m:.2e} J")).collect::<Vec<_>>().join(", ")
+            "peak f by gamma_n: {}; d ln f_peak / d ln gamma_n = {} (criterion: < -0.05, a tenfold gamma_n lowers the \
+             peak by more than 11%). Peak f by k_n: {}; d ln f_peak / d ln k_n = {} (criterion: within +-0.1); \
+             d ln K_max / d ln k_n = {} (criterion: > 0). A peak marked >= or <= is the largest K at the sweep's \
+             edge: the peak lies there or beyond, and a slope through it is a bound",
+            peaks_txt(&p.gammas, &gg, 5),
+            s_gamma.show(2),
+            peaks_txt(&p.k_ns, &kg, 6),
+            s_kn.show(2),
+            s_kmax.show(2)
         ),
-        format!("gamma_n: {}; k_n: {}", verdict(falls), verdict(kn_still && kn_scales)),
+        format!("gamma_n: {}; k_n: {}", v_gamma.text(), v_kn.text()),
     ));
-    // 3. K grows with A at fixed f
-    let mut mono = true;
+    // 3. K grows with A at fixed f: every step up in A raises K
+    let mut v3 = Verdict::Holds;
     let mut txt = Vec::new();
-    for &f in &p.amp_freqs {
-        let mut ga: Vec<&PointResult> = group(&r.amp_sweep, "f", f);
-        ga.sort_by(|a, b| a.amplitude_m.partial_cmp(&b.amplitude_m).unwrap());
-        mono &= ga.windows(2).all(|w| w[1].k_j.mean > w[0].k_j.mean);
+    for (j, &fa) in p.amp_freqs.iter().enumerate() {
+        let mut ga: Vec<&PointResult> = group(&r.amp_sweep, "f", fa);
+        ga.sort_by(|a, b| a.amplitude_m.total_cmp(&b.amplitude_m));
+        let (m, e): (Vec<f64>, Vec<f64>) = ga.iter().map(|x| (x.k_j.mean, x.k_j.se)).unzip();
+        let i =
+            verdict::bootstrap(&m, &e, 10 + j as u64, |y| y.windows(2).map(|w| w[1] - w[0]).fold(f64::MAX, f64::min));
+        v3 = v3.and(i.above(0.0));
         txt.push(format!(
-            "{f:.0} Hz: {}",
-            ga.iter().map(|x| format!("{:.2e}", x.k_j.mean)).collect::<Vec<_>>().join(" < ")
+            "{fa:.0} Hz: {}; smallest rise {} J",
+            ga.iter().map(|x| format!("{:.2e}", x.k_j.mean)).collect::<Vec<_>>().join(" < "),
+            i.show(2)
         ));
     }
     rows.push((
         "3. at fixed f, K grows monotonically with A".into(),
-        format!("K (J) for A = {:?} mm: {}", p.amps.iter().map(|a| a * 1e3).collect::<Vec<_>>(), txt.join("; ")),
-        verdict(mono),
+        format!(
+            "K (J) for A = {:?} mm: {} (criterion: the smallest rise > 0)",
+            p.amps.iter().map(|a| a * 1e3).collect::<Vec<_>>(),
+            txt.join("; ")
+        ),
+        v3.text().into(),
     ));
-    // 4. K_rot << K, same shape
-    let ratio = g.iter().map(|x| x.k_rot_j.mean / x.k_j.mean).fold(0.0, f64::max);
-    let kr: Vec<f64> = g.iter().map(|x| x.k_rot_j.mean).collect();
-    let irmax = (0..kr.len()).max_by(|&a, &b| kr[a].partial_cmp(&kr[b]).unwrap()).unwrap_or(0);
+    // 4. K_rot << K (below half of K at every point), with the peak at the same f (one grid step)
+    let mut both: Vec<f64> = k.clone();
+    both.extend(g.iter().map(|x| x.k_rot_j.mean));
+    let mut both_se: Vec<f64> = se.clone();
+    both_se.extend(g.iter().map(|x| x.k_rot_j.se));
+    let ratio = verdict::bootstrap(&both, &both_se, 20, |y| (0..n).map(|i| y[n + i] / y[i]).fold(f64::MIN, f64::max));
+    let shift = verdict::bootstrap(&both, &both_se, 21, |y| (peak_of(&f, &y[n..]) / peak_of(&f, &y[..n])).ln());
+    let step = (p.freqs[1] / p.freqs[0]).ln();
     rows.push((
         "4. K_rot << K, with the same shape".into(),
         format!(
-            "largest K_rot / K = {ratio:.3}; K_rot peaks at {:.0} Hz, K at {:.0} Hz",
-            g[irmax].frequency_hz, g[imax].frequency_hz
+            "largest K_rot / K = {} (criterion: < 0.5); ln(f_peak of K_rot / f_peak of K) = {} (criterion: within one \
+             grid step, +-{step:.2})",
+            ratio.show(3),
+            shift.show(2)
         ),
-        verdict(ratio < 0.5 && (irmax as i64 - imax as i64).abs() <= 1),
+        ratio.below(0.5).and(shift.within(-step, step)).text().into(),
     ));
-    rows.push((
-        "5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n".into(),
-        if p.name == "quick" {
-            "not run in the quick profile (no vane; see scenarios/paper/lid_vane.toml)".into()
-        } else {
-            "not yet evaluated by the report".into()
-        },
-        "not judged".into(),
-    ));
-    // 6. tau_c ~ f^-0.67
-    let tc: Vec<(f64, f64)> = g.iter().filter_map(|x| x.tau_c_s.map(|t| (x.frequency_hz, t))).collect();
-    let s6 = if tc.len() >= 3 {
-        Some(slope(&tc.iter().map(|a| a.0).collect::<Vec<_>>(), &tc.iter().map(|a| a.1).collect::<Vec<_>>()))
-    } else {
-        None
-    };
+    rows.push(claim_vane(p, r));
+    // 6. tau_c ~ f^-0.67, over the fluidised points where the cage was found
+    let fl = fluidised(&g);
+    let tc: Vec<(f64, f64)> = fl.iter().filter_map(|x| x.tau_c_s.map(|t| (x.frequency_hz, t))).collect();
+    let i6 = verdict::loglog_slope_ols(
+        &tc.iter().map(|a| a.0).collect::<Vec<_>>(),
+        &tc.iter().map(|a| a.1).collect::<Vec<_>>(),
+    );
     rows.push((
         "6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)".into(),
-        match s6 {
-            Some(s) => format!("tau_c found at {} of {} points; log-log slope {s:.2}", tc.len(), g.len()),
-            None => {
-                format!("cage resolved at {} of {} points (sampling too coarse or window too short)", tc.len(), g.len())
-            }
-        },
-        match s6 {
-            Some(s) => verdict((s + 0.67).abs() < 0.2),
-            None => "not judged".into(),
-        },
+        format!(
+            "cage time found at {} of the {} points with Gamma > 1 ({} points in all); log-log slope {} (least squares, \
+             Student t; criterion: within -0.67 +- 0.2; three points needed)",
+            tc.len(),
+            fl.len(),
+            g.len(),
+            if i6.lo.is_nan() { "-".to_string() } else { i6.show(2) }
+        ),
+        i6.within(-0.87, -0.47).text().into(),
     ));
-    // 7. collision rate ~ linear in f
-    let fr: Vec<f64> = g.iter().map(|x| x.frequency_hz).collect();
-    let cr: Vec<f64> = g.iter().map(|x| x.floor_collisions_per_s.mean).collect();
-    let s7 = slope(&fr, &cr);
+    // 7. collision rate ~ linear in f, over the fluidised range
+    let (fr, (cr, ce)): (Vec<f64>, (Vec<f64>, Vec<f64>)) =
+        fl.iter().map(|x| (x.frequency_hz, (x.floor_collisions_per_s.mean, x.floor_collisions_per_s.se))).unzip();
+    let i7 = if fr.len() >= 3 {
+        verdict::loglog_slope_interval(&fr, &cr, &ce, 30)
+    } else {
+        Interval { value: f64::NAN, lo: f64::NAN, hi: f64::NAN }
+    };
     rows.push((
         "7. the grain-floor collision rate grows almost linearly with f".into(),
         format!(
-            "rate from {:.3e} /s at {:.0} Hz to {:.3e} /s at {:.0} Hz; log-log slope {s7:.2}",
-            cr[0],
-            fr[0],
-            cr[cr.len() - 1],
-            fr[fr.len() - 1]
+            "fitted over the {} points with Gamma > 1 ({:.0}..{:.0} Hz; below Gamma = 1 the bed does not leave the floor \
+             and the rate of new contacts is not the claim's): rate {:.3e} .. {:.3e} /s; log-log slope {} (weighted by \
+             the block errors; criterion: within 1 +- 0.3)",
+            fr.len(),
+            fr.first().copied().unwrap_or(f64::NAN),
+            fr.last().copied().unwrap_or(f64::NAN),
+            cr.first().copied().unwrap_or(f64::NAN),
+            cr.last().copied().unwrap_or(f64::NAN),
+            if i7.lo.is_nan() { "-".to_string() } else { i7.show(2) }
         ),
-        verdict(s7 > 0.7 && s7 < 1.3),
+        i7.within(0.7, 1.3).text().into(),
     ));
+    // 8. the oscillator model's peak lies within the measured peak's interval
+    let mut v8 = Verdict::Holds;
+    let mut txt = Vec::new();
+    for (j, (gm, grp)) in p.gammas.iter().zip(&gg).enumerate() {
+        let (ff, kk, _) = k_series(grp);
+        let amp = grp.first().map(|x| x.amplitude_m).unwrap_or(f64::NAN);
+        let measured = peak_interval(grp, 40 + j as u64);
+        match model::fit_k_of_f(&ff, &kk, amp, Some(2.0 / 3.0), Some(11905.0 / (2.0 * std::f64::consts::PI))) {
+            Ok(fit) => {
+                let model_peak = Interval { value: fit.peak_hz, lo: fit.peak_hz, hi: fit.peak_hz };
+                let edge = edge_mark(grp);
+                v8 = v8.and(if measured.lo.is_nan() || !edge.is_empty() {
+                    Verdict::NotResolved
+                } else {
+                    model_peak.within(measured.lo, measured.hi)
+                });
+                txt.push(format!(
+                    "gamma_n {gm:.1e}: model peak {:.0} Hz (a = {:.0}), measured {edge}{} Hz",
+                    fit.peak_hz,
+                    fit.params.a,
+                    measured.show(3)
+                ));
+            }
+            Err(e) => {
+                v8 = v8.and(Verdict::NotResolved);
+                txt.push(format!("gamma_n {gm:.1e}: the fit failed ({e})"));
+            }
+        }
+    }
     rows.push((
         "8. the driven-damped oscillator fits K(f) and its peak".into(),
-        r.fits.lines().filter(|l| !l.starts_with("wrote")).collect::<Vec<_>>().join("<br>"),
-        "see fit".into(),
+        format!(
+            "alpha = 2/3 and f_k = 1895 Hz held (only a / f_k^2 is identified in the overdamped regime): {} (criterion: \
+             the model's peak inside the measured peak's interval; not resolved where the measured peak is at the \
+             sweep's edge)",
+            txt.join("; ")
+        ),
+        v8.text().into(),
     ));
     rows
 }
@@ -326,23 +559,40 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     for n in &p.notes {
         let _ = writeln!(s, "- {n}");
     }
-    let _ = writeln!(s, "\n| claim | measured | verdict |\n|---|---|---|");
+    let _ = writeln!(
+        s,
+        "Each claim is judged by the 95% interval of the statistic it is about (in brackets): a parametric \
+         bootstrap over the points, each point redrawn from its block-averaged standard error ({} draws, fixed \
+         seeds). A claim holds when the whole interval meets its criterion, does not hold when none of it does, \
+         and is not resolved when the interval straddles the criterion's edge.\n",
+        verdict::DRAWS
+    );
+    let _ = writeln!(s, "| claim | measured | verdict |\n|---|---|---|");
     for (c, m, v) in claims(p, r) {
         let _ = writeln!(s, "| {c} | {m} | {v} |");
     }
-    let _ = writeln!(s, "\nPoints (K with one standard error from block averaging):\n");
-    let _ = writeln!(s, "| gamma_n (1/(m s)) | f (Hz) | S | Gamma | K (J) | K_rot (J) | floor collisions (1/s) | P_in (W) | P_diss (W) |\n\
-         |---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\nFits of the oscillator model (alpha = 2/3, f_k = 1895 Hz held):\n\n```\n{}```", r.fits);
+    let short = r.gamma_sweep.iter().filter(|x| !x.k_plateau).count();
+    let _ = writeln!(
+        s,
+        "\nPoints (K with one standard error from block averaging; plateau: whether that error reached its \
+         plateau, else it is a lower bound and the window is too short for it). {short} of {} points did not reach \
+         it.\n",
+        r.gamma_sweep.len()
+    );
+    let _ = writeln!(s, "| gamma_n (1/(m s)) | f (Hz) | S | Gamma | K (J) | plateau | K_rot (J) | floor collisions (1/s) | P_in (W) | P_diss (W) |\n\
+         |---|---|---|---|---|---|---|---|---|---|");
     for x in &r.gamma_sweep {
         let _ = writeln!(
             s,
-            "| {:.1e} | {:.0} | {:.2e} | {:.2} | {:.3e} +- {:.1e} | {:.2e} | {:.3e} | {:.2e} | {:.2e} |",
+            "| {:.1e} | {:.0} | {:.2e} | {:.2} | {:.3e} +- {:.1e} | {} | {:.2e} | {:.3e} | {:.2e} | {:.2e} |",
             x.params["gamma_n"],
             x.frequency_hz,
             x.s,
             x.gamma,
             x.k_j.mean,
             x.k_j.se,
+            if x.k_plateau { "yes" } else { "no" },
             x.k_rot_j.mean,
             x.floor_collisions_per_s.mean,
             x.power_in_w.mean,

@@ -122,10 +122,16 @@ pub struct PointResult {
     /// Peak acceleration Gamma = (2 pi f)^2 A / g
     pub gamma: f64,
     pub k_j: Mean,
+    /// Whether K's block-averaging error reached its plateau (else its error is a lower bound)
+    #[serde(default)]
+    pub k_plateau: bool,
     pub k_rot_j: Mean,
     pub vane_omega_rad_s: Option<Mean>,
     /// I (<Omega^2> - <Omega>^2) / 2
     pub vane_k_v_j: Option<f64>,
+    /// K_v's block-averaged standard error
+    #[serde(default)]
+    pub vane_k_v_se: Option<f64>,
     pub floor_collisions_per_s: Mean,
     pub power_in_w: Mean,
     pub power_dissipated_w: Mean,
@@ -193,7 +199,10 @@ pub fn reduce(scene: &Scene, samples: &[Sample], index: usize, params: BTreeMap<
             let om = col(field::body(nw, b, 2));
             let m = analysis::block_mean(&om);
             let m2 = om.iter().map(|x| x * x).sum::<f64>() / om.len().max(1) as f64;
-            (Some(m), Some(0.5 * scene.bodies[b].inertia_kg_m2 * (m2 - m.mean * m.mean)))
+            let i = scene.bodies[b].inertia_kg_m2;
+            // K_v's error: the block error of the series whose mean it is, I (Omega - <Omega>)^2 / 2
+            let kv = analysis::block_mean(&om.iter().map(|x| 0.5 * i * (x - m.mean).powi(2)).collect::<Vec<_>>());
+            (Some(m), Some((0.5 * i * (m2 - m.mean * m.mean), kv.se)))
         }
         None => (None, None),
     };
@@ -223,9 +232,11 @@ pub fn reduce(scene: &Scene, samples: &[Sample], index: usize, params: BTreeMap<
         s: w * w * a * a / (g * d),
         gamma: w * w * a / g,
         k_j: analysis::block_mean(&col(field::K)),
+        k_plateau: analysis::block_plateau(&col(field::K)),
         k_rot_j: analysis::block_mean(&col(field::K_ROT)),
         vane_omega_rad_s: omega,
-        vane_k_v_j: k_v,
+        vane_k_v_j: k_v.map(|k| k.0),
+        vane_k_v_se: k_v.map(|k| k.1),
         floor_collisions_per_s: rate(field::FLOOR_COLLISIONS),
         power_in_w: rate(field::E_IN),
         power_dissipated_w: Mean { mean: dm.mean / dt_sample, se: dm.se / dt_sample },

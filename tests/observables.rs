@@ -165,6 +165,19 @@ fn block_average_error_of_a_correlated_series() {
     let naive = sx / (n as f64).sqrt();
     eprintln!("block SE {:.4e}, exact {exact:.4e}, naive {naive:.4e}", m.se);
     assert!((m.se / exact - 1.0).abs() < 0.15);
+    // 2^17 samples of a 19-sample correlation time reach the plateau; 2^9 of them do not
+    assert!(analysis::block_plateau(&xs), "the long series should reach the plateau");
+    let slow: Vec<f64> = {
+        let mut y = 0.0;
+        xs.iter()
+            .take(1 << 9)
+            .map(|e| {
+                y = 0.999 * y + e;
+                y
+            })
+            .collect()
+    };
+    assert!(!analysis::block_plateau(&slow), "a series shorter than its correlation time cannot reach it");
 }
 
 const SWEEP_SCENE: &str = include_str!("data/sweep_bed.toml");
@@ -286,9 +299,11 @@ fn plots_of_a_sweep_are_drawn() {
                 s: 1e-3 * f / 20.0,
                 gamma: 1.0,
                 k_j: m(1e-4 * f / (1.0 + (f / 200.0).powi(2))),
+                k_plateau: true,
                 k_rot_j: m(1e-5),
                 vane_omega_rad_s: Some(m(1.0)),
                 vane_k_v_j: Some(1e-7),
+                vane_k_v_se: Some(1e-8),
                 floor_collisions_per_s: m(10.0 * f),
                 power_in_w: m(1e-3),
                 power_dissipated_w: m(1e-3),

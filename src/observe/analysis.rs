@@ -42,6 +42,27 @@ pub fn block_mean(x: &[f64]) -> Mean {
     Mean { mean, se: best }
 }
 
+/// Has the block-averaging error of `x` reached its plateau? The errors of successive levels
+/// (as in `block_mean`) grow while the blocks are shorter than the correlation time and level
+/// off once they are longer; the plateau is taken as reached when the last level's error exceeds
+/// the one before by less than its own statistical uncertainty, e / sqrt(2 (m - 1)) for m
+/// blocks. A series too short for two levels of at least 16 blocks has not reached it.
+pub fn block_plateau(x: &[f64]) -> bool {
+    let mut level: Vec<f64> = x.to_vec();
+    let mut errs: Vec<(f64, usize)> = Vec::new();
+    while level.len() >= 16 {
+        let m = level.len();
+        let mu = level.iter().sum::<f64>() / m as f64;
+        let var = level.iter().map(|v| (v - mu).powi(2)).sum::<f64>() / (m as f64 - 1.0);
+        errs.push(((var / m as f64).sqrt(), m));
+        level = level.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
+    }
+    match errs.as_slice() {
+        [.., (prev, _), (last, m)] => last - prev < last / (2.0 * (*m as f64 - 1.0)).sqrt(),
+        _ => false,
+    }
+}
+
 /// Log-spaced lags 1, 2, 3, 4, 6, 8, 11, ... up to `max` (in samples).
 pub fn log_lags(max: usize) -> Vec<usize> {
     let mut v = Vec::new();
