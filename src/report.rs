@@ -275,7 +275,7 @@ fn half_max_above_peak(f: &[f64], y: &[f64]) -> f64 {
 /// Claim 5, the vane: for each gamma_n, K_v below f_1 = sqrt(g / A) / (2 pi) stays under a tenth of
 /// its maximum, K_v has an interior peak, and falls to half its maximum at f_2 above it; f_2
 /// moves with gamma_n (by more than 10% between the extreme gamma_n).
-fn claim_vane(p: &Profile, r: &Results) -> (String, String, String) {
+fn claim_vane(p: &Profile, r: &Results) -> Row {
     let claim = "5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n".to_string();
     let Some(v) = &p.vane else {
         return (
@@ -335,19 +335,21 @@ fn claim_vane(p: &Profile, r: &Results) -> (String, String, String) {
     (claim, txt.join("; "), verdict.text().into())
 }
 
-/// The claims table: (claim, measured with 95% intervals, verdict). Each claim is judged by
-/// the interval of the statistic it is about (see `verdict`), over the range it is about.
-pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
-    let mut rows = Vec::new();
-    let typical = 2.9e7;
-    let g = group(&r.gamma_sweep, "gamma_n", typical);
+/// One row of the claims table: (claim, measured with 95% intervals, verdict).
+type Row = (String, String, String);
+
+/// The gamma_n of the typical contact (PHYSICS.md: 2.9e7 1/(m s)).
+const TYPICAL_GAMMA_N: f64 = 2.9e7;
+
+/// Claim 1: the largest interior K exceeds both end points.
+fn claim_peak(_p: &Profile, r: &Results) -> Row {
+    let g = group(&r.gamma_sweep, "gamma_n", TYPICAL_GAMMA_N);
     let (f, k, se) = k_series(&g);
     let n = k.len();
-    // 1. non-monotonic K(f): the largest interior K exceeds both end points
     let excess = |kk: &[f64]| kk[1..n - 1].iter().cloned().fold(f64::MIN, f64::max) - kk[0].max(kk[n - 1]);
     let i1 = verdict::bootstrap(&k, &se, 1, excess);
     let imax = (0..n).max_by(|&a, &b| k[a].total_cmp(&k[b])).unwrap_or(0);
-    rows.push((
+    (
         "1. K(f) at fixed A rises, peaks, falls".into(),
         format!(
             "gamma_n = 2.9e7: K = {:.3e} J at {:.0} Hz, largest {:.3e} J at {:.0} Hz, {:.3e} J at {:.0} Hz; the largest \
@@ -361,8 +363,11 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             i1.show(3)
         ),
         i1.above(0.0).text().into(),
-    ));
-    // 2. peak vs gamma_n (it falls) and k_n (it stays; K scales)
+    )
+}
+
+/// Claim 2: the peak falls as gamma_n grows; k_n leaves it in place and scales K.
+fn claim_dissipation(p: &Profile, r: &Results) -> Row {
     let gg: Vec<Vec<&PointResult>> = p.gammas.iter().map(|&x| group(&r.gamma_sweep, "gamma_n", x)).collect();
     let kg: Vec<Vec<&PointResult>> = p.k_ns.iter().map(|&x| group(&r.kn_sweep, "k_n", x)).collect();
     let s_gamma = Joint::new(&gg).peak_slope(&p.gammas, 2);
@@ -381,7 +386,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
     };
     let v_gamma = s_gamma.below(-0.05);
     let v_kn = s_kn.within(-0.1, 0.1).and(s_kmax.above(0.0));
-    rows.push((
+    (
         "2. the peak moves to lower f as gamma_n grows; k_n does not move it, only scales K".into(),
         format!(
             "peak f by gamma_n: {}; d ln f_peak / d ln gamma_n = {} (criterion: < -0.05, a tenfold gamma_n lowers the \
@@ -395,8 +400,11 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             s_kmax.show(2)
         ),
         format!("gamma_n: {}; k_n: {}", v_gamma.text(), v_kn.text()),
-    ));
-    // 3. K grows with A at fixed f: every step up in A raises K
+    )
+}
+
+/// Claim 3: at fixed f every step up in A raises K.
+fn claim_amplitude(p: &Profile, r: &Results) -> Row {
     let mut v3 = Verdict::Holds;
     let mut txt = Vec::new();
     for (j, &fa) in p.amp_freqs.iter().enumerate() {
@@ -412,7 +420,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             i.show(2)
         ));
     }
-    rows.push((
+    (
         "3. at fixed f, K grows monotonically with A".into(),
         format!(
             "K (J) for A = {:?} mm: {} (criterion: the smallest rise > 0)",
@@ -420,8 +428,14 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             txt.join("; ")
         ),
         v3.text().into(),
-    ));
-    // 4. K_rot << K (below half of K at every point), with the peak at the same f (one grid step)
+    )
+}
+
+/// Claim 4: K_rot stays under half of K, its peak within a grid step of K's.
+fn claim_rotation(p: &Profile, r: &Results) -> Row {
+    let g = group(&r.gamma_sweep, "gamma_n", TYPICAL_GAMMA_N);
+    let (f, k, se) = k_series(&g);
+    let n = k.len();
     let mut both: Vec<f64> = k.clone();
     both.extend(g.iter().map(|x| x.k_rot_j.mean));
     let mut both_se: Vec<f64> = se.clone();
@@ -429,7 +443,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
     let ratio = verdict::bootstrap(&both, &both_se, 20, |y| (0..n).map(|i| y[n + i] / y[i]).fold(f64::MIN, f64::max));
     let shift = verdict::bootstrap(&both, &both_se, 21, |y| (peak_of(&f, &y[n..]) / peak_of(&f, &y[..n])).ln());
     let step = (p.freqs[1] / p.freqs[0]).ln();
-    rows.push((
+    (
         "4. K_rot << K, with the same shape".into(),
         format!(
             "largest K_rot / K = {} (criterion: < 0.5); ln(f_peak of K_rot / f_peak of K) = {} (criterion: within one \
@@ -438,16 +452,19 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             shift.show(2)
         ),
         ratio.below(0.5).and(shift.within(-step, step)).text().into(),
-    ));
-    rows.push(claim_vane(p, r));
-    // 6. tau_c ~ f^-0.67, over the fluidised points where the cage was found
+    )
+}
+
+/// Claim 6: tau_c ~ f^-0.67 over the fluidised points where the cage was found.
+fn claim_cage(_p: &Profile, r: &Results) -> Row {
+    let g = group(&r.gamma_sweep, "gamma_n", TYPICAL_GAMMA_N);
     let fl = fluidised(&g);
     let tc: Vec<(f64, f64)> = fl.iter().filter_map(|x| x.tau_c_s.map(|t| (x.frequency_hz, t))).collect();
     let i6 = verdict::loglog_slope_ols(
         &tc.iter().map(|a| a.0).collect::<Vec<_>>(),
         &tc.iter().map(|a| a.1).collect::<Vec<_>>(),
     );
-    rows.push((
+    (
         "6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)".into(),
         format!(
             "cage time found at {} of the {} points with Gamma > 1 ({} points in all); log-log slope {} (least squares, \
@@ -458,8 +475,13 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             if i6.lo.is_nan() { "-".to_string() } else { i6.show(2) }
         ),
         i6.within(-0.87, -0.47).text().into(),
-    ));
-    // 7. collision rate ~ linear in f, over the fluidised range
+    )
+}
+
+/// Claim 7: the floor collision rate ~ f over the fluidised range.
+fn claim_collisions(_p: &Profile, r: &Results) -> Row {
+    let g = group(&r.gamma_sweep, "gamma_n", TYPICAL_GAMMA_N);
+    let fl = fluidised(&g);
     let (fr, (cr, ce)): (Vec<f64>, (Vec<f64>, Vec<f64>)) =
         fl.iter().map(|x| (x.frequency_hz, (x.floor_collisions_per_s.mean, x.floor_collisions_per_s.se))).unzip();
     let i7 = if fr.len() >= 3 {
@@ -467,7 +489,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
     } else {
         Interval { value: f64::NAN, lo: f64::NAN, hi: f64::NAN }
     };
-    rows.push((
+    (
         "7. the grain-floor collision rate grows almost linearly with f".into(),
         format!(
             "fitted over the {} points with Gamma > 1 ({:.0}..{:.0} Hz; below Gamma = 1 the bed does not leave the floor \
@@ -481,8 +503,12 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             if i7.lo.is_nan() { "-".to_string() } else { i7.show(2) }
         ),
         i7.within(0.7, 1.3).text().into(),
-    ));
-    // 8. the oscillator model's peak lies within the measured peak's interval
+    )
+}
+
+/// Claim 8: the oscillator model's peak lies inside the measured peak's interval.
+fn claim_model(p: &Profile, r: &Results) -> Row {
+    let gg: Vec<Vec<&PointResult>> = p.gammas.iter().map(|&x| group(&r.gamma_sweep, "gamma_n", x)).collect();
     let mut v8 = Verdict::Holds;
     let mut txt = Vec::new();
     for (j, (gm, grp)) in p.gammas.iter().zip(&gg).enumerate() {
@@ -511,7 +537,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             }
         }
     }
-    rows.push((
+    (
         "8. the driven-damped oscillator fits K(f) and its peak".into(),
         format!(
             "alpha = 2/3 and f_k = 1895 Hz held (only a / f_k^2 is identified in the overdamped regime): {} (criterion: \
@@ -520,8 +546,22 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<(String, String, String)> {
             txt.join("; ")
         ),
         v8.text().into(),
-    ));
-    rows
+    )
+}
+
+/// The claims table. Each claim is judged by the interval of the statistic it is about (see
+/// `verdict`), over the range it is about.
+pub fn claims(p: &Profile, r: &Results) -> Vec<Row> {
+    vec![
+        claim_peak(p, r),
+        claim_dissipation(p, r),
+        claim_amplitude(p, r),
+        claim_rotation(p, r),
+        claim_vane(p, r),
+        claim_cage(p, r),
+        claim_collisions(p, r),
+        claim_model(p, r),
+    ]
 }
 
 pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapter: &str) -> Result<PathBuf> {
