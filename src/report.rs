@@ -611,7 +611,11 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     for (c, m, v) in claims(p, r) {
         let _ = writeln!(s, "| {c} | {m} | {v} |");
     }
-    let _ = writeln!(s, "\nFits of the oscillator model (alpha = 2/3, f_k = 1895 Hz held):\n\n```\n{}```", r.fits);
+    let _ = writeln!(
+        s,
+        "\nFits of the oscillator model (alpha = 2/3, f_k = 1895 Hz held):\n\n```\n{}```",
+        r.fits.lines().filter(|l| !l.starts_with("wrote ")).map(|l| format!("{l}\n")).collect::<String>()
+    );
     let short = r.gamma_sweep.iter().filter(|x| !x.k_plateau).count();
     let _ = writeln!(
         s,
