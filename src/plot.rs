@@ -147,7 +147,9 @@ pub fn render(fig: &Figure, path: &Path) -> Result<()> {
                 .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
         }
         for (k, (label, pts)) in curves.iter().enumerate() {
-            let c = Palette99::pick(k + data.len()).to_rgba();
+            // a model curve of a data series ("model <series label>") takes that series' colour
+            let of = data.iter().position(|(l, _)| label.strip_prefix("model ") == Some(l.as_str()));
+            let c = Palette99::pick(of.unwrap_or(k + data.len())).to_rgba();
             chart
                 .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
                 .map_err(|e| anyhow!("plot: {e}"))?
@@ -232,7 +234,17 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
                 .map(|k| lo * (hi / lo).powf(k as f64 / 199.0))
                 .map(|x| (x, model::kinetic(&p, amp, x)))
                 .collect();
-            curves.push((format!("model {}", g["group"].as_str().unwrap_or("")), pts));
+            // the fit's group "gamma_n=2900000" as the data series' label "gamma_n=2.900e6"
+            let group = g["group"].as_str().unwrap_or("");
+            let label = group
+                .split(' ')
+                .map(|kv| match kv.split_once('=').map(|(k, v)| (k, v.parse::<f64>())) {
+                    Some((k, Ok(v))) => format!("{k}={v:.3e}"),
+                    _ => kv.to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join(" ");
+            curves.push((format!("model {label}"), pts));
         }
     }
     put(
