@@ -118,13 +118,13 @@ fn plane(point: [f64; 3], normal: [f64; 3]) -> String {
 
 /// Two grains head-on at `v`: elastic (contact time against the closed form) or with the
 /// paper's damping (restitution against the f64 twin at `fine_dt`).
-fn head_on(s: &Setting, damped: bool) -> Result<String> {
+fn head_on(s: &Setting, damped: bool) -> String {
     let v = 0.5;
     let mut t = header(s.dt_s, 0.0, "sample_every = 1\n");
     t += &if damped { material("grain", 0.0, 2.9e7, 0.0, 0.0) } else { material("grain", 0.0, 0.0, 0.0, 0.0) };
     t += &particle([-R - 1e-7, 0.0, 0.0], [v / 2.0, 0.0, 0.0]);
     t += &particle([R + 1e-7, 0.0, 0.0], [-v / 2.0, 0.0, 0.0]);
-    Ok(t)
+    t
 }
 
 /// (a) contact time and restitution errors.
@@ -133,7 +133,7 @@ fn impacts(gpu: &Gpu, s: &Setting) -> Result<(f64, f64)> {
     let tc = hertz_contact_time(M / 2.0, K_N, R / 2.0, v);
     // elastic: the contact time from the overlap series, its ends found by linear extrapolation
     // of the overlap (a step quantises the count of touching steps by dt)
-    let scene = load(&head_on(s, false)?, "<accuracy: elastic impact>", &s.set())?;
+    let scene = load(&head_on(s, false), "<accuracy: elastic impact>", &s.set())?;
     let mut sim = Simulation::new(gpu, std::slice::from_ref(&scene))?;
     let steps = ((1e-7 / v + 1.3 * tc) / s.dt_s) as u64 + 2;
     let ser = sim.advance(steps, 1)?.remove(0);
@@ -148,13 +148,13 @@ fn impacts(gpu: &Gpu, s: &Setting) -> Result<(f64, f64)> {
     let measured = if last > first + 2 { ends(last, last - 1) - ends(first, first + 1) } else { 0.0 };
     let contact_time = measured / tc - 1.0;
     // damped: e against the twin at a fine step (the twin's step error is then negligible)
-    let scene = load(&head_on(s, true)?, "<accuracy: damped impact>", &s.set())?;
+    let scene = load(&head_on(s, true), "<accuracy: damped impact>", &s.set())?;
     let mut sim = Simulation::new(gpu, std::slice::from_ref(&scene))?;
     let steps = ((1e-7 / v + 1.5 * tc) / s.dt_s) as u64;
     sim.advance(steps, steps)?;
     let g = sim.read_state()?.remove(0);
     let e = (g[1].v_m_s[0] - g[0].v_m_s[0]) / v;
-    let fine = load(&head_on(s, true)?, "<accuracy: damped impact, f64>", &["run.dt_s=1e-8".to_string()])?;
+    let fine = load(&head_on(s, true), "<accuracy: damped impact, f64>", &["run.dt_s=1e-8".to_string()])?;
     let mut twin = Reference::new(&fine);
     twin.run(((1e-7 / v + 1.5 * tc) / 1e-8) as u64);
     let e_ref = (twin.v[1][0] - twin.v[0][0]) / v;
@@ -311,7 +311,7 @@ pub fn run(gpu: &Gpu, opt: &Options) -> Result<Report> {
     // the cost of each effect, on the paper bed when its state is at hand (bench --effects),
     // else on the accuracy bed
     let paper_state = Path::new("out/bench/lid_vane.state");
-    let (scene, est) = if !opt.quick && paper_state.exists() {
+    let (mut scene, est) = if !opt.quick && paper_state.exists() {
         let mut s = scenario::load_file(Path::new("scenarios/paper/lid_vane.toml"), &[])?;
         let e = State::load(paper_state)?;
         e.apply(&mut s, &paper_state.display().to_string())?;
@@ -321,7 +321,6 @@ pub fn run(gpu: &Gpu, opt: &Options) -> Result<Report> {
         st.apply(&mut s, "<accuracy bed>")?;
         (s, st.clone())
     };
-    let mut scene = scene;
     scene.choose_tracers(crate::sweep::DEFAULT_TRACERS);
     let eff = crate::bench::effects(gpu, &scene, &est, if opt.quick { 300 } else { 1000 })?;
     let effects = crate::bench::effects_table(gpu, &eff);
