@@ -10,6 +10,7 @@ pub mod checkpoint;
 pub mod drive;
 pub mod error;
 pub mod files;
+pub mod glyphs;
 pub mod gpu;
 pub mod model;
 pub mod observe;

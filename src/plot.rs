@@ -10,16 +10,104 @@ use plotters::prelude::*;
 use crate::model::{self, Params};
 use crate::sweep::PointResult;
 
-pub(crate) const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSansMono.ttf");
 const W: u32 = 900;
 const H: u32 = 640;
 
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, crate::glyphs::FONT);
     });
 }
+
+mod backend {
+    use plotters::prelude::{BitMapBackend, DrawingBackend};
+    use plotters_backend::{BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingErrorKind};
+
+    /// plotters' bitmap backend with its text set by `glyphs` (proportional, each glyph at its side
+    /// bearing); everything else is the bitmap backend's.
+    pub(super) struct Backend<'a>(pub BitMapBackend<'a>);
+
+    type BackendResult = Result<(), DrawingErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
+
+    impl DrawingBackend for Backend<'_> {
+        type ErrorType = <BitMapBackend<'static> as DrawingBackend>::ErrorType;
+
+        fn get_size(&self) -> (u32, u32) {
+            self.0.get_size()
+        }
+        fn ensure_prepared(&mut self) -> BackendResult {
+            self.0.ensure_prepared()
+        }
+        fn present(&mut self) -> BackendResult {
+            self.0.present()
+        }
+        fn draw_pixel(&mut self, p: BackendCoord, c: BackendColor) -> BackendResult {
+            self.0.draw_pixel(p, c)
+        }
+        fn draw_line<S: BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, s: &S) -> BackendResult {
+            self.0.draw_line(a, b, s)
+        }
+        fn draw_rect<S: BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, s: &S, fill: bool) -> BackendResult {
+            self.0.draw_rect(a, b, s, fill)
+        }
+        fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, p: I, s: &S) -> BackendResult {
+            self.0.draw_path(p, s)
+        }
+        fn draw_circle<S: BackendStyle>(&mut self, c: BackendCoord, r: u32, s: &S, fill: bool) -> BackendResult {
+            self.0.draw_circle(c, r, s, fill)
+        }
+        fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+            &mut self,
+            p: I,
+            s: &S,
+        ) -> BackendResult {
+            self.0.fill_polygon(p, s)
+        }
+        fn blit_bitmap(&mut self, pos: BackendCoord, (w, h): (u32, u32), src: &[u8]) -> BackendResult {
+            self.0.blit_bitmap(pos, (w, h), src)
+        }
+        fn estimate_text_size<T: BackendTextStyle>(
+            &self,
+            text: &str,
+            style: &T,
+        ) -> Result<(u32, u32), DrawingErrorKind<Self::ErrorType>> {
+            let px = style.size() as f32;
+            let (ascent, descent) = crate::glyphs::metrics(px);
+            Ok((crate::glyphs::width(text, px).ceil() as u32, (ascent - descent).ceil() as u32))
+        }
+        fn draw_text<T: BackendTextStyle>(&mut self, text: &str, style: &T, pos: BackendCoord) -> BackendResult {
+            use plotters::style::text_anchor::{HPos, VPos};
+            let color = style.color();
+            let px = style.size() as f32;
+            let (ascent, descent) = crate::glyphs::metrics(px);
+            let (w, h) = (crate::glyphs::width(text, px), ascent - descent);
+            let dx = match style.anchor().h_pos {
+                HPos::Left => 0.0,
+                HPos::Center => -0.5 * w,
+                HPos::Right => -w,
+            };
+            let top = match style.anchor().v_pos {
+                VPos::Top => 0.0,
+                VPos::Center => -0.5 * h,
+                VPos::Bottom => -h,
+            };
+            let trans = style.transform();
+            let (cw, ch) = self.get_size();
+            let mut result = Ok(());
+            crate::glyphs::draw(text, px, |gx, gy, cov| {
+                let (x, y) = trans.transform(gx + dx.round() as i32, gy + (top + ascent).round() as i32);
+                let (x, y) = (pos.0 + x, pos.1 + y);
+                if cov > 0.0 && x >= 0 && y >= 0 && (x as u32) < cw && (y as u32) < ch && result.is_ok() {
+                    result =
+                        self.0.draw_pixel((x, y), BackendColor { alpha: color.alpha * cov as f64, rgb: color.rgb });
+                }
+            });
+            result
+        }
+    }
+}
+use backend::Backend;
 
 /// One data series: label, points (x, y, y error).
 pub struct Series {
@@ -37,21 +125,108 @@ pub struct Figure<'a> {
     pub curves: Vec<(String, Vec<(f64, f64)>)>,
 }
 
-/// Compact tick labels: plain for 0.01..1e4, else 1.0e-5 style.
+/// Tick labels in plain numbers: 0.01..1e4 as decimals (trailing zeros dropped), else as
+/// m×10ⁿ with the mantissa's zeros dropped (10ⁿ alone for m = 1).
 fn tick(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
-        "0".into()
-    } else if (0.01..1e4).contains(&a) {
+        return "0".into();
+    }
+    let trim = |s: String| if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    if (0.01..1e4).contains(&a) {
         let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
-        let s = format!("{v:.decimals$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        return trim(format!("{v:.decimals$}"));
+    }
+    let mut e = a.log10().floor() as i32;
+    let mut m = v / 10f64.powi(e);
+    if (m.abs() * 100.0).round() >= 1000.0 {
+        e += 1;
+        m /= 10.0;
+    }
+    const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let exp: String = e.abs().to_string().chars().map(|c| SUP[c as usize - '0' as usize]).collect();
+    let exp = if e < 0 { format!("⁻{exp}") } else { exp };
+    let mant = trim(format!("{m:.2}"));
+    match mant.as_str() {
+        "1" => format!("10{exp}"),
+        "-1" => format!("-10{exp}"),
+        _ => format!("{mant}×10{exp}"),
+    }
+}
+
+/// Tick positions at round values between lo and hi: on a log axis (lo, hi in log10 of the
+/// value) the logs of 1, 2, 5 × 10ⁿ (fewer per decade over many decades, more over less than
+/// one); on a linear axis multiples of 1, 2 or 5 × 10ⁿ, about six of them.
+fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
+    if !(hi > lo) {
+        return vec![lo];
+    }
+    if log {
+        let span = hi - lo;
+        let mantissas: &[f64] = if span > 6.0 {
+            &[1.0]
+        } else if span > 3.0 {
+            &[1.0, 3.0]
+        } else if span > 1.2 {
+            &[1.0, 2.0, 5.0]
         } else {
-            s
+            &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+        };
+        let mut out = Vec::new();
+        for e in lo.floor() as i32..=hi.ceil() as i32 {
+            for m in mantissas {
+                let t = (m * 10f64.powi(e)).log10();
+                if t >= lo && t <= hi {
+                    out.push(t);
+                }
+            }
         }
-    } else {
-        format!("{v:.1e}")
+        if out.len() >= 2 {
+            return out;
+        }
+        // less than a factor between two round values: fall back to linear steps in the log
+    }
+    let raw = (hi - lo) / 6.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A linear plot axis (of the value, or of its log10) whose ticks are `ticks`' round values.
+struct TickedAxis {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl TickedAxis {
+    fn new(lo: f64, hi: f64, log: bool) -> TickedAxis {
+        TickedAxis { lo, hi, ticks: ticks(lo, hi, log) }
+    }
+}
+
+impl Ranged for TickedAxis {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let t = (v - self.lo) / (self.hi - self.lo);
+        limit.0 + ((limit.1 - limit.0) as f64 * t + 1e-3).floor() as i32
+    }
+
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        // the bold points are the ticks; no light grid between them
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.ticks.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
     }
 }
 
@@ -108,14 +283,14 @@ pub fn render(fig: &Figure, path: &Path) -> Result<()> {
     let fy = |v: &f64| tick(if fig.log_y { 10f64.powf(*v) } else { *v });
     let mut buf = vec![0u8; (W * H * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
+        let root = Backend(BitMapBackend::with_buffer(&mut buf, (W, H))).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
         let mut chart = ChartBuilder::on(&root)
             .caption(fig.title, ("sans-serif", 22))
             .margin(16)
             .x_label_area_size(56)
             .y_label_area_size(100)
-            .build_cartesian_2d(x0..x1, y0..y1)
+            .build_cartesian_2d(TickedAxis::new(x0, x1, fig.log_x), TickedAxis::new(y0, y1, fig.log_y))
             .map_err(|e| anyhow!("plot: {e}"))?;
         chart
             .configure_mesh()
@@ -123,8 +298,6 @@ pub fn render(fig: &Figure, path: &Path) -> Result<()> {
             .y_desc(fig.y_label)
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 18))
-            .x_labels(8)
-            .y_labels(8)
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
             .light_line_style(WHITE)
@@ -171,6 +344,16 @@ pub fn render(fig: &Figure, path: &Path) -> Result<()> {
     crate::files::write_atomic(path, &png)
 }
 
+/// A swept parameter as a legend label, with its unit: "γn = 2.9×10⁶ 1/(m s)".
+fn param_label(key: &str, v: f64) -> String {
+    match key {
+        "gamma_n" => format!("γn = {} 1/(m s)", tick(v)),
+        "k_n" => format!("kn = {} Pa", tick(v)),
+        "A" => format!("A = {} mm", tick(v * 1e3)),
+        _ => format!("{key} = {}", tick(v)),
+    }
+}
+
 /// Groups points by the swept keys other than f (one curve per group), sorted by f.
 fn groups(rs: &[PointResult]) -> BTreeMap<String, Vec<&PointResult>> {
     let mut g: BTreeMap<String, Vec<&PointResult>> = BTreeMap::new();
@@ -179,9 +362,9 @@ fn groups(rs: &[PointResult]) -> BTreeMap<String, Vec<&PointResult>> {
             .params
             .iter()
             .filter(|(k, _)| k.as_str() != "f")
-            .map(|(k, v)| format!("{k}={v:.3e}"))
+            .map(|(k, v)| param_label(k, *v))
             .collect::<Vec<_>>()
-            .join(" ");
+            .join(", ");
         g.entry(if key.is_empty() { "all points".into() } else { key }).or_default().push(r);
     }
     for v in g.values_mut() {
@@ -234,16 +417,16 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
                 .map(|k| lo * (hi / lo).powf(k as f64 / 199.0))
                 .map(|x| (x, model::kinetic(&p, amp, x)))
                 .collect();
-            // the fit's group "gamma_n=2900000" as the data series' label "gamma_n=2.900e6"
+            // the fit's group "gamma_n=2900000" as its data series' label
             let group = g["group"].as_str().unwrap_or("");
             let label = group
                 .split(' ')
                 .map(|kv| match kv.split_once('=').map(|(k, v)| (k, v.parse::<f64>())) {
-                    Some((k, Ok(v))) => format!("{k}={v:.3e}"),
+                    Some((k, Ok(v))) => param_label(k, v),
                     _ => kv.to_string(),
                 })
                 .collect::<Vec<_>>()
-                .join(" ");
+                .join(", ");
             curves.push((format!("model {label}"), pts));
         }
     }
@@ -262,7 +445,7 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
     put(
         "K_vs_S.png",
         Figure {
-            title: "K against input strength S = (2 pi f)^2 A^2 / (g d)",
+            title: "K against input strength S = (2πf)²A²/(gd)",
             x_label: "S",
             y_label: "K (J)",
             log_x: true,
@@ -276,7 +459,7 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
         Figure {
             title: "Rotational kinetic energy",
             x_label: "f (Hz)",
-            y_label: "K_rot (J)",
+            y_label: "Krot (J)",
             log_x: true,
             log_y: true,
             data: series(&rs, f, |r| Some((r.k_rot_j.mean, r.k_rot_j.se))),
@@ -308,7 +491,7 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
                 series(&rs, f, |r| Some((r.power_dissipated_w.mean, r.power_dissipated_w.se))),
             ]
             .into_iter()
-            .zip(["in", "dissipated"])
+            .zip(["in,", "dissipated,"])
             .flat_map(|(ss, tag)| {
                 ss.into_iter().map(move |s| Series { label: format!("{tag} {}", s.label), points: s.points })
             })
@@ -320,14 +503,14 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
         put(
             "cage_vs_f.png",
             Figure {
-                title: "Cage size S_c and trapping time tau_c (MSD rule: slope 1)",
+                title: "Cage size Sc and trapping time τc (MSD rule: slope 1)",
                 x_label: "f (Hz)",
-                y_label: "S_c (m), tau_c (s)",
+                y_label: "Sc (m), τc (s)",
                 log_x: true,
                 log_y: true,
                 data: [series(&rs, f, |r| r.s_c_m.map(|v| (v, 0.0))), series(&rs, f, |r| r.tau_c_s.map(|v| (v, 0.0)))]
                     .into_iter()
-                    .zip(["S_c (m)", "tau_c (s)"])
+                    .zip(["Sc (m),", "τc (s),"])
                     .flat_map(|(ss, tag)| {
                         ss.into_iter().map(move |s| Series { label: format!("{tag} {}", s.label), points: s.points })
                     })
@@ -354,7 +537,7 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
             Figure {
                 title: "Mean-squared displacement in the XY plane",
                 x_label: "t (s)",
-                y_label: "MSD (m^2)",
+                y_label: "MSD (m²)",
                 log_x: true,
                 log_y: true,
                 data: vec![],
@@ -365,9 +548,9 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
             put(
                 "msd_rescaled.png",
                 Figure {
-                    title: "MSD rescaled: MSD / S_c^2 against t / tau_c",
-                    x_label: "t / tau_c",
-                    y_label: "MSD / S_c^2",
+                    title: "MSD rescaled: MSD / Sc² against t / τc",
+                    x_label: "t / τc",
+                    y_label: "MSD / Sc²",
                     log_x: true,
                     log_y: true,
                     data: vec![],
@@ -382,7 +565,7 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
             Figure {
                 title: "Vane: mean angular velocity",
                 x_label: "f (Hz)",
-                y_label: "<Omega> (rad/s)",
+                y_label: "⟨Ω⟩ (rad/s)",
                 log_x: true,
                 log_y: false,
                 data: series(&rs, f, |r| r.vane_omega_rad_s.map(|m| (m.mean, m.se))),
@@ -392,9 +575,9 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
         put(
             "vane_K_v_vs_f.png",
             Figure {
-                title: "Vane: K_v = I (<Omega^2> - <Omega>^2) / 2",
+                title: "Vane: Kv = I (⟨Ω²⟩ − ⟨Ω⟩²) / 2",
                 x_label: "f (Hz)",
-                y_label: "K_v (J)",
+                y_label: "Kv (J)",
                 log_x: true,
                 log_y: true,
                 data: series(&rs, f, |r| r.vane_k_v_j.map(|v| (v, 0.0))),
@@ -430,14 +613,14 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
             crate::observe::analysis::amplitude_spectrum(&z, dt).into_iter().filter(|p| p.1 > 0.0).collect();
         spectra.push((
             format!(
-                "f = {:.0} Hz {}",
+                "f = {:.0} Hz, {}",
                 r.frequency_hz,
                 r.params
                     .iter()
                     .filter(|(k, _)| k.as_str() != "f")
-                    .map(|(k, v)| format!("{k}={v:.1e}"))
+                    .map(|(k, v)| param_label(k, *v))
                     .collect::<Vec<_>>()
-                    .join(" ")
+                    .join(", ")
             ),
             sp,
         ));
@@ -471,4 +654,27 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
         )?;
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_numbers() {
+        assert_eq!(tick(31.6227766), "31.6");
+        assert_eq!(tick(1000.0), "1000");
+        assert_eq!(tick(2e-6), "2×10⁻⁶");
+        assert_eq!(tick(1e-5), "10⁻⁵");
+        assert_eq!(tick(0.05), "0.05");
+        assert_eq!(tick(2.5e5), "2.5×10⁵");
+        let lin: Vec<String> = ticks(0.0, 1.0, false).iter().map(|t| tick(*t)).collect();
+        assert_eq!(lin, ["0", "0.2", "0.4", "0.6", "0.8", "1"]);
+        // f from 25 to 1000 Hz on a log axis: 1-2-5 values only
+        let log: Vec<String> =
+            ticks(25f64.log10(), 1000f64.log10(), true).iter().map(|t| tick(10f64.powf(*t))).collect();
+        assert_eq!(log, ["50", "100", "200", "500", "1000"]);
+        let k: Vec<String> = ticks(-6.2, -3.7, true).iter().map(|t| tick(10f64.powf(*t))).collect();
+        assert_eq!(k, ["10⁻⁶", "2×10⁻⁶", "5×10⁻⁶", "10⁻⁵", "2×10⁻⁵", "5×10⁻⁵", "10⁻⁴"]);
+    }
 }

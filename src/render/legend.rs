@@ -1,11 +1,7 @@
 //! Colours and the legend: one colour per grain material and per body, a perceptual colormap
 //! (viridis, piecewise linear in sRGB) for speed, height and spin, and the legend drawn into the
 //! image after readback: the bar row by row (exact colormap values), its labels and the swatches
-//! with the embedded DejaVu Sans Mono, rasterised by ab_glyph straight onto the RGB buffer.
-
-use std::sync::OnceLock;
-
-use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
+//! with the embedded DejaVu Sans (`glyphs`), straight onto the RGB buffer.
 
 /// The image background (white: the figures go into papers).
 pub const BACKGROUND: [u8; 3] = [255, 255, 255];
@@ -169,11 +165,6 @@ pub fn layout(
     Legend { title, bar, swatches }
 }
 
-fn font() -> &'static FontRef<'static> {
-    static F: OnceLock<FontRef<'static>> = OnceLock::new();
-    F.get_or_init(|| FontRef::try_from_slice(crate::plot::FONT).expect("the embedded font parses"))
-}
-
 /// Where a text's `y` lies: its top or its middle.
 #[derive(Clone, Copy, PartialEq)]
 enum Anchor {
@@ -206,36 +197,21 @@ impl Canvas<'_> {
 
     /// Text in black at (x, y) px, `px` high, blended by glyph coverage.
     fn text(&mut self, s: &str, x: u32, y: u32, anchor: Anchor, px: u32) {
-        let f = font();
-        let scale = PxScale::from(px as f32);
-        let sf = f.as_scaled(scale);
+        let (ascent, descent) = crate::glyphs::metrics(px as f32);
         let baseline = match anchor {
-            Anchor::Top => y as f32 + sf.ascent(),
-            Anchor::Middle => y as f32 + 0.5 * (sf.ascent() + sf.descent()),
+            Anchor::Top => y as f32 + ascent,
+            Anchor::Middle => y as f32 + 0.5 * (ascent + descent),
         };
-        let mut caret = x as f32;
-        let mut prev = None;
-        for c in s.chars() {
-            let id = f.glyph_id(c);
-            if let Some(p) = prev {
-                caret += sf.kern(p, id);
+        let (ox, oy) = (x as i64, baseline as i64);
+        crate::glyphs::draw(s, px as f32, |gx, gy, cov| {
+            let (px, py) = (ox + gx as i64, oy + gy as i64);
+            if px >= 0 && py >= 0 && (px as u32) < self.width && (py as u32) < self.height {
+                let o = 3 * (py as usize * self.width as usize + px as usize);
+                for v in &mut self.rgb[o..o + 3] {
+                    *v = (*v as f32 * (1.0 - cov)).round() as u8;
+                }
             }
-            prev = Some(id);
-            let g = id.with_scale_and_position(scale, ab_glyph::point(caret, baseline));
-            caret += sf.h_advance(id);
-            if let Some(og) = f.outline_glyph(g) {
-                let b = og.px_bounds();
-                og.draw(|gx, gy, cov| {
-                    let (px, py) = (b.min.x as i64 + gx as i64, b.min.y as i64 + gy as i64);
-                    if px >= 0 && py >= 0 && (px as u32) < self.width && (py as u32) < self.height {
-                        let o = 3 * (py as usize * self.width as usize + px as usize);
-                        for v in &mut self.rgb[o..o + 3] {
-                            *v = (*v as f32 * (1.0 - cov.clamp(0.0, 1.0))).round() as u8;
-                        }
-                    }
-                });
-            }
-        }
+        });
     }
 }
 
