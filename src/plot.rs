@@ -313,11 +313,14 @@ pub fn render(fig: &Figure, path: &Path) -> Result<()> {
             chart
                 .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), c.stroke_width(1)))
                 .map_err(|e| anyhow!("plot: {e}"))?;
+            // every other series in open, larger circles: points that coincide stay visible
+            let style = if k % 2 == 0 { c.filled() } else { c.stroke_width(2) };
+            let r = if k % 2 == 0 { 4 } else { 7 };
             chart
-                .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled())))
+                .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), r, style)))
                 .map_err(|e| anyhow!("plot: {e}"))?
                 .label(label.clone())
-                .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+                .legend(move |(x, y)| Circle::new((x, y), r, style));
         }
         for (k, (label, pts)) in curves.iter().enumerate() {
             // a model curve of a data series ("model <series label>") takes that series' colour
