@@ -12,6 +12,7 @@ pub mod error;
 pub mod files;
 pub mod glyphs;
 pub mod gpu;
+pub mod lammps;
 pub mod model;
 pub mod observe;
 pub mod output;

@@ -136,18 +136,28 @@ enum Cmd {
     },
     /// Run the paper's sweeps and write docs/reproduction.md (claims table, points, figures)
     Report {
-        /// The reduced profile for a CPU adapter (about 30 minutes); the default is the paper's
-        #[arg(long)]
+        /// The reduced profile for a CPU adapter (about 30 minutes): the same as --profile quick
+        #[arg(long, conflicts_with = "profile")]
         quick: bool,
+        /// quick (half-size bed, about 30 minutes on lavapipe), standard (the paper's bed, lid and
+        /// vane, windows long enough for the block-error plateau: about 3 hours on lavapipe) or
+        /// full (the paper's lengths, for a GPU; the default)
+        #[arg(long, default_value = "full")]
+        profile: String,
         /// Folder for states, sweeps and figures (resumable)
         #[arg(long, default_value = "out/report")]
         work: PathBuf,
         #[arg(long, default_value = "docs/reproduction.md")]
         out: PathBuf,
-        /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A
-        /// or vane. Killed, it continues from its checkpoints: the full profile runs in chunks
+        /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A,
+        /// vane or lammps (K(f) of the bed without lid in both codes; needs `lmp`). Killed, it
+        /// continues from its checkpoints: the full profile runs in chunks
         #[arg(long)]
         only: Option<String>,
+        /// Run nothing: write the report from the sweeps finished so far (a claim whose sweep has
+        /// not finished is marked not judged)
+        #[arg(long, conflicts_with = "only")]
+        no_run: bool,
     },
     /// What accuracy costs in time: sweep dt, positions, skin, rebuilds; write docs/accuracy.md
     /// with its Pareto figure, the recommended settings and the cost of each effect
@@ -394,17 +404,29 @@ fn real_main() -> Result<()> {
             let report = vibrodem::model::fit_groups(&points, groups, fix_alpha, fix_fk_hz)?;
             print!("{report}");
         }
-        Cmd::Report { quick, work, out, only } => {
+        Cmd::Report { quick, profile, work, out, only, no_run } => {
+            let p = vibrodem::report::profile(if quick { "quick" } else { &profile })?;
+            if let Some(part) = only.as_deref().filter(|x| !vibrodem::report::PARTS.contains(x)) {
+                return Err(vibrodem::error::bad_input(anyhow::anyhow!(
+                    "report --only: `{part}` is not a sweep of the report (valid: {})",
+                    vibrodem::report::PARTS.join(", ")
+                )));
+            }
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
-            let p = vibrodem::report::profile(quick);
             let work = work.join(p.name);
+            if only.as_deref() == Some("lammps") {
+                let pts = vibrodem::report::run_lammps(&gpu, &p, &work)?;
+                println!("lammps: {} frequencies compared in {}", pts.len(), work.join("lammps").display());
+                return Ok(());
+            }
             if let Some(part) = only {
                 let pts = vibrodem::report::run_part(&gpu, &p, &work, &part)?;
                 println!("{part}: {} points finished in {}", pts.len(), work.join(&part).display());
                 return Ok(());
             }
-            let r = vibrodem::report::run(&gpu, &p, &work)?;
+            let r =
+                if no_run { vibrodem::report::finished(&p, &work)? } else { vibrodem::report::run(&gpu, &p, &work)? };
             let d = vibrodem::report::write_markdown(&p, &r, &work, &out, &gpu.describe())?;
             println!("wrote {} in {:.0} s", d.display(), r.seconds);
         }

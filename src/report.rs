@@ -11,6 +11,7 @@ use anyhow::{Context, Result};
 
 use crate::gpu::Gpu;
 use crate::model;
+use crate::observe::analysis::{self, Mean};
 use crate::state::State;
 use crate::sweep::{self, Axis, PointResult, SweepInput};
 use crate::verdict::{self, Interval, Verdict};
@@ -21,12 +22,29 @@ pub struct Profile {
     pub freqs: Vec<f64>,
     pub gammas: Vec<f64>,
     pub k_ns: Vec<f64>,
+    /// The frequencies of the k_n sweep (the standard profile runs only those around the peak)
+    pub kn_freqs: Vec<f64>,
     pub amps: Vec<f64>,
     pub amp_freqs: Vec<f64>,
     pub set: Vec<String>,
     pub notes: Vec<String>,
     /// The vane sweep that judges claim 5; None where the profile has none
     pub vane: Option<VaneSweep>,
+    /// K(f) of the bed without lid in both codes; None where the profile has none
+    pub lammps: Option<LammpsTwin>,
+    /// Steps between a batch's checkpoints: a multiple of the 20,000-step chunks a sweep advances
+    /// by, so that checkpoints add no stop and move no number; a killed batch loses at most this
+    pub checkpoint_every: u64,
+}
+
+/// K against f of the paper's bed without lid, run by vibrodem and by LAMMPS from the same
+/// packing with the same law, drive, steps and samples (`input` is the LAMMPS twin).
+pub struct LammpsTwin {
+    pub scenario: &'static str,
+    pub input: &'static str,
+    pub freqs: Vec<f64>,
+    /// The twin's transient and window (`sweep.*` keys), for both codes
+    pub set: Vec<String>,
 }
 
 /// K_v and <Omega> against f for a few gamma_n, on the bed with lid and vane.
@@ -37,18 +55,25 @@ pub struct VaneSweep {
 }
 
 /// The sweeps of a report by name, in the order it runs them (`vibrodem report --only NAME`).
-pub const PARTS: [&str; 4] = ["gamma_n", "k_n", "A", "vane"];
+pub const PARTS: [&str; 5] = ["gamma_n", "k_n", "A", "vane", "lammps"];
 
-pub fn profile(quick: bool) -> Profile {
+/// The report's profiles by name (`vibrodem report --profile NAME`).
+pub const PROFILES: [&str; 3] = ["quick", "standard", "full"];
+
+/// A profile by name: `quick` (half-size bed, minutes on a CPU adapter), `standard` (the paper's
+/// bed and lid, fewer points, windows long enough for the block-error plateau: about 3 hours on
+/// a CPU adapter), `full` (the paper's lengths, for a GPU).
+pub fn profile(name: &str) -> Result<Profile> {
     let logspace =
         |a: f64, b: f64, n: usize| (0..n).map(|k| a * (b / a).powf(k as f64 / (n - 1) as f64)).collect::<Vec<_>>();
-    if quick {
-        Profile {
+    match name {
+        "quick" => Ok(Profile {
             name: "quick",
             scenario: "scenarios/quick/lid.toml",
             freqs: logspace(25.0, 1000.0, 8),
             gammas: vec![2.9e6, 2.9e7, 2.9e8],
             k_ns: vec![3.0e7, 1.2e8],
+            kn_freqs: logspace(25.0, 1000.0, 8),
             amps: vec![1.4e-5, 2.6e-5, 5.3e-5],
             amp_freqs: vec![200.0, 800.0],
             set: vec!["sweep.transient_s=0.03".into(), "sweep.window_s=0.08".into()],
@@ -62,27 +87,82 @@ pub fn profile(quick: bool) -> Profile {
                     .into(),
             ],
             vane: None,
-        }
-    } else {
-        Profile {
+            lammps: None,
+            checkpoint_every: 20_000,
+        }),
+        "standard" => Ok(Profile {
+            name: "standard",
+            scenario: "scenarios/paper/lid.toml",
+            freqs: logspace(50.0, 1000.0, 6),
+            gammas: vec![2.9e6, 2.9e7, 2.9e8],
+            k_ns: vec![3.0e7, 1.2e8],
+            kn_freqs: logspace(50.0, 1000.0, 6)[2..].to_vec(),
+            amps: vec![1.4e-5, 2.6e-5, 5.3e-5],
+            amp_freqs: vec![200.0, 600.0],
+            set: vec!["sweep.transient_s=0.03".into(), "sweep.window_s=0.15".into()],
+            notes: vec![
+                "the paper's bed (2600 grains in the 90 mm cone, lid 218 g) and vane (scenarios/paper/lid_vane.toml)"
+                    .into(),
+                "each point: 0.03 s transient, 0.15 s average (the paper: 3e7 steps, 78 s); the points table says \
+                 where K's block error reached its plateau"
+                    .into(),
+                "f: 6 points 50..1000 Hz (log); gamma_n: 2.9e6, 2.9e7, 2.9e8; k_n: 3e7, 1.2e8 at gamma_n = 2.9e7 \
+                 and the 4 frequencies from 166 Hz up (the peak's range); A: 0.014, 0.026, 0.053 mm at 200 and \
+                 600 Hz; vane: the 6 frequencies at gamma_n = 2.9e6 and 2.9e7"
+                    .into(),
+                "LAMMPS side by side: the bed without lid (scenarios/paper/no_lid.toml and benches/lammps/cone2600.in), \
+                 the same 6 frequencies and windows"
+                    .into(),
+                "44 points of 66,700 steps (dt = 2.7e-6 s): about 2.5 hours on lavapipe at 2.8 ms per step, and \
+                 the LAMMPS comparison (6 points in each code) about 15 minutes"
+                    .into(),
+            ],
+            vane: Some(VaneSweep {
+                scenario: "scenarios/paper/lid_vane.toml",
+                freqs: logspace(50.0, 1000.0, 6),
+                gammas: vec![2.9e6, 2.9e7],
+            }),
+            lammps: Some(LammpsTwin {
+                scenario: "scenarios/paper/no_lid.toml",
+                input: "benches/lammps/cone2600.in",
+                freqs: logspace(50.0, 1000.0, 6),
+                set: vec!["sweep.transient_s=0.03".into(), "sweep.window_s=0.15".into()],
+            }),
+            checkpoint_every: 20_000,
+        }),
+        "full" => Ok(Profile {
             name: "full",
             scenario: "scenarios/paper/lid.toml",
             freqs: logspace(20.0, 1000.0, 16),
             gammas: vec![2.9e5, 2.9e6, 2.9e7, 2.9e8],
             k_ns: vec![3.0e7, 6.1e7, 1.2e8],
+            kn_freqs: logspace(20.0, 1000.0, 16),
             amps: vec![1.4e-5, 2.6e-5, 3.9e-5, 5.3e-5],
             amp_freqs: vec![200.0, 400.0, 800.0],
             set: vec!["sweep.transient_s=2.0".into(), "sweep.window_s=78.0".into()],
             notes: vec![
                 "the paper's bed (2600 grains, lid 218 g), 2 s transient, 78 s average".into(),
                 "vane: scenarios/paper/lid_vane.toml, 16 frequencies 20..1000 Hz at gamma_n = 2.9e6 and 2.9e7".into(),
+                "LAMMPS side by side: the bed without lid, 16 frequencies, 0.5 s transient, 2 s average".into(),
             ],
             vane: Some(VaneSweep {
                 scenario: "scenarios/paper/lid_vane.toml",
                 freqs: logspace(20.0, 1000.0, 16),
                 gammas: vec![2.9e6, 2.9e7],
             }),
-        }
+            lammps: Some(LammpsTwin {
+                scenario: "scenarios/paper/no_lid.toml",
+                input: "benches/lammps/cone2600.in",
+                freqs: logspace(20.0, 1000.0, 16),
+                // LAMMPS on one core: 2.5 s per point is about 5 minutes
+                set: vec!["sweep.transient_s=0.5".into(), "sweep.window_s=2.0".into()],
+            }),
+            checkpoint_every: 100_000,
+        }),
+        _ => Err(crate::error::bad_input(anyhow::anyhow!(
+            "report: no profile `{name}` (valid: {})",
+            PROFILES.join(", ")
+        ))),
     }
 }
 
@@ -93,24 +173,27 @@ pub struct Results {
     pub amp_sweep: Vec<PointResult>,
     /// empty where the profile has no vane sweep
     pub vane_sweep: Vec<PointResult>,
+    /// empty where the profile has no LAMMPS comparison
+    pub lammps: Vec<TwinPoint>,
     pub fits: String,
     pub seconds: f64,
 }
 
 fn run_sweep(
     gpu: &Gpu,
-    text: &str,
     origin: &str,
     set: &[String],
     axes: &[Axis],
     state: &State,
     out: &Path,
+    checkpoint_every: u64,
 ) -> Result<Vec<PointResult>> {
+    let text = std::fs::read_to_string(origin).with_context(|| format!("cannot read {origin}"))?;
     let base = Path::new(origin).parent().unwrap_or(Path::new(".")).to_path_buf();
     sweep::run(
         gpu,
         &SweepInput {
-            text,
+            text: &text,
             origin,
             base_dir: &base,
             set,
@@ -119,7 +202,7 @@ fn run_sweep(
             state_path: None,
             out_dir: out,
             batch: None,
-            checkpoint_every: Some(100_000),
+            checkpoint_every: Some(checkpoint_every),
             shard: None,
             adapter: "",
             progress: true,
@@ -144,18 +227,153 @@ pub fn run_part(gpu: &Gpu, p: &Profile, work: &Path, part: &str) -> Result<Vec<P
     let ax = |k: &str, v: &[f64]| Axis { key: k.into(), values: v.to_vec() };
     let (scenario, axes) = match part {
         "gamma_n" => (p.scenario, vec![ax("gamma_n", &p.gammas), ax("f", &p.freqs)]),
-        "k_n" => (p.scenario, vec![ax("k_n", &p.k_ns), ax("f", &p.freqs)]),
+        "k_n" => (p.scenario, vec![ax("k_n", &p.k_ns), ax("f", &p.kn_freqs)]),
         "A" => (p.scenario, vec![ax("f", &p.amp_freqs), ax("A", &p.amps)]),
         "vane" => match &p.vane {
             Some(v) => (v.scenario, vec![ax("gamma_n", &v.gammas), ax("f", &v.freqs)]),
             None => return Ok(Vec::new()),
         },
+        "lammps" => anyhow::bail!("report: the LAMMPS comparison runs by run_lammps"),
         _ => anyhow::bail!("report --only: `{part}` is not a sweep of the report (valid: {})", PARTS.join(", ")),
     };
-    let text = std::fs::read_to_string(scenario).with_context(|| format!("cannot read {scenario}"))?;
     let state_file = if part == "vane" { "vane.state" } else { "bed.state" };
     let state = settled(gpu, scenario, &p.set, &work.join(state_file))?;
-    run_sweep(gpu, &text, scenario, &p.set, &axes, &state, &work.join(part))
+    run_sweep(gpu, scenario, &p.set, &axes, &state, &work.join(part), p.checkpoint_every)
+}
+
+/// One frequency of the LAMMPS comparison: K (J) in each code, with block errors and plateaus.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TwinPoint {
+    pub frequency_hz: f64,
+    pub gamma: f64,
+    pub vibrodem_k_j: Mean,
+    pub vibrodem_plateau: bool,
+    pub lammps_k_j: Mean,
+    pub lammps_plateau: bool,
+    pub lammps_k_rot_j: f64,
+    pub vibrodem_k_rot_j: f64,
+    /// LAMMPS's loop time for the point on one rank (s)
+    pub lammps_loop_s: f64,
+}
+
+impl TwinPoint {
+    /// (K_vibrodem - K_LAMMPS) in units of their combined standard error
+    pub fn z(&self) -> f64 {
+        (self.vibrodem_k_j.mean - self.lammps_k_j.mean) / self.vibrodem_k_j.se.hypot(self.lammps_k_j.se)
+    }
+}
+
+/// Runs (or reads back) the LAMMPS comparison of the profile in `work/lammps`: the bed without
+/// lid prepared once, swept in f by vibrodem, and each f run by `lmp` from the same packing
+/// (data file from the prepared state) for the same steps; LAMMPS's thermo K sampled at the
+/// engine's sample interval is reduced by the same block averaging, over the same window.
+pub fn run_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Vec<TwinPoint>> {
+    let Some(t) = &p.lammps else { return Ok(Vec::new()) };
+    let dir = work.join("lammps");
+    let done = dir.join("k_of_f.json");
+    if done.exists() {
+        let v: Vec<TwinPoint> = serde_json::from_slice(&std::fs::read(&done)?)
+            .with_context(|| format!("cannot read {}", done.display()))?;
+        if v.len() == t.freqs.len() {
+            return Ok(v);
+        }
+    }
+    let lmp = crate::lammps::binary().ok_or_else(|| {
+        anyhow::anyhow!(
+            "report: the LAMMPS comparison needs LAMMPS: apt-get install -y lammps (binary `lmp`, or set LMP=path)"
+        )
+    })?;
+    std::fs::create_dir_all(&dir)?;
+    let state = settled(gpu, t.scenario, &t.set, &work.join("no_lid.state"))?;
+    let ax = Axis { key: "f".into(), values: t.freqs.clone() };
+    let ours = run_sweep(
+        gpu,
+        t.scenario,
+        &t.set,
+        std::slice::from_ref(&ax),
+        &state,
+        &dir.join("vibrodem"),
+        p.checkpoint_every,
+    )?;
+    let scene = crate::scenario::load_file(Path::new(t.scenario), &t.set)?;
+    let file: crate::scenario::schema::ScenarioFile = toml::from_str(&scene.resolved)?;
+    let plan = sweep::plan(&file, t.scenario)?;
+    let every = scene.sample_every;
+    let transient = (plan.transient_s / scene.dt_s).round() as u64;
+    let window = ((plan.window_s / scene.dt_s).round() as u64).div_ceil(every) * every;
+    let data = dir.join("packing.data");
+    crate::files::write_atomic(
+        &data,
+        crate::lammps::data_file(&state, scene.domain_lo_m, scene.domain_hi_m)?.as_bytes(),
+    )?;
+    let amp = scene.walls.iter().find_map(|w| w.motion).map(|m| m.amplitude_m).unwrap_or(0.0);
+    let gamma_n = scene.pairs[0].gamma_n;
+    let mut out = Vec::new();
+    for (i, &f) in t.freqs.iter().enumerate() {
+        let r = ours
+            .iter()
+            .find(|x| (x.frequency_hz / f - 1.0).abs() < 1e-9)
+            .ok_or_else(|| anyhow::anyhow!("report: the vibrodem sweep in {} has no point at {f} Hz", dir.display()))?;
+        let log = dir.join(format!("lammps_p{i:04}.log"));
+        eprintln!("LAMMPS: {f:.1} Hz, {} steps ({})", transient + window, log.display());
+        let run = crate::lammps::run(
+            &lmp,
+            Path::new(t.input),
+            &[
+                ("data", data.display().to_string()),
+                ("steps", (transient + window).to_string()),
+                ("drive", "sine".into()),
+                ("freq", format!("{f:?}")),
+                ("A", format!("{amp:?}")),
+                ("gn", format!("{gamma_n:?}")),
+                ("every", every.to_string()),
+            ],
+            &log,
+        )?;
+        let k: Vec<f64> = run.rows.iter().filter(|x| x.0 > transient).map(|x| x.1).collect();
+        let kr: Vec<f64> = run.rows.iter().filter(|x| x.0 > transient).map(|x| x.2).collect();
+        out.push(TwinPoint {
+            frequency_hz: f,
+            gamma: r.gamma,
+            vibrodem_k_j: r.k_j,
+            vibrodem_plateau: r.k_plateau,
+            lammps_k_j: analysis::block_mean(&k),
+            lammps_plateau: analysis::block_plateau(&k),
+            lammps_k_rot_j: kr.iter().sum::<f64>() / kr.len().max(1) as f64,
+            vibrodem_k_rot_j: r.k_rot_j.mean,
+            lammps_loop_s: run.loop_s,
+        });
+    }
+    crate::files::write_atomic(&done, &serde_json::to_vec_pretty(&out)?)?;
+    Ok(out)
+}
+
+/// The results of the sweeps finished so far in `work`, running nothing (`report --no-run`): a
+/// claim whose sweep has not finished is reported as not judged. Figures are drawn for the
+/// complete sweeps.
+pub fn finished(p: &Profile, work: &Path) -> Result<Results> {
+    let t0 = Instant::now();
+    let part = |d: &str| sweep::finished_points(&work.join(d));
+    let (gamma_sweep, kn_sweep, amp_sweep, vane_sweep) = (part("gamma_n")?, part("k_n")?, part("A")?, part("vane")?);
+    let lammps_file = work.join("lammps").join("k_of_f.json");
+    let lammps: Vec<TwinPoint> = match std::fs::read(&lammps_file) {
+        Ok(b) if p.lammps.is_some() => {
+            serde_json::from_slice(&b).with_context(|| format!("cannot read {}", lammps_file.display()))?
+        }
+        _ => Vec::new(),
+    };
+    let gamma_csv = work.join("gamma_n").join("points.csv");
+    let fits = if gamma_csv.exists() {
+        model::fit_points_csv(&gamma_csv, Some(2.0 / 3.0), Some(11905.0 / (2.0 * std::f64::consts::PI)))?
+    } else {
+        String::new()
+    };
+    for d in ["gamma_n", "k_n", "A", "vane"] {
+        if work.join(d).join("points.json").exists() {
+            crate::plot::plot_dir(&work.join(d))?;
+        }
+    }
+    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, lammps, fits, seconds: t0.elapsed().as_secs_f64() })
 }
 
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
@@ -164,17 +382,18 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
     let kn_sweep = run_part(gpu, p, work, "k_n")?;
     let amp_sweep = run_part(gpu, p, work, "A")?;
     let vane_sweep = run_part(gpu, p, work, "vane")?;
+    let lammps = run_lammps(gpu, p, work)?;
     let fits = model::fit_points_csv(
         &work.join("gamma_n").join("points.csv"),
         Some(2.0 / 3.0),
         Some(11905.0 / (2.0 * std::f64::consts::PI)),
     )?;
-    for d in PARTS {
+    for d in ["gamma_n", "k_n", "A", "vane"] {
         if d != "vane" || !vane_sweep.is_empty() {
             crate::plot::plot_dir(&work.join(d))?;
         }
     }
-    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, fits, seconds: t0.elapsed().as_secs_f64() })
+    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, lammps, fits, seconds: t0.elapsed().as_secs_f64() })
 }
 
 fn group<'a>(rs: &'a [PointResult], key: &str, v: f64) -> Vec<&'a PointResult> {
@@ -272,15 +491,27 @@ fn half_max_above_peak(f: &[f64], y: &[f64]) -> f64 {
     f64::NAN
 }
 
+/// The claims of PHYSICS.md §5, in order.
+pub const TITLES: [&str; 8] = [
+    "1. K(f) at fixed A rises, peaks, falls",
+    "2. the peak moves to lower f as gamma_n grows; k_n does not move it, only scales K",
+    "3. at fixed f, K grows monotonically with A",
+    "4. K_rot << K, with the same shape",
+    "5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n",
+    "6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)",
+    "7. the grain-floor collision rate grows almost linearly with f",
+    "8. the driven-damped oscillator fits K(f) and its peak",
+];
+
 /// Claim 5, the vane: for each gamma_n, K_v below f_1 = sqrt(g / A) / (2 pi) stays under a tenth of
 /// its maximum, K_v has an interior peak, and falls to half its maximum at f_2 above it; f_2
 /// moves with gamma_n (by more than 10% between the extreme gamma_n).
 fn claim_vane(p: &Profile, r: &Results) -> Row {
-    let claim = "5. vane: K_v ~ 0 below f_1, peaks, decays; f_2 ruled by gamma_n".to_string();
+    let claim = TITLES[4].to_string();
     let Some(v) = &p.vane else {
         return (
             claim,
-            "this profile cannot judge it: it has no vane (the full profile sweeps scenarios/paper/lid_vane.toml)"
+            "this profile cannot judge it: it has no vane (the standard and full profiles sweep scenarios/paper/lid_vane.toml)"
                 .into(),
             "not judged".into(),
         );
@@ -350,7 +581,7 @@ fn claim_peak(_p: &Profile, r: &Results) -> Row {
     let i1 = verdict::bootstrap(&k, &se, 1, excess);
     let imax = (0..n).max_by(|&a, &b| k[a].total_cmp(&k[b])).unwrap_or(0);
     (
-        "1. K(f) at fixed A rises, peaks, falls".into(),
+        TITLES[0].into(),
         format!(
             "gamma_n = 2.9e7: K = {:.3e} J at {:.0} Hz, largest {:.3e} J at {:.0} Hz, {:.3e} J at {:.0} Hz; the largest \
              interior K exceeds both ends by {} J (criterion: > 0)",
@@ -387,7 +618,7 @@ fn claim_dissipation(p: &Profile, r: &Results) -> Row {
     let v_gamma = s_gamma.below(-0.05);
     let v_kn = s_kn.within(-0.1, 0.1).and(s_kmax.above(0.0));
     (
-        "2. the peak moves to lower f as gamma_n grows; k_n does not move it, only scales K".into(),
+        TITLES[1].into(),
         format!(
             "peak f by gamma_n: {}; d ln f_peak / d ln gamma_n = {} (criterion: < -0.05, a tenfold gamma_n lowers the \
              peak by more than 11%). Peak f by k_n: {}; d ln f_peak / d ln k_n = {} (criterion: within +-0.1); \
@@ -421,7 +652,7 @@ fn claim_amplitude(p: &Profile, r: &Results) -> Row {
         ));
     }
     (
-        "3. at fixed f, K grows monotonically with A".into(),
+        TITLES[2].into(),
         format!(
             "K (J) for A = {:?} mm: {} (criterion: the smallest rise > 0)",
             p.amps.iter().map(|a| a * 1e3).collect::<Vec<_>>(),
@@ -444,7 +675,7 @@ fn claim_rotation(p: &Profile, r: &Results) -> Row {
     let shift = verdict::bootstrap(&both, &both_se, 21, |y| (peak_of(&f, &y[n..]) / peak_of(&f, &y[..n])).ln());
     let step = (p.freqs[1] / p.freqs[0]).ln();
     (
-        "4. K_rot << K, with the same shape".into(),
+        TITLES[3].into(),
         format!(
             "largest K_rot / K = {} (criterion: < 0.5); ln(f_peak of K_rot / f_peak of K) = {} (criterion: within one \
              grid step, +-{step:.2})",
@@ -465,7 +696,7 @@ fn claim_cage(_p: &Profile, r: &Results) -> Row {
         &tc.iter().map(|a| a.1).collect::<Vec<_>>(),
     );
     (
-        "6. tau_c ~ f^-0.67; S_c non-monotonic; S_c / tau_c tracks sqrt(K)".into(),
+        TITLES[5].into(),
         format!(
             "cage time found at {} of the {} points with Gamma > 1 ({} points in all); log-log slope {} (least squares, \
              Student t; criterion: within -0.67 +- 0.2; three points needed)",
@@ -490,7 +721,7 @@ fn claim_collisions(_p: &Profile, r: &Results) -> Row {
         Interval { value: f64::NAN, lo: f64::NAN, hi: f64::NAN }
     };
     (
-        "7. the grain-floor collision rate grows almost linearly with f".into(),
+        TITLES[6].into(),
         format!(
             "fitted over the {} points with Gamma > 1 ({:.0}..{:.0} Hz; below Gamma = 1 the bed does not leave the floor \
              and the rate of new contacts is not the claim's): rate {:.3e} .. {:.3e} /s; log-log slope {} (weighted by \
@@ -538,7 +769,7 @@ fn claim_model(p: &Profile, r: &Results) -> Row {
         }
     }
     (
-        "8. the driven-damped oscillator fits K(f) and its peak".into(),
+        TITLES[7].into(),
         format!(
             "alpha = 2/3 and f_k = 1895 Hz held (only a / f_k^2 is identified in the overdamped regime): {} (criterion: \
              the model's peak inside the measured peak's interval; not resolved where the measured peak is at the \
@@ -552,24 +783,152 @@ fn claim_model(p: &Profile, r: &Results) -> Row {
 /// The claims table. Each claim is judged by the interval of the statistic it is about (see
 /// `verdict`), over the range it is about.
 pub fn claims(p: &Profile, r: &Results) -> Vec<Row> {
+    let missing = |part: &str, got: usize, want: usize| -> Option<String> {
+        (got < want).then(|| {
+            format!(
+                "the {part} sweep has {got} of its {want} points: not judged until it finishes \
+                 (`vibrodem report --profile {} --only {part}`)",
+                p.name
+            )
+        })
+    };
+    let gamma = missing("gamma_n", r.gamma_sweep.len(), p.gammas.len() * p.freqs.len());
+    let kn = missing("k_n", r.kn_sweep.len(), p.k_ns.len() * p.kn_freqs.len());
+    let amp = missing("A", r.amp_sweep.len(), p.amps.len() * p.amp_freqs.len());
+    let judge = |i: usize, why: &[&Option<String>], f: &dyn Fn() -> Row| -> Row {
+        match why.iter().find_map(|w| w.as_ref()) {
+            Some(w) => (TITLES[i].into(), w.clone(), "not judged".into()),
+            None => f(),
+        }
+    };
     vec![
-        claim_peak(p, r),
-        claim_dissipation(p, r),
-        claim_amplitude(p, r),
-        claim_rotation(p, r),
+        judge(0, &[&gamma], &|| claim_peak(p, r)),
+        judge(1, &[&gamma, &kn], &|| claim_dissipation(p, r)),
+        judge(2, &[&amp], &|| claim_amplitude(p, r)),
+        judge(3, &[&gamma], &|| claim_rotation(p, r)),
         claim_vane(p, r),
-        claim_cage(p, r),
-        claim_collisions(p, r),
-        claim_model(p, r),
+        judge(5, &[&gamma], &|| claim_cage(p, r)),
+        judge(6, &[&gamma], &|| claim_collisions(p, r)),
+        judge(7, &[&gamma], &|| claim_model(p, r)),
     ]
+}
+
+/// The vane sweep's points: <Omega> and K_v with their block errors.
+fn write_vane_points(s: &mut String, r: &Results) {
+    if r.vane_sweep.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "\nVane points (scenarios/paper/lid_vane.toml; <Omega> and K_v = I (<Omega^2> - <Omega>^2) / 2 with one \
+         block-averaged standard error):\n\n| gamma_n (1/(m s)) | f (Hz) | Gamma | <Omega> (rad/s) | K_v (J) | K (J) | plateau |\n\
+         |---|---|---|---|---|---|---|"
+    );
+    for x in &r.vane_sweep {
+        let om = x.vane_omega_rad_s.unwrap_or(Mean { mean: f64::NAN, se: f64::NAN });
+        let _ = writeln!(
+            s,
+            "| {:.1e} | {:.0} | {:.2} | {:.3e} +- {:.1e} | {:.3e} +- {:.1e} | {:.3e} +- {:.1e} | {} |",
+            x.params["gamma_n"],
+            x.frequency_hz,
+            x.gamma,
+            om.mean,
+            om.se,
+            x.vane_k_v_j.unwrap_or(f64::NAN),
+            x.vane_k_v_se.unwrap_or(f64::NAN),
+            x.k_j.mean,
+            x.k_j.se,
+            if x.k_plateau { "yes" } else { "no" }
+        );
+    }
+}
+
+/// The LAMMPS comparison: its table, its figure (into `figdir`) and the commands.
+fn write_lammps(s: &mut String, p: &Profile, r: &Results, figdir: &Path) -> Result<()> {
+    let _ = writeln!(s, "\n## vibrodem and LAMMPS side by side\n");
+    let Some(t) = &p.lammps else {
+        let _ = writeln!(s, "This profile has no LAMMPS comparison (the standard and full profiles run it).");
+        return Ok(());
+    };
+    if r.lammps.is_empty() {
+        let _ = writeln!(s, "Not run: `vibrodem report --profile {} --only lammps` (needs `lmp`).", p.name);
+        return Ok(());
+    }
+    let agree = r.lammps.iter().filter(|x| x.z().abs() < 2.0).count();
+    let ratio: Vec<f64> = r.lammps.iter().map(|x| x.vibrodem_k_j.mean / x.lammps_k_j.mean).collect();
+    let _ = writeln!(
+        s,
+        "The paper's bed without lid (`{}`; its LAMMPS twin `{}`: `pair gran/hertz/history`, `wall/gran` on the \
+         cylinder and `wall/gran/region` on the cone, `fix nve/sphere`, the walls moved as A sin(2 pi f t)), both \
+         codes from the same prepared packing (a LAMMPS data file written from the state; LAMMPS starts every \
+         contact's tangential history at zero), the same dt, steps, samples (every {} steps) and window ({}), K \
+         reduced by the same block averaging. Made by `vibrodem report --profile {} --only lammps` (LAMMPS 1 rank). \
+         K agrees within two combined standard errors (|z| < 2) at {agree} of {} frequencies; K_vibrodem / \
+         K_LAMMPS = {:.3} .. {:.3}. |z| well below 1 says the two series share much of their variance (the drive's \
+         cycle, the same in both codes, is a large part of K's fluctuation), so each mean's error overstates the \
+         noise of their difference: the comparison tests the model and its integration, and both codes' errors are \
+         the statistics of one run each.\n",
+        t.scenario,
+        t.input,
+        370,
+        t.set.join(", "),
+        p.name,
+        r.lammps.len(),
+        ratio.iter().cloned().fold(f64::INFINITY, f64::min),
+        ratio.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let _ = writeln!(
+        s,
+        "| f (Hz) | Gamma | K vibrodem (J) | plateau | K LAMMPS (J) | plateau | ratio | z | K_rot vibrodem (J) | \
+         K_rot LAMMPS (J) | LAMMPS loop (s) |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let yn = |b: bool| if b { "yes" } else { "no" };
+    for (x, q) in r.lammps.iter().zip(&ratio) {
+        let _ = writeln!(
+            s,
+            "| {:.0} | {:.2} | {:.4e} +- {:.1e} | {} | {:.4e} +- {:.1e} | {} | {q:.3} | {:+.2} | {:.3e} | {:.3e} | {:.1} |",
+            x.frequency_hz,
+            x.gamma,
+            x.vibrodem_k_j.mean,
+            x.vibrodem_k_j.se,
+            yn(x.vibrodem_plateau),
+            x.lammps_k_j.mean,
+            x.lammps_k_j.se,
+            yn(x.lammps_plateau),
+            x.z(),
+            x.vibrodem_k_rot_j,
+            x.lammps_k_rot_j,
+            x.lammps_loop_s
+        );
+    }
+    let series = |label: &str, m: fn(&TwinPoint) -> Mean| crate::plot::Series {
+        label: label.into(),
+        points: r.lammps.iter().map(|x| (x.frequency_hz, m(x).mean, m(x).se)).collect(),
+    };
+    let name = format!("{}_lammps_K_vs_f.png", p.name);
+    crate::plot::render(
+        &crate::plot::Figure {
+            title: "K(f), paper bed without lid: vibrodem and LAMMPS",
+            x_label: "f (Hz)",
+            y_label: "K (J)",
+            log_x: true,
+            log_y: true,
+            data: vec![series("vibrodem", |x| x.vibrodem_k_j), series("LAMMPS", |x| x.lammps_k_j)],
+            curves: Vec::new(),
+        },
+        &figdir.join(&name),
+    )?;
+    let _ = writeln!(s, "\n![{name}](figures/{name})");
+    Ok(())
 }
 
 pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapter: &str) -> Result<PathBuf> {
     let figdir = dest.parent().unwrap_or(Path::new(".")).join("figures");
     std::fs::create_dir_all(&figdir)?;
     let mut figs = Vec::new();
-    for d in ["gamma_n", "k_n", "A"] {
-        for e in std::fs::read_dir(work.join(d))? {
+    for d in ["gamma_n", "k_n", "A", "vane"] {
+        let Ok(entries) = std::fs::read_dir(work.join(d)) else { continue };
+        for e in entries {
             let e = e?;
             let name = e.file_name().to_string_lossy().to_string();
             if name.ends_with(".png") {
@@ -583,9 +942,9 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     let _ = writeln!(s, "# Reproduction report ({} profile)\n", p.name);
     let _ = writeln!(
         s,
-        "Generated by `vibrodem report{}` on {adapter}. This invocation took {:.0} s of wall time; points already \
-        finished in `{}` from earlier (interrupted) invocations were reused, as a sweep resumes.\n",
-        if p.name == "quick" { " --quick" } else { "" },
+        "Generated by `vibrodem report --profile {}` on {adapter}. This invocation took {:.0} s of wall time; points \
+        already finished in `{}` from earlier (interrupted) invocations were reused, as a sweep resumes.\n",
+        p.name,
         r.seconds,
         work.display()
     );
@@ -643,6 +1002,8 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
             x.power_dissipated_w.mean
         );
     }
+    write_vane_points(&mut s, r);
+    write_lammps(&mut s, p, r, &figdir)?;
     let _ = writeln!(s, "\n## Figures\n");
     for (d, f) in figs {
         let _ = writeln!(s, "`{d}` sweep: ![{f}](figures/{f})\n");

@@ -317,6 +317,23 @@ pub fn parse_shard(spec: Option<&str>) -> Result<Option<(usize, usize)>> {
     }
 }
 
+/// The points a sweep folder holds so far (its points/p*.json), in grid order; none for a folder
+/// that does not exist.
+pub fn finished_points(dir: &Path) -> Result<Vec<PointResult>> {
+    let Ok(entries) = std::fs::read_dir(dir.join("points")) else { return Ok(Vec::new()) };
+    let mut out = Vec::new();
+    for e in entries {
+        let path = e?.path();
+        if path.extension().and_then(|x| x.to_str()) == Some("json") {
+            let r: PointResult = serde_json::from_slice(&std::fs::read(&path)?)
+                .with_context(|| format!("{} is damaged: delete it to rerun the point", path.display()))?;
+            out.push(r);
+        }
+    }
+    out.sort_by_key(|r| r.index);
+    Ok(out)
+}
+
 fn read_point(dir: &Path, i: usize, params: &BTreeMap<String, f64>) -> Result<Option<PointResult>> {
     let Ok(bytes) = std::fs::read(point_path(dir, i)) else { return Ok(None) };
     let v: serde_json::Value = serde_json::from_slice(&bytes)

@@ -407,3 +407,18 @@ fn accuracy_quick_writes_its_report_and_its_numbers_hold() {
     }
     assert!(text.contains("vs full") && text.contains("- body \"lid\""), "no effects table");
 }
+
+/// `report` refuses a profile or part it does not have, naming the valid ones, before it touches
+/// an adapter or a file.
+#[test]
+fn report_names_its_profiles_and_parts() {
+    let d = tmpdir("report_bad");
+    let o = bin().args(["report", "--profile", "medium", "--work"]).arg(&d).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("medium") && err.contains("quick, standard, full"), "{err}");
+    let o = bin().args(["report", "--quick", "--only", "vain", "--work"]).arg(&d).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("vain") && err.contains("gamma_n, k_n, A, vane, lammps"), "{err}");
+}

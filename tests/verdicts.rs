@@ -82,9 +82,10 @@ impl Bed {
         let vane = p.vane.as_ref().map(|v| self.sweep(("gamma_n", &v.gammas), ("f", &v.freqs))).unwrap_or_default();
         Results {
             gamma_sweep: self.sweep(("gamma_n", &p.gammas), ("f", &p.freqs)),
-            kn_sweep: self.sweep(("k_n", &p.k_ns), ("f", &p.freqs)),
+            kn_sweep: self.sweep(("k_n", &p.k_ns), ("f", &p.kn_freqs)),
             amp_sweep: self.sweep(("f", &p.amp_freqs), ("A", &p.amps)),
             vane_sweep: vane,
+            lammps: Vec::new(),
             fits: String::new(),
             seconds: 0.0,
         }
@@ -92,7 +93,7 @@ impl Bed {
 }
 
 fn profile_with_vane() -> Profile {
-    let mut p = report::profile(true);
+    let mut p = report::profile("quick").unwrap();
     p.freqs = (0..12).map(|k| 25.0 * (1000f64 / 25.0).powf(k as f64 / 11.0)).collect();
     p.vane = Some(VaneSweep {
         scenario: "scenarios/paper/lid_vane.toml",
@@ -141,7 +142,26 @@ fn errors_that_swamp_a_claim_leave_it_unresolved() {
 
 #[test]
 fn the_quick_profile_says_it_cannot_judge_the_vane() {
-    let p = report::profile(true);
+    let p = report::profile("quick").unwrap();
     let rows = report::claims(&p, &Bed { rel: 0.02, monotone: false, rate_power: 1.0 }.results(&p));
     assert!(rows[4].1.contains("cannot judge") && rows[4].2 == "not judged", "{:?}", rows[4]);
+}
+
+/// A report written while sweeps are still running (`report --no-run`): the claims whose sweep
+/// has not finished are not judged, naming the sweep, and the others are judged as usual.
+#[test]
+fn a_claim_whose_sweep_has_not_finished_is_not_judged() {
+    let p = profile_with_vane();
+    let bed = Bed { rel: 0.02, monotone: false, rate_power: 1.0 };
+    let mut r = bed.results(&p);
+    r.amp_sweep.truncate(r.amp_sweep.len() - 1);
+    r.kn_sweep.clear();
+    let rows = report::claims(&p, &r);
+    for i in [1, 2] {
+        assert_eq!(rows[i].2, "not judged", "claim {}: {:?}", i + 1, rows[i]);
+    }
+    assert!(rows[1].1.contains("k_n sweep has 0 of"), "{:?}", rows[1]);
+    assert!(rows[2].1.contains("A sweep has 5 of its 6 points"), "{:?}", rows[2]);
+    assert_eq!(rows[0].2, "holds", "claim 1 has its sweep");
+    assert_eq!(rows[3].2, "holds", "claim 4 has its sweep");
 }

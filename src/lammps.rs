@@ -1,0 +1,142 @@
+//! The LAMMPS twin of a bed: a data file written from a prepared `State`, `lmp` run on one of
+//! the inputs in benches/lammps/ (the same contact law, container and drive), and its thermo
+//! series of K read back, so that the report can put both codes' K(f) side by side.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{anyhow, bail, Context, Result};
+
+use crate::state::State;
+
+/// The LAMMPS binary: `$LMP` where set, else `lmp`; None where it does not run.
+pub fn binary() -> Option<String> {
+    let b = std::env::var("LMP").unwrap_or_else(|_| "lmp".into());
+    let ok = Command::new(&b).arg("-h").output().map(|o| o.status.success()).unwrap_or(false);
+    ok.then_some(b)
+}
+
+/// A LAMMPS data file (`atom_style sphere`: id type diameter density x y z, then velocities
+/// and spins) holding the grains of `st` in the box lo..hi (m). Density is m / (4/3 pi r^3),
+/// so LAMMPS's per-atom mass is the grain's. Tangential histories are not carried (a data file
+/// has none): LAMMPS starts every contact at zero history.
+pub fn data_file(st: &State, lo: [f64; 3], hi: [f64; 3]) -> Result<String> {
+    let types = st.grains.iter().map(|g| g.material + 1).max().unwrap_or(1);
+    let mut s = format!(
+        "LAMMPS data file (atom_style sphere) from a vibrodem state, SI units\n\n{} atoms\n{types} atom types\n\n\
+         {:?} {:?} xlo xhi\n{:?} {:?} ylo yhi\n{:?} {:?} zlo zhi\n\nAtoms # sphere\n\n",
+        st.grains.len(),
+        lo[0],
+        hi[0],
+        lo[1],
+        hi[1],
+        lo[2],
+        hi[2]
+    );
+    for g in &st.grains {
+        if (0..3).any(|a| !(g.x_m[a] >= lo[a] && g.x_m[a] < hi[a])) {
+            bail!("grain {} at {:?} m lies outside the LAMMPS box {lo:?}..{hi:?} m", g.id, g.x_m);
+        }
+        let dens = g.mass_kg / (4.0 / 3.0 * std::f64::consts::PI * g.radius_m.powi(3));
+        let _ = writeln!(
+            s,
+            "{} {} {:?} {:?} {:?} {:?} {:?}",
+            g.id,
+            g.material + 1,
+            2.0 * g.radius_m,
+            dens,
+            g.x_m[0],
+            g.x_m[1],
+            g.x_m[2]
+        );
+    }
+    s.push_str("\nVelocities\n\n");
+    for g in &st.grains {
+        let (v, w) = (g.v_m_s, g.w_rad_s);
+        let _ = writeln!(s, "{} {:?} {:?} {:?} {:?} {:?} {:?}", g.id, v[0], v[1], v[2], w[0], w[1], w[2]);
+    }
+    Ok(s)
+}
+
+/// One LAMMPS run: the thermo rows (step, K in J, K_rot in J) and the loop's wall time.
+pub struct Run {
+    pub rows: Vec<(u64, f64, f64)>,
+    pub loop_s: f64,
+    pub atoms: usize,
+    pub steps: u64,
+    pub log: PathBuf,
+}
+
+/// Runs `lmp -in input -var k v ... -log log` on one rank and reads its thermo block, whose
+/// header is `Step Time c_K c_Krot Atoms` (benches/lammps/*.in).
+pub fn run(lmp: &str, input: &Path, vars: &[(&str, String)], log: &Path) -> Result<Run> {
+    let mut cmd = Command::new(lmp);
+    cmd.arg("-in").arg(input).arg("-log").arg(log).arg("-screen").arg("none").env("OMP_NUM_THREADS", "1");
+    for (k, v) in vars {
+        cmd.arg("-var").arg(k).arg(v);
+    }
+    let out = cmd.output().with_context(|| format!("cannot start LAMMPS `{lmp}`"))?;
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    if !out.status.success() {
+        let last = text.lines().rev().find(|l| l.contains("ERROR")).unwrap_or("(no ERROR line)");
+        bail!("LAMMPS failed on {} ({}): {last}; log {}", input.display(), out.status, log.display());
+    }
+    parse_log(&text)
+        .map(|(rows, loop_s, atoms, steps)| Run { rows, loop_s, atoms, steps, log: log.into() })
+        .with_context(|| format!("reading the LAMMPS log {}", log.display()))
+}
+
+type Parsed = (Vec<(u64, f64, f64)>, f64, usize, u64);
+
+/// The last thermo block of a log and its "Loop time of T on P procs for N steps with A atoms".
+pub fn parse_log(text: &str) -> Result<Parsed> {
+    let mut cols: Option<Vec<&str>> = None;
+    let mut rows = Vec::new();
+    let mut done = None;
+    for line in text.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        if w.len() >= 2 && w[0] == "Step" && w[1] == "Time" {
+            cols = Some(w);
+            rows.clear();
+        } else if line.starts_with("Loop time of") {
+            let num = |i: usize| w.get(i).ok_or_else(|| anyhow!("short Loop time line: {line}"));
+            done = Some((num(3)?.parse::<f64>()?, num(8)?.parse::<u64>()?, num(11)?.parse::<usize>()?));
+            cols = None;
+        } else if let Some(c) = &cols {
+            if w.len() == c.len() {
+                let at = |name: &str| c.iter().position(|x| *x == name).and_then(|i| w[i].parse::<f64>().ok());
+                if let (Some(st), Some(k), Some(kr)) = (at("Step"), at("c_K"), at("c_Krot")) {
+                    rows.push((st as u64, k, kr));
+                }
+            }
+        }
+    }
+    let (loop_s, steps, atoms) = done.ok_or_else(|| anyhow!("no `Loop time` line: the run did not finish"))?;
+    if rows.is_empty() {
+        bail!("no thermo rows with columns Step, c_K and c_Krot");
+    }
+    if rows.iter().any(|r| !(r.1.is_finite() && r.2.is_finite())) {
+        bail!("LAMMPS reports a non-finite K: the run went unstable");
+    }
+    Ok((rows, loop_s, atoms, steps))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_thermo_block_and_its_loop_line_are_read() {
+        let log = "units si\nStep Time c_K c_Krot Atoms \n0 0 1e-5 2e-6 3\n370 0.000999 2.5e-5 3e-6 3\n\
+                   Loop time of 1.5 on 1 procs for 370 steps with 3 atoms\n";
+        let (rows, s, atoms, steps) = parse_log(log).unwrap();
+        assert_eq!(rows, vec![(0, 1e-5, 2e-6), (370, 2.5e-5, 3e-6)]);
+        assert_eq!((s, atoms, steps), (1.5, 3, 370));
+        assert!(parse_log("Step Time c_K c_Krot Atoms\n0 0 1 1 3\n").is_err(), "an unfinished run is an error");
+        assert!(parse_log(
+            "Step Time c_K c_Krot Atoms\n0 0 nan 1 3\nLoop time of 1 on 1 procs for 1 steps with 3 atoms\n"
+        )
+        .is_err());
+    }
+}
