@@ -155,8 +155,8 @@ fn tick(v: f64) -> String {
 }
 
 /// Tick positions at round values between lo and hi: on a log axis (lo, hi in log10 of the
-/// value) the logs of 1, 2, 5 × 10ⁿ (fewer per decade over many decades, more over less than
-/// one); on a linear axis multiples of 1, 2 or 5 × 10ⁿ, about six of them.
+/// value) the logs of 1, 2, 5 × 10ⁿ (fewer per decade over many decades, 1..9 over less than
+/// 0.8 of one); on a linear axis multiples of 1, 2 or 5 × 10ⁿ, about six of them.
 fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
     if !(hi > lo) {
         return vec![lo];
@@ -167,7 +167,7 @@ fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
             &[1.0]
         } else if span > 3.0 {
             &[1.0, 3.0]
-        } else if span > 1.2 {
+        } else if span > 0.8 {
             &[1.0, 2.0, 5.0]
         } else {
             &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
