@@ -61,8 +61,8 @@ pub const PARTS: [&str; 5] = ["gamma_n", "k_n", "A", "vane", "lammps"];
 pub const PROFILES: [&str; 3] = ["quick", "standard", "full"];
 
 /// A profile by name: `quick` (half-size bed, minutes on a CPU adapter), `standard` (the paper's
-/// bed and lid, fewer points, windows long enough for the block-error plateau: about 3 hours on
-/// a CPU adapter), `full` (the paper's lengths, for a GPU).
+/// bed and lid, fewer points, windows long enough for the block-error plateau: hours on a CPU
+/// adapter), `full` (the paper's lengths, for a GPU).
 pub fn profile(name: &str) -> Result<Profile> {
     let logspace =
         |a: f64, b: f64, n: usize| (0..n).map(|k| a * (b / a).powf(k as f64 / (n - 1) as f64)).collect::<Vec<_>>();
@@ -113,8 +113,10 @@ pub fn profile(name: &str) -> Result<Profile> {
                 "LAMMPS side by side: the bed without lid (scenarios/paper/no_lid.toml and benches/lammps/cone2600.in), \
                  the same 6 frequencies and windows"
                     .into(),
-                "44 points of 66,700 steps (dt = 2.7e-6 s): about 2.5 hours on lavapipe at 2.8 ms per step, and \
-                 the LAMMPS comparison (6 points in each code) about 15 minutes"
+                "44 points of 66,981 steps (dt = 2.7e-6 s): 2.9e6 replica-steps of the bed with lid, about 4.9 \
+                 hours at the 6.0 ms per replica-step measured on a 2-core lavapipe on 2026-12-17 (2.3 hours at \
+                 the 2.8 ms of the 2026-12-14 machine), and the LAMMPS comparison (6 points in each code) about \
+                 40 minutes"
                     .into(),
             ],
             vane: Some(VaneSweep {
