@@ -8,6 +8,8 @@ use std::process::Command;
 
 use anyhow::{anyhow, bail, Context, Result};
 
+use crate::render::scene::{Frame, Owner};
+use crate::scenario::Scene;
 use crate::state::State;
 
 /// The LAMMPS binary: `$LMP` where set, else `lmp`; None where it does not run.
@@ -17,16 +19,64 @@ pub fn binary() -> Option<String> {
     ok.then_some(b)
 }
 
+/// One LAMMPS atom (SI): its type (from 1), position, velocity, spin, radius and mass.
+pub struct Atom {
+    pub ty: usize,
+    pub x_m: [f64; 3],
+    pub v_m_s: [f64; 3],
+    pub w_rad_s: [f64; 3],
+    pub radius_m: f64,
+    pub mass_kg: f64,
+}
+
+/// The grains of a state, typed by material (material index + 1).
+pub fn grain_atoms(st: &State) -> Vec<Atom> {
+    st.grains
+        .iter()
+        .map(|g| Atom {
+            ty: g.material + 1,
+            x_m: g.x_m,
+            v_m_s: g.v_m_s,
+            w_rad_s: g.w_rad_s,
+            radius_m: g.radius_m,
+            mass_kg: g.mass_kg,
+        })
+        .collect()
+}
+
+/// The grains, then each body's members placed as the engine places them (type: one past the
+/// grains' largest, plus the body's index; mass: the body's shared by its members, which
+/// `fix rigid` replaces by the body's own mass and inertia from its infile).
+pub fn scene_atoms(scene: &Scene, st: &State, origin: &str) -> Result<Vec<Atom>> {
+    let mut atoms = grain_atoms(st);
+    let first = atoms.iter().map(|a| a.ty).max().unwrap_or(0) + 1;
+    let frame = Frame::from_state(scene, st, origin)?;
+    for b in frame.balls.iter() {
+        if let Owner::Body(bi) = b.owner {
+            let body = &scene.bodies[bi];
+            atoms.push(Atom {
+                ty: first + bi,
+                x_m: b.x_m,
+                v_m_s: b.v_m_s,
+                w_rad_s: b.w_rad_s,
+                radius_m: b.radius_m,
+                mass_kg: body.mass_kg / body.members.len() as f64,
+            });
+        }
+    }
+    Ok(atoms)
+}
+
 /// A LAMMPS data file (`atom_style sphere`: id type diameter density x y z, then velocities
-/// and spins) holding the grains of `st` in the box lo..hi (m). Density is m / (4/3 pi r^3),
-/// so LAMMPS's per-atom mass is the grain's. Tangential histories are not carried (a data file
-/// has none): LAMMPS starts every contact at zero history.
-pub fn data_file(st: &State, lo: [f64; 3], hi: [f64; 3]) -> Result<String> {
-    let types = st.grains.iter().map(|g| g.material + 1).max().unwrap_or(1);
+/// and spins) holding `atoms` in the box lo..hi (m), ids from 1 in order. Density is
+/// m / (4/3 pi r^3), so LAMMPS's per-atom mass is the atom's. Tangential histories are not
+/// carried (a data file has none): LAMMPS starts every contact at zero history.
+pub fn data_file(atoms: &[Atom], lo: [f64; 3], hi: [f64; 3]) -> Result<String> {
+    let types = atoms.iter().map(|a| a.ty).max().unwrap_or(1);
     let mut s = format!(
         "LAMMPS data file (atom_style sphere) from a vibrodem state, SI units\n\n{} atoms\n{types} atom types\n\n\
          {:?} {:?} xlo xhi\n{:?} {:?} ylo yhi\n{:?} {:?} zlo zhi\n\nAtoms # sphere\n\n",
-        st.grains.len(),
+        atoms.len(),
         lo[0],
         hi[0],
         lo[1],
@@ -34,27 +84,18 @@ pub fn data_file(st: &State, lo: [f64; 3], hi: [f64; 3]) -> Result<String> {
         lo[2],
         hi[2]
     );
-    for g in &st.grains {
-        if (0..3).any(|a| !(g.x_m[a] >= lo[a] && g.x_m[a] < hi[a])) {
-            bail!("grain {} at {:?} m lies outside the LAMMPS box {lo:?}..{hi:?} m", g.id, g.x_m);
+    for (k, a) in atoms.iter().enumerate() {
+        if (0..3).any(|d| !(a.x_m[d] >= lo[d] && a.x_m[d] < hi[d])) {
+            bail!("atom {} at {:?} m lies outside the LAMMPS box {lo:?}..{hi:?} m", k + 1, a.x_m);
         }
-        let dens = g.mass_kg / (4.0 / 3.0 * std::f64::consts::PI * g.radius_m.powi(3));
-        let _ = writeln!(
-            s,
-            "{} {} {:?} {:?} {:?} {:?} {:?}",
-            g.id,
-            g.material + 1,
-            2.0 * g.radius_m,
-            dens,
-            g.x_m[0],
-            g.x_m[1],
-            g.x_m[2]
-        );
+        let dens = a.mass_kg / (4.0 / 3.0 * std::f64::consts::PI * a.radius_m.powi(3));
+        let x = a.x_m;
+        let _ = writeln!(s, "{} {} {:?} {dens:?} {:?} {:?} {:?}", k + 1, a.ty, 2.0 * a.radius_m, x[0], x[1], x[2]);
     }
     s.push_str("\nVelocities\n\n");
-    for g in &st.grains {
-        let (v, w) = (g.v_m_s, g.w_rad_s);
-        let _ = writeln!(s, "{} {:?} {:?} {:?} {:?} {:?} {:?}", g.id, v[0], v[1], v[2], w[0], w[1], w[2]);
+    for (k, a) in atoms.iter().enumerate() {
+        let (v, w) = (a.v_m_s, a.w_rad_s);
+        let _ = writeln!(s, "{} {:?} {:?} {:?} {:?} {:?} {:?}", k + 1, v[0], v[1], v[2], w[0], w[1], w[2]);
     }
     Ok(s)
 }

@@ -99,6 +99,10 @@ enum Cmd {
         format: vibrodem::output::export::Format,
         #[arg(long)]
         out: PathBuf,
+        /// The state's scenario, which lammps-data needs (its domain is the box; its bodies'
+        /// members follow the grains, one atom type per body)
+        #[arg(long)]
+        scenario: Option<PathBuf>,
     },
     /// Combine the shards of one sweep into one folder (points.csv, points.json, points/, series/)
     Merge {
@@ -322,9 +326,21 @@ fn real_main() -> Result<()> {
                 out.display()
             );
         }
-        Cmd::Export { state, format, out } => {
+        Cmd::Export { state, format, out, scenario } => {
             let st = vibrodem::state::State::load(&state)?;
-            vibrodem::output::export::export(&st, format, &out)?;
+            if format == vibrodem::output::export::Format::LammpsData {
+                let sc = scenario.as_ref().ok_or_else(|| {
+                    vibrodem::error::bad_input(anyhow::anyhow!(
+                        "export --format lammps-data needs --scenario (the domain is the box; bodies' members are placed)"
+                    ))
+                })?;
+                let scene = vibrodem::scenario::load_file(sc, &[]).map_err(vibrodem::error::bad_input)?;
+                let atoms = vibrodem::lammps::scene_atoms(&scene, &st, &sc.display().to_string())?;
+                let text = vibrodem::lammps::data_file(&atoms, scene.domain_lo_m, scene.domain_hi_m)?;
+                vibrodem::files::write_atomic(&out, text.as_bytes())?;
+            } else {
+                vibrodem::output::export::export(&st, format, &out)?;
+            }
             println!("wrote {} ({} grains)", out.display(), st.grains.len());
         }
         Cmd::Merge { dirs, out } => {

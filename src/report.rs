@@ -306,7 +306,7 @@ pub fn run_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Vec<TwinPoint>>
     let data = dir.join("packing.data");
     crate::files::write_atomic(
         &data,
-        crate::lammps::data_file(&state, scene.domain_lo_m, scene.domain_hi_m)?.as_bytes(),
+        crate::lammps::data_file(&crate::lammps::grain_atoms(&state), scene.domain_lo_m, scene.domain_hi_m)?.as_bytes(),
     )?;
     let amp = scene.walls.iter().find_map(|w| w.motion).map(|m| m.amplitude_m).unwrap_or(0.0);
     let gamma_n = scene.pairs[0].gamma_n;

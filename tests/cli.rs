@@ -315,6 +315,29 @@ fn a_state_exported_as_csv_reads_back_as_the_same_grains() {
         let o = bin().arg("export").arg(&st).args(["--format", fmt]).arg("--out").arg(d.join(name)).output().unwrap();
         assert!(o.status.success(), "{fmt}: {}", String::from_utf8_lossy(&o.stderr));
     }
+    // a LAMMPS data file needs the scenario (its domain is the box), and holds every grain as saved
+    let o =
+        bin().arg("export").arg(&st).args(["--format", "lammps-data", "--out"]).arg(d.join("x.data")).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--scenario"), "{err}");
+    let o = bin()
+        .arg("export")
+        .arg(&st)
+        .args(["--format", "lammps-data", "--scenario"])
+        .arg(&scen)
+        .arg("--out")
+        .arg(d.join("grains.data"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let data = std::fs::read_to_string(d.join("grains.data")).unwrap();
+    let g0 = &vibrodem::state::State::load(&st).unwrap().grains[0];
+    assert!(data.contains("\n30 atoms\n") && data.contains("Atoms # sphere") && data.contains("\nVelocities\n"));
+    let first = format!("\n1 1 {:?} ", 2.0 * g0.radius_m);
+    let line = data.lines().find(|l| format!("\n{l} ").starts_with(&first)).expect("atom 1");
+    let x: Vec<f64> = line.split_whitespace().skip(4).map(|v| v.parse().unwrap()).collect();
+    assert_eq!(x, g0.x_m.to_vec(), "atom 1's position is grain 0's, to the last bit");
     let vtu = std::fs::read_to_string(d.join("grains.vtu")).unwrap();
     assert!(vtu.contains("<Piece NumberOfPoints=\"30\" NumberOfCells=\"30\">") && vtu.contains("velocity_m_s"));
     assert!(std::fs::read_to_string(d.join("grains.lammpstrj")).unwrap().contains("ITEM: NUMBER OF ATOMS\n30\n"));

@@ -14,6 +14,8 @@ pub enum Format {
     Csv,
     Lammps,
     Vtu,
+    /// A LAMMPS data file (`read_data`, atom_style sphere); with --scenario, bodies' members too
+    LammpsData,
 }
 
 pub fn csv(st: &State) -> String {
@@ -132,6 +134,8 @@ pub fn export(st: &State, format: Format, out: &Path) -> Result<()> {
         Format::Csv => csv(st),
         Format::Lammps => lammps(st),
         Format::Vtu => vtu(st),
+        // written by `lammps::data_file`, which needs the scenario's domain and bodies
+        Format::LammpsData => anyhow::bail!("export: a LAMMPS data file is written by lammps::data_file"),
     };
     crate::files::write_atomic(out, text.as_bytes())
 }
