@@ -100,9 +100,50 @@ pub fn data_file(atoms: &[Atom], lo: [f64; 3], hi: [f64; 3]) -> Result<String> {
     Ok(s)
 }
 
-/// One LAMMPS run: the thermo rows (step, K in J, K_rot in J) and the loop's wall time.
+/// The `fix rigid` infile (benches/lammps/vane2600.in) of the body whose members are the atoms
+/// of type `ty`: body `bi`'s mass and I_zz from the scenario, the inertia tensor's shape from its
+/// members (point masses about their centre, scaled so that I_zz is the scenario's), at rest;
+/// and the members' sum of x^2 + y^2 (m^2), which spreads a torque over them as tangential forces.
+pub fn rigid_infile(scene: &Scene, atoms: &[Atom], ty: usize, bi: usize) -> Result<(String, f64)> {
+    let b = scene.bodies.get(bi).ok_or_else(|| anyhow!("no body {bi} in the scenario"))?;
+    let mem: Vec<[f64; 3]> = atoms.iter().filter(|a| a.ty == ty).map(|a| a.x_m).collect();
+    if mem.is_empty() {
+        bail!("no atoms of type {ty}: body {bi} has no members in the data");
+    }
+    let n = mem.len() as f64;
+    let c: [f64; 3] = [0, 1, 2].map(|a| mem.iter().map(|p| p[a]).sum::<f64>() / n);
+    let mut t = [[0.0; 3]; 3];
+    for p in &mem {
+        let d = [0, 1, 2].map(|a| p[a] - c[a]);
+        let r2 = d.iter().map(|x| x * x).sum::<f64>();
+        for a in 0..3 {
+            for k in 0..3 {
+                t[a][k] += (if a == k { r2 } else { 0.0 }) - d[a] * d[k];
+            }
+        }
+    }
+    let s = b.inertia_kg_m2 / t[2][2];
+    let t = t.map(|row| row.map(|v| v * s));
+    let text = format!(
+        "1\n1 {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} 0 0 0 0 0 0 0 0 0\n",
+        b.mass_kg, c[0], c[1], c[2], t[0][0], t[1][1], t[2][2], t[0][1], t[0][2], t[1][2]
+    );
+    Ok((text, mem.iter().map(|p| p[0] * p[0] + p[1] * p[1]).sum()))
+}
+
+/// One thermo row of the inputs in benches/lammps/: K and K_rot of the grains (J), and the
+/// vane's angular velocity where the input reports it (`v_omega`, rad/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thermo {
+    pub step: u64,
+    pub k_j: f64,
+    pub k_rot_j: f64,
+    pub omega_rad_s: Option<f64>,
+}
+
+/// One LAMMPS run: its thermo rows and the loop's wall time.
 pub struct Run {
-    pub rows: Vec<(u64, f64, f64)>,
+    pub rows: Vec<Thermo>,
     pub loop_s: f64,
     pub atoms: usize,
     pub steps: u64,
@@ -110,7 +151,7 @@ pub struct Run {
 }
 
 /// Runs `lmp -in input -var k v ... -log log` on one rank and reads its thermo block, whose
-/// header is `Step Time c_K c_Krot Atoms` (benches/lammps/*.in).
+/// header is `Step Time c_K c_Krot ...` (benches/lammps/*.in).
 pub fn run(lmp: &str, input: &Path, vars: &[(&str, String)], log: &Path) -> Result<Run> {
     let mut cmd = Command::new(lmp);
     cmd.arg("-in").arg(input).arg("-log").arg(log).arg("-screen").arg("none").env("OMP_NUM_THREADS", "1");
@@ -128,7 +169,7 @@ pub fn run(lmp: &str, input: &Path, vars: &[(&str, String)], log: &Path) -> Resu
         .with_context(|| format!("reading the LAMMPS log {}", log.display()))
 }
 
-type Parsed = (Vec<(u64, f64, f64)>, f64, usize, u64);
+type Parsed = (Vec<Thermo>, f64, usize, u64);
 
 /// The last thermo block of a log and its "Loop time of T on P procs for N steps with A atoms".
 pub fn parse_log(text: &str) -> Result<Parsed> {
@@ -148,7 +189,7 @@ pub fn parse_log(text: &str) -> Result<Parsed> {
             if w.len() == c.len() {
                 let at = |name: &str| c.iter().position(|x| *x == name).and_then(|i| w[i].parse::<f64>().ok());
                 if let (Some(st), Some(k), Some(kr)) = (at("Step"), at("c_K"), at("c_Krot")) {
-                    rows.push((st as u64, k, kr));
+                    rows.push(Thermo { step: st as u64, k_j: k, k_rot_j: kr, omega_rad_s: at("v_omega") });
                 }
             }
         }
@@ -157,7 +198,7 @@ pub fn parse_log(text: &str) -> Result<Parsed> {
     if rows.is_empty() {
         bail!("no thermo rows with columns Step, c_K and c_Krot");
     }
-    if rows.iter().any(|r| !(r.1.is_finite() && r.2.is_finite())) {
+    if rows.iter().any(|r| !(r.k_j.is_finite() && r.k_rot_j.is_finite() && r.omega_rad_s.is_none_or(f64::is_finite))) {
         bail!("LAMMPS reports a non-finite K: the run went unstable");
     }
     Ok((rows, loop_s, atoms, steps))
@@ -172,7 +213,11 @@ mod tests {
         let log = "units si\nStep Time c_K c_Krot Atoms \n0 0 1e-5 2e-6 3\n370 0.000999 2.5e-5 3e-6 3\n\
                    Loop time of 1.5 on 1 procs for 370 steps with 3 atoms\n";
         let (rows, s, atoms, steps) = parse_log(log).unwrap();
-        assert_eq!(rows, vec![(0, 1e-5, 2e-6), (370, 2.5e-5, 3e-6)]);
+        let t = |step, k_j, k_rot_j| Thermo { step, k_j, k_rot_j, omega_rad_s: None };
+        assert_eq!(rows, vec![t(0, 1e-5, 2e-6), t(370, 2.5e-5, 3e-6)]);
+        let vane = "Step Time c_K c_Krot v_omega\n0 0 1 1 0\n370 1e-3 1 1 2.5\n\
+                    Loop time of 1 on 1 procs for 370 steps with 3 atoms\n";
+        assert_eq!(parse_log(vane).unwrap().0[1].omega_rad_s, Some(2.5));
         assert_eq!((s, atoms, steps), (1.5, 3, 370));
         assert!(parse_log("Step Time c_K c_Krot Atoms\n0 0 1 1 3\n").is_err(), "an unfinished run is an error");
         assert!(parse_log(

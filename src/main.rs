@@ -154,7 +154,8 @@ enum Cmd {
         #[arg(long, default_value = "docs/reproduction.md")]
         out: PathBuf,
         /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A,
-        /// vane or lammps (K(f) of the bed without lid in both codes; needs `lmp`). Killed, it
+        /// vane, lammps (K(f) of the bed without lid in both codes) or vane_lammps (the vane's
+        /// <Omega> in both codes, ensembles); the last two need `lmp`. Killed, it
         /// continues from its checkpoints: the full profile runs in chunks
         #[arg(long)]
         only: Option<String>,
@@ -431,6 +432,19 @@ fn real_main() -> Result<()> {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             let work = work.join(p.name);
+            if only.as_deref() == Some("vane_lammps") {
+                let v = vibrodem::report::run_vane_lammps(&gpu, &p, &work)?;
+                match v {
+                    Some(v) => println!(
+                        "vane_lammps: {} runs per code, <Omega> differs by {:+.2} combined standard errors ({})",
+                        v.torques_n_m.len(),
+                        v.z(),
+                        work.join("vane_lammps").display()
+                    ),
+                    None => println!("vane_lammps: the {} profile has no vane comparison", p.name),
+                }
+                return Ok(());
+            }
             if only.as_deref() == Some("lammps") {
                 let pts = vibrodem::report::run_lammps(&gpu, &p, &work)?;
                 println!("lammps: {} frequencies compared in {}", pts.len(), work.join("lammps").display());

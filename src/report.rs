@@ -32,9 +32,48 @@ pub struct Profile {
     pub vane: Option<VaneSweep>,
     /// K(f) of the bed without lid in both codes; None where the profile has none
     pub lammps: Option<LammpsTwin>,
+    /// The vane against LAMMPS `fix rigid`, ensembles of perturbed runs; None where the profile has none
+    pub vane_lammps: Option<VaneTwin>,
     /// Steps between a batch's checkpoints: a multiple of the 20,000-step chunks a sweep advances
     /// by, so that checkpoints add no stop and move no number; a killed batch loses at most this
     pub checkpoint_every: u64,
+}
+
+/// <Omega> of the torque-driven vane in a vibrated bed, over an ensemble of runs per code from the
+/// same packing, each run's torque changed by k `perturb` (k = 0..runs), so that the chaotic runs
+/// part (a vane-stirred bed has long-lived states: single runs need not agree).
+pub struct VaneTwin {
+    pub scenario: &'static str,
+    pub input: &'static str,
+    pub runs: usize,
+    pub perturb: f64,
+    pub frequency_hz: f64,
+    pub set: Vec<String>,
+}
+
+/// The two ensembles: each run's torque and its <Omega> over the window, in each code.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct VaneEnsembles {
+    pub frequency_hz: f64,
+    pub torques_n_m: Vec<f64>,
+    pub vibrodem_omega_rad_s: Vec<f64>,
+    pub lammps_omega_rad_s: Vec<f64>,
+    pub lammps_loop_s: Vec<f64>,
+}
+
+impl VaneEnsembles {
+    /// An ensemble's mean and the standard error of that mean (its spread / sqrt(runs)).
+    pub fn stats(v: &[f64]) -> Mean {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        Mean { mean: m, se: (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt() }
+    }
+
+    /// The difference of the ensembles' means in units of their combined standard error.
+    pub fn z(&self) -> f64 {
+        let (a, b) = (Self::stats(&self.vibrodem_omega_rad_s), Self::stats(&self.lammps_omega_rad_s));
+        (a.mean - b.mean) / a.se.hypot(b.se)
+    }
 }
 
 /// K against f of the paper's bed without lid, run by vibrodem and by LAMMPS from the same
@@ -55,7 +94,7 @@ pub struct VaneSweep {
 }
 
 /// The sweeps of a report by name, in the order it runs them (`vibrodem report --only NAME`).
-pub const PARTS: [&str; 5] = ["gamma_n", "k_n", "A", "vane", "lammps"];
+pub const PARTS: [&str; 6] = ["gamma_n", "k_n", "A", "vane", "lammps", "vane_lammps"];
 
 /// The report's profiles by name (`vibrodem report --profile NAME`).
 pub const PROFILES: [&str; 3] = ["quick", "standard", "full"];
@@ -88,6 +127,7 @@ pub fn profile(name: &str) -> Result<Profile> {
             ],
             vane: None,
             lammps: None,
+            vane_lammps: None,
             checkpoint_every: 20_000,
         }),
         "standard" => Ok(Profile {
@@ -130,6 +170,14 @@ pub fn profile(name: &str) -> Result<Profile> {
                 freqs: logspace(50.0, 1000.0, 6),
                 set: vec!["sweep.transient_s=0.03".into(), "sweep.window_s=0.15".into()],
             }),
+            vane_lammps: Some(VaneTwin {
+                scenario: "scenarios/bench/vane2600.toml",
+                input: "benches/lammps/vane2600.in",
+                runs: 4,
+                perturb: 1e-4,
+                frequency_hz: 200.0,
+                set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
+            }),
             checkpoint_every: 20_000,
         }),
         "full" => Ok(Profile {
@@ -159,6 +207,14 @@ pub fn profile(name: &str) -> Result<Profile> {
                 // LAMMPS on one core: 2.5 s per point is about 5 minutes
                 set: vec!["sweep.transient_s=0.5".into(), "sweep.window_s=2.0".into()],
             }),
+            vane_lammps: Some(VaneTwin {
+                scenario: "scenarios/bench/vane2600.toml",
+                input: "benches/lammps/vane2600.in",
+                runs: 4,
+                perturb: 1e-4,
+                frequency_hz: 200.0,
+                set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
+            }),
             checkpoint_every: 100_000,
         }),
         _ => Err(crate::error::bad_input(anyhow::anyhow!(
@@ -177,6 +233,8 @@ pub struct Results {
     pub vane_sweep: Vec<PointResult>,
     /// empty where the profile has no LAMMPS comparison
     pub lammps: Vec<TwinPoint>,
+    /// None where the profile has no vane comparison or it has not run
+    pub vane_lammps: Option<VaneEnsembles>,
     pub fits: String,
     pub seconds: f64,
 }
@@ -235,7 +293,9 @@ pub fn run_part(gpu: &Gpu, p: &Profile, work: &Path, part: &str) -> Result<Vec<P
             Some(v) => (v.scenario, vec![ax("gamma_n", &v.gammas), ax("f", &v.freqs)]),
             None => return Ok(Vec::new()),
         },
-        "lammps" => anyhow::bail!("report: the LAMMPS comparison runs by run_lammps"),
+        "lammps" | "vane_lammps" => {
+            anyhow::bail!("report: the LAMMPS comparisons run by run_lammps and run_vane_lammps")
+        }
         _ => anyhow::bail!("report --only: `{part}` is not a sweep of the report (valid: {})", PARTS.join(", ")),
     };
     let state_file = if part == "vane" { "vane.state" } else { "bed.state" };
@@ -332,8 +392,8 @@ pub fn run_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Vec<TwinPoint>>
             ],
             &log,
         )?;
-        let k: Vec<f64> = run.rows.iter().filter(|x| x.0 > transient).map(|x| x.1).collect();
-        let kr: Vec<f64> = run.rows.iter().filter(|x| x.0 > transient).map(|x| x.2).collect();
+        let k: Vec<f64> = run.rows.iter().filter(|x| x.step > transient).map(|x| x.k_j).collect();
+        let kr: Vec<f64> = run.rows.iter().filter(|x| x.step > transient).map(|x| x.k_rot_j).collect();
         out.push(TwinPoint {
             frequency_hz: f,
             gamma: r.gamma,
@@ -364,6 +424,13 @@ pub fn finished(p: &Profile, work: &Path) -> Result<Results> {
         }
         _ => Vec::new(),
     };
+    let vane_file = work.join("vane_lammps").join("ensembles.json");
+    let vane_lammps: Option<VaneEnsembles> = match std::fs::read(&vane_file) {
+        Ok(b) if p.vane_lammps.is_some() => {
+            Some(serde_json::from_slice(&b).with_context(|| format!("cannot read {}", vane_file.display()))?)
+        }
+        _ => None,
+    };
     let gamma_csv = work.join("gamma_n").join("points.csv");
     let fits = if gamma_csv.exists() {
         model::fit_points_csv(&gamma_csv, Some(2.0 / 3.0), Some(11905.0 / (2.0 * std::f64::consts::PI)))?
@@ -375,7 +442,111 @@ pub fn finished(p: &Profile, work: &Path) -> Result<Results> {
             crate::plot::plot_dir(&work.join(d))?;
         }
     }
-    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, lammps, fits, seconds: t0.elapsed().as_secs_f64() })
+    Ok(Results {
+        gamma_sweep,
+        kn_sweep,
+        amp_sweep,
+        vane_sweep,
+        lammps,
+        vane_lammps,
+        fits,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Runs (or reads back) the vane comparison of the profile in `work/vane_lammps`: the vane bed
+/// prepared once; vibrodem's ensemble as one batched sweep over the perturbed torques; LAMMPS's,
+/// one `fix rigid` run each from the same packing (grains and members as a data file, the body's
+/// mass and inertia as its infile), <Omega> averaged over the same window.
+pub fn run_vane_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Option<VaneEnsembles>> {
+    let Some(t) = &p.vane_lammps else { return Ok(None) };
+    let dir = work.join("vane_lammps");
+    let done = dir.join("ensembles.json");
+    if let Ok(b) = std::fs::read(&done) {
+        let v: VaneEnsembles = serde_json::from_slice(&b).with_context(|| format!("cannot read {}", done.display()))?;
+        if v.torques_n_m.len() == t.runs {
+            return Ok(Some(v));
+        }
+    }
+    let lmp = crate::lammps::binary().ok_or_else(|| {
+        anyhow::anyhow!(
+            "report: the vane comparison needs LAMMPS: apt-get install -y lammps (binary `lmp`, or set LMP=path)"
+        )
+    })?;
+    std::fs::create_dir_all(&dir)?;
+    let state = settled(gpu, t.scenario, &[], &work.join("vane_bed.state"))?;
+    let scene = crate::scenario::load_file(Path::new(t.scenario), &t.set)?;
+    let (bi, body) = scene
+        .bodies
+        .iter()
+        .enumerate()
+        .find(|(_, b)| b.dof == crate::scenario::Dof::RotateZ)
+        .ok_or_else(|| anyhow::anyhow!("{}: no vane (a body with dof rot_z)", t.scenario))?;
+    let torques: Vec<f64> = (0..t.runs).map(|k| body.torque_n_m * (1.0 + k as f64 * t.perturb)).collect();
+    let axes = [
+        Axis { key: "f".into(), values: vec![t.frequency_hz] },
+        Axis { key: format!("bodies.{bi}.torque_n_m"), values: torques.clone() },
+    ];
+    let ours = run_sweep(gpu, t.scenario, &t.set, &axes, &state, &dir.join("vibrodem"), p.checkpoint_every)?;
+    let atoms = crate::lammps::scene_atoms(&scene, &state, t.scenario)?;
+    let member_type = atoms.iter().map(|a| a.ty).max().unwrap_or(1);
+    let (infile, sr2) = crate::lammps::rigid_infile(&scene, &atoms, member_type, bi)?;
+    let data = dir.join("vane.data");
+    let bodyfile = dir.join("vane.body");
+    crate::files::write_atomic(
+        &data,
+        crate::lammps::data_file(&atoms, scene.domain_lo_m, scene.domain_hi_m)?.as_bytes(),
+    )?;
+    crate::files::write_atomic(&bodyfile, infile.as_bytes())?;
+    let file: crate::scenario::schema::ScenarioFile = toml::from_str(&scene.resolved)?;
+    let plan = sweep::plan(&file, t.scenario)?;
+    let every = scene.sample_every;
+    let transient = (plan.transient_s / scene.dt_s).round() as u64;
+    let window = ((plan.window_s / scene.dt_s).round() as u64).div_ceil(every) * every;
+    let mut lammps_omega = Vec::new();
+    let mut lammps_loop_s = Vec::new();
+    for (k, tq) in torques.iter().enumerate() {
+        let log = dir.join(format!("lammps_{k}.log"));
+        eprintln!("LAMMPS: vane run {k}, T = {tq:e} N m, {} steps ({})", transient + window, log.display());
+        let run = crate::lammps::run(
+            &lmp,
+            Path::new(t.input),
+            &[
+                ("data", data.display().to_string()),
+                ("body", bodyfile.display().to_string()),
+                ("sr2", format!("{sr2:?}")),
+                ("T", format!("{tq:?}")),
+                ("freq", format!("{:?}", t.frequency_hz)),
+                ("steps", (transient + window).to_string()),
+                ("every", every.to_string()),
+            ],
+            &log,
+        )?;
+        let om: Vec<f64> = run.rows.iter().filter(|x| x.step > transient).filter_map(|x| x.omega_rad_s).collect();
+        if om.is_empty() {
+            anyhow::bail!("{}: no v_omega column in the thermo rows", log.display());
+        }
+        lammps_omega.push(om.iter().sum::<f64>() / om.len() as f64);
+        lammps_loop_s.push(run.loop_s);
+    }
+    let vibrodem_omega: Vec<f64> = torques
+        .iter()
+        .map(|tq| {
+            ours.iter()
+                .find(|r| r.params.get(&axes[1].key).is_some_and(|x| (x / tq - 1.0).abs() < 1e-12))
+                .and_then(|r| r.vane_omega_rad_s.map(|m| m.mean))
+                .ok_or_else(|| anyhow::anyhow!("the vibrodem ensemble has no run at T = {tq:e} N m"))
+        })
+        .collect::<Result<_>>()?;
+    let v = VaneEnsembles {
+        frequency_hz: t.frequency_hz,
+        torques_n_m: torques,
+        vibrodem_omega_rad_s: vibrodem_omega,
+        lammps_omega_rad_s: lammps_omega,
+        lammps_loop_s,
+    };
+    crate::files::write_atomic(&done, &serde_json::to_vec_pretty(&v)?)?;
+    Ok(Some(v))
 }
 
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
@@ -385,6 +556,7 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
     let amp_sweep = run_part(gpu, p, work, "A")?;
     let vane_sweep = run_part(gpu, p, work, "vane")?;
     let lammps = run_lammps(gpu, p, work)?;
+    let vane_lammps = run_vane_lammps(gpu, p, work)?;
     let fits = model::fit_points_csv(
         &work.join("gamma_n").join("points.csv"),
         Some(2.0 / 3.0),
@@ -395,7 +567,16 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
             crate::plot::plot_dir(&work.join(d))?;
         }
     }
-    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, lammps, fits, seconds: t0.elapsed().as_secs_f64() })
+    Ok(Results {
+        gamma_sweep,
+        kn_sweep,
+        amp_sweep,
+        vane_sweep,
+        lammps,
+        vane_lammps,
+        fits,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
 }
 
 fn group<'a>(rs: &'a [PointResult], key: &str, v: f64) -> Vec<&'a PointResult> {
@@ -845,6 +1026,61 @@ fn write_vane_points(s: &mut String, r: &Results) {
     }
 }
 
+/// The vane comparison: both ensembles, run by run, and the difference of their means.
+fn write_vane_lammps(s: &mut String, p: &Profile, r: &Results) {
+    let _ = writeln!(s, "\n## The vane against LAMMPS `fix rigid`\n");
+    let Some(t) = &p.vane_lammps else {
+        let _ = writeln!(s, "This profile has no vane comparison (the standard and full profiles run it).");
+        return;
+    };
+    let Some(v) = &r.vane_lammps else {
+        let _ = writeln!(s, "Not run: `vibrodem report --profile {} --only vane_lammps` (needs `lmp`).", p.name);
+        return;
+    };
+    let (a, b) = (VaneEnsembles::stats(&v.vibrodem_omega_rad_s), VaneEnsembles::stats(&v.lammps_omega_rad_s));
+    let z = v.z();
+    let _ = writeln!(
+        s,
+        "`{}` (the flat 2600-grain bed with the paper's vane, no lid) at {:.0} Hz, and its LAMMPS twin `{}` (the \
+         vane as `fix rigid single`, torque only about z, the torque T as tangential `fix addforce` on the members), \
+         {} runs per code from the same packing with T (1 + k {:e}), k = 0..{}, {}. <Omega> over the window: \
+         vibrodem {:.4} +- {:.4} rad/s, LAMMPS {:.4} +- {:.4} rad/s (ensemble mean +- its standard error); \
+         difference {:+.4} rad/s = {z:+.2} combined standard errors: {}. Made by `vibrodem report --profile {} \
+         --only vane_lammps`.\n",
+        t.scenario,
+        v.frequency_hz,
+        t.input,
+        t.runs,
+        t.perturb,
+        t.runs - 1,
+        t.set.join(", "),
+        a.mean,
+        a.se,
+        b.mean,
+        b.se,
+        a.mean - b.mean,
+        if z.abs() < 2.0 {
+            format!(
+                "the two codes agree within the ensembles' errors (the means differ by {:.1}%, which {} runs per code do \
+                 not resolve)",
+                100.0 * (a.mean / b.mean - 1.0),
+                t.runs
+            )
+        } else {
+            "they differ beyond the ensembles' errors: no vane claim should be judged until the cause is found".into()
+        },
+        p.name
+    );
+    let _ = writeln!(s, "| run | T (N m) | <Omega> vibrodem (rad/s) | <Omega> LAMMPS (rad/s) | LAMMPS loop (s) |\n|---|---|---|---|---|");
+    for k in 0..v.torques_n_m.len() {
+        let _ = writeln!(
+            s,
+            "| {k} | {:.6e} | {:.4} | {:.4} | {:.1} |",
+            v.torques_n_m[k], v.vibrodem_omega_rad_s[k], v.lammps_omega_rad_s[k], v.lammps_loop_s[k]
+        );
+    }
+}
+
 /// The LAMMPS comparison: its table, its figure (into `figdir`) and the commands.
 fn write_lammps(s: &mut String, p: &Profile, r: &Results, figdir: &Path) -> Result<()> {
     let _ = writeln!(s, "\n## vibrodem and LAMMPS side by side\n");
@@ -1006,6 +1242,7 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     }
     write_vane_points(&mut s, r);
     write_lammps(&mut s, p, r, &figdir)?;
+    write_vane_lammps(&mut s, p, r);
     let _ = writeln!(s, "\n## Figures\n");
     for (d, f) in figs {
         let _ = writeln!(s, "`{d}` sweep: ![{f}](figures/{f})\n");

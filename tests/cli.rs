@@ -443,5 +443,5 @@ fn report_names_its_profiles_and_parts() {
     let o = bin().args(["report", "--quick", "--only", "vain", "--work"]).arg(&d).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("vain") && err.contains("gamma_n, k_n, A, vane, lammps"), "{err}");
+    assert!(err.contains("vain") && err.contains("gamma_n, k_n, A, vane, lammps, vane_lammps"), "{err}");
 }

@@ -86,6 +86,7 @@ impl Bed {
             amp_sweep: self.sweep(("f", &p.amp_freqs), ("A", &p.amps)),
             vane_sweep: vane,
             lammps: Vec::new(),
+            vane_lammps: None,
             fits: String::new(),
             seconds: 0.0,
         }
