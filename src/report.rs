@@ -551,32 +551,15 @@ pub fn run_vane_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Option<Van
 
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
     let t0 = Instant::now();
-    let gamma_sweep = run_part(gpu, p, work, "gamma_n")?;
-    let kn_sweep = run_part(gpu, p, work, "k_n")?;
-    let amp_sweep = run_part(gpu, p, work, "A")?;
-    let vane_sweep = run_part(gpu, p, work, "vane")?;
-    let lammps = run_lammps(gpu, p, work)?;
-    let vane_lammps = run_vane_lammps(gpu, p, work)?;
-    let fits = model::fit_points_csv(
-        &work.join("gamma_n").join("points.csv"),
-        Some(2.0 / 3.0),
-        Some(11905.0 / (2.0 * std::f64::consts::PI)),
-    )?;
-    for d in ["gamma_n", "k_n", "A", "vane"] {
-        if d != "vane" || !vane_sweep.is_empty() {
-            crate::plot::plot_dir(&work.join(d))?;
-        }
+    for part in ["gamma_n", "k_n", "A", "vane"] {
+        run_part(gpu, p, work, part)?;
     }
-    Ok(Results {
-        gamma_sweep,
-        kn_sweep,
-        amp_sweep,
-        vane_sweep,
-        lammps,
-        vane_lammps,
-        fits,
-        seconds: t0.elapsed().as_secs_f64(),
-    })
+    run_lammps(gpu, p, work)?;
+    run_vane_lammps(gpu, p, work)?;
+    // every sweep is finished now: the report reads them back as `--no-run` does
+    let mut r = finished(p, work)?;
+    r.seconds = t0.elapsed().as_secs_f64();
+    Ok(r)
 }
 
 fn group<'a>(rs: &'a [PointResult], key: &str, v: f64) -> Vec<&'a PointResult> {
