@@ -4,9 +4,10 @@
 // Layout: every per-sphere array is indexed g = replica * N_PER_REPLICA + i, so one dispatch
 // advances every replica of a sweep. Indices inside a replica (i, j) are local.
 
+// Members follow the free grains in each replica's layout: no load needed.
 fn is_member(g: u32) -> bool {
     if (N_BODIES == 0u) { return false; }
-    return body_of[g] != NO_BODY;
+    return g % N_PER_REPLICA >= N_GRAINS;
 }
 
 fn n_total() -> u32 { return N_PER_REPLICA * N_REPLICAS; }
@@ -30,14 +31,42 @@ fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
 
 fn radius(g: u32) -> f32 { return pos_frac[g].w; }
 
+// The texel of sphere g in the mirror textures (abi::MIRRORS): the contact pass reads partners
+// there; whoever writes pos_int, pos_frac, vel or omega stores the same value there too.
+fn texel(g: u32) -> vec2<u32> { return vec2<u32>(g & ((1u << TEXEL_SHIFT) - 1u), g >> TEXEL_SHIFT); }
+fn put_pos_int(g: u32, v: vec4<i32>) { pos_int[g] = v; textureStore(s_pos_int, texel(g), v); }
+fn put_pos_frac(g: u32, v: vec4<f32>) { pos_frac[g] = v; textureStore(s_pos_frac, texel(g), v); }
+fn put_vel(g: u32, v: vec4<f32>) { vel[g] = v; textureStore(s_vel, texel(g), v); }
+fn put_omega(g: u32, v: vec4<f32>) { omega[g] = v; textureStore(s_omega, texel(g), v); }
+
 fn flag(bits: u32, g: u32) {
     atomicOr(&status[ST_FLAGS], bits);
     atomicMin(&status[ST_FIRST_BAD], g);
     atomicMin(&status[ST_BAD_STEP], imm.step);
 }
 
+// Entry k of the pair table, from its texture (bits of the PairParams fields in order).
+fn pair_entry(k: u32) -> PairParams {
+    let a = bitcast<vec4<f32>>(textureLoad(t_pairs, texel(k * PAIR_TEXELS), 0));
+    let b = bitcast<vec4<f32>>(textureLoad(t_pairs, texel(k * PAIR_TEXELS + 1u), 0));
+    return PairParams(a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w);
+}
+
 fn pair_params(r: u32, a: u32, b: u32) -> PairParams {
-    return pairs[r * N_TYPES * N_TYPES + a * N_TYPES + b];
+    return pair_entry(r * N_TYPES * N_TYPES + a * N_TYPES + b);
+}
+
+// Wall k (r * N_WALLS + w), from its texture (bits of the Wall fields in order).
+fn wall_at(k: u32) -> Wall {
+    let b = k * WALL_TEXELS;
+    let t5 = textureLoad(t_walls, texel(b + 5u), 0);
+    let t6 = bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 6u), 0));
+    return Wall(bitcast<vec4<i32>>(textureLoad(t_walls, texel(b), 0)),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 1u), 0)),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 2u), 0)),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 3u), 0)),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 4u), 0)),
+                t5.x, t5.y, t5.z, t5.w, t6.x, t6.y, t6.z, t6.w);
 }
 
 fn grain_type(g: u32) -> u32 { return bitcast<u32>(props[g].w); }
@@ -77,8 +106,10 @@ fn release_cell(g: u32) {
 }
 
 // Position of sphere g and its domain check.
-fn check_domain(g: u32) -> vec3<f32> {
-    let x = position(g);
+fn check_domain(g: u32) -> vec3<f32> { return check_domain_at(g, position(g)); }
+
+// The same check of position x of sphere g, computed by the caller.
+fn check_domain_at(g: u32, x: vec3<f32>) -> vec3<f32> {
     // NaN fails every comparison, so a non-finite position is caught here as well.
     if (!(all(x >= sim.domain_lo.xyz) && all(x <= sim.domain_hi.xyz))) { flag(FLAG_DOMAIN, g); }
     return x;

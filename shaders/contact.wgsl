@@ -37,15 +37,18 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         if (g == 0u) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
     }
     let update = has_flag(IMM_UPDATE);
-    // this sphere's data, read once
-    let own_int = pos_int[g].xyz;
-    let own_frac = pos_frac[g].xyz;
-    let own_r = radius(g);
-    let own_m = props[g].y;
-    let own_type = grain_type(g);
-    let own_v = vel[g].xyz;
+    // this sphere's data, read once (from the mirror textures, as the partners' below)
+    let own_t = texel(g);
+    let own_int = textureLoad(t_pos_int, own_t, 0).xyz;
+    let own_pf = textureLoad(t_pos_frac, own_t, 0);
+    let own_frac = own_pf.xyz;
+    let own_r = own_pf.w;
+    let own_props = textureLoad(t_props, own_t, 0);
+    let own_m = own_props.y;
+    let own_type = bitcast<u32>(own_props.w);
+    let own_v = textureLoad(t_vel, own_t, 0).xyz;
     var own_w = vec3<f32>(0.0);
-    if (ROTATION) { own_w = omega[g].xyz; }
+    if (ROTATION) { own_w = textureLoad(t_omega, own_t, 0).xyz; }
     let list = g * MAX_NBR;
 
     // loop 1: which partners touch; the pair's separation in canonical orientation is kept
@@ -59,8 +62,9 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         let j = nbr[list + k];
         let gj = base + j;
         let i_is_a = i < j;
-        let part_int = pos_int[gj].xyz;
-        let part_frac = pos_frac[gj];
+        let tj = texel(gj);
+        let part_int = textureLoad(t_pos_int, tj, 0).xyz;
+        let part_frac = textureLoad(t_pos_frac, tj, 0);
         let a_int = select(part_int, own_int, i_is_a);
         let b_int = select(own_int, part_int, i_is_a);
         let a_frac = select(part_frac.xyz, own_frac, i_is_a);
@@ -86,7 +90,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         n_touch = TOUCH_CAP;
     }
     // one pair table for all when there is one material
-    var pp_one = pairs[r * N_TYPES * N_TYPES];
+    var pp_one = pair_entry(r * N_TYPES * N_TYPES);
 
     // loop 2: the contact model for the touching partners, in list order
     var f = vec3<f32>(0.0);
@@ -101,16 +105,17 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         let j = nbr[list + k];
         let gj = base + j;
         let i_is_a = i < j;
-        let part_r = radius(gj);
+        let tj = texel(gj);
+        let part_r = textureLoad(t_pos_frac, tj, 0).w;
         let ra = select(part_r, own_r, i_is_a);
         let rb = select(own_r, part_r, i_is_a);
         let rsum = ra + rb;
         let dist = sqrt(dot(d, d));
-        let part_props = props[gj];
+        let part_props = textureLoad(t_props, tj, 0);
         let part_m = part_props.y;
         let ma = select(part_m, own_m, i_is_a);
         let mb = select(own_m, part_m, i_is_a);
-        let part_v = vel[gj].xyz;
+        let part_v = textureLoad(t_vel, tj, 0).xyz;
         var c: Contact;
         c.n = d / dist;
         c.xi = rsum - dist;
@@ -119,7 +124,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         c.vr = select(part_v, own_v, i_is_a) - select(own_v, part_v, i_is_a);
         c.w_sum = vec3<f32>(0.0);
         if (ROTATION) {
-            let part_w = omega[gj].xyz;
+            let part_w = textureLoad(t_omega, tj, 0).xyz;
             c.w_sum = ra * select(part_w, own_w, i_is_a) + rb * select(own_w, part_w, i_is_a);
         }
         var pp = pp_one;
@@ -147,7 +152,10 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
     var new_floor = 0.0;
-    if (N_WALLS > 0u && !is_member(g)) { new_floor = wall_contacts(g, r, wmask, &f, &tau, &wk); }   // walls act on free grains
+    if (N_WALLS > 0u && !is_member(g)) {   // walls act on free grains
+        let own = Own(own_int, own_frac, own_r, own_m, own_type, own_v, own_w);
+        new_floor = wall_contacts(g, r, own, wmask, &f, &tau, &wk);
+    }
     if (ENERGY && update) { work[g] = work[g] + wk; }
     force[g] = vec4<f32>(f, 0.0);
     // bodies take their members' torques even when grains do not spin

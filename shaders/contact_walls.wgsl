@@ -12,6 +12,9 @@ fn wall_motion(k: u32) -> WallState {
     return WallState(wall_now[2u * k].xyz, wall_now[2u * k + 1u].xyz);
 }
 
+// A grain's own data, as the contact pass read it.
+struct Own { pos_int: vec3<i32>, pos_frac: vec3<f32>, r: f32, m_eff: f32, ty: u32, v: vec3<f32>, w: vec3<f32> }
+
 // The walls grain g may touch before its lists are rebuilt: those within the skin plus twice the
 // wall's amplitude of touching now (until the next rebuild a grain moves at most half the skin
 // from where its lists were built, which is within half the skin of here; a wall moves 2 A).
@@ -21,7 +24,7 @@ fn wall_candidates(g: u32, r: u32) -> u32 {
     let ri = radius(g);
     for (var w = 0u; w < N_WALLS; w++) {
         let k = r * N_WALLS + w;
-        let wall = walls[k];
+        let wall = wall_at(k);
         let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - wall_motion(k).disp, ri);
         if (gap.h < ri + sim.skin_m + 2.0 * abs(wall.amplitude_m)) {
             mask |= 1u << w;
@@ -36,20 +39,21 @@ fn wall_candidates(g: u32, r: u32) -> u32 {
 // Adds the forces and torques of the candidate walls of the grain's replica to *f and *tau,
 // and the contacts' energy terms to *wk. Returns the number of contacts with wall 0 (the floor,
 // by convention the first wall) that began this step: the grain-floor collision count.
-fn wall_contacts(g: u32, r: u32, mask: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
+fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
     var new_floor = 0.0;
     let update = has_flag(IMM_UPDATE);
-    let ri = radius(g);
-    let ti = grain_type(g);
+    let ri = own.r;
+    let ti = own.ty;
     for (var w = 0u; w < N_WALLS; w++) {
         if ((mask & (1u << w)) == 0u) { continue; }
         let k = r * N_WALLS + w;
-        let wall = walls[k];
+        let wall = wall_at(k);
         let slot = g * N_WALLS + w;
         let ws = wall_motion(k);
         // offset from the rest point with the integer part exact and the small displacement kept
         // apart, so a wall far from the origin does not round the overlap
-        let gap = wall_gap(wall, offset_from(g, wall.point_int.xyz, wall.point.xyz) - ws.disp, ri);
+        let rel = vec3<f32>(own.pos_int - wall.point_int.xyz) * sim.unit_m + (own.pos_frac - wall.point.xyz);
+        let gap = wall_gap(wall, rel - ws.disp, ri);
         let xi = ri - gap.h;
         if (xi <= 0.0) {
             if (FRICTION) { wall_hist[slot] = vec4<f32>(0.0); }
@@ -62,10 +66,10 @@ fn wall_contacts(g: u32, r: u32, mask: u32, f: ptr<function, vec3<f32>>, tau: pt
         c.n = gap.n;
         c.xi = xi;
         c.r_eff = gap.r_eff;
-        c.m_eff = props[g].y;
-        c.vr = vel[g].xyz - ws.vel;
+        c.m_eff = own.m_eff;
+        c.vr = own.v - ws.vel;
         c.w_sum = vec3<f32>(0.0);
-        if (ROTATION) { c.w_sum = ri * omega[g].xyz; }
+        if (ROTATION) { c.w_sum = ri * own.w; }
         let pp = pair_params(r, ti, wall.material);
         var s = vec3<f32>(0.0);
         if (FRICTION) { s = wall_hist[slot].xyz; }

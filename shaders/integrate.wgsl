@@ -15,8 +15,8 @@
 // compensated sums like TwoSum can be, and Mesa's NIR does fold them away: measured).
 // Without COMPENSATED the integer part stays 0 and the remainder is a plain f32 position.
 
-fn acceleration(g: u32, r: u32) -> vec3<f32> {
-    var a = force[g].xyz / props[g].x;
+fn acceleration(g: u32, r: u32, mass_kg: f32) -> vec3<f32> {
+    var a = force[g].xyz / mass_kg;
     if (GRAVITY) { a = a + replicas[r].gravity.xyz; }
     return a;
 }
@@ -40,26 +40,32 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     let second = has_flag(IMM_SECOND);
     let first = has_flag(IMM_FIRST);
     if (!second && !first) { return; }
-    let a = acceleration(g, r);
+    let pr = textureLoad(t_props, texel(g), 0);   // constant: x mass, z 1/I
+    let a = acceleration(g, r, pr.x);
     var v = vel[g].xyz;
+    var x = vec3<f32>(0.0);
     if (second) { v = v + half_dt * a; }
     if (first) {
         v = v + half_dt * a;
-        var fr = pos_frac[g].xyz + sim.dt_s * v;
+        let pf = pos_frac[g];
+        var pi = pos_int[g].xyz;
+        var fr = pf.xyz + sim.dt_s * v;
         if (COMPENSATED) {
             let q = round(fr / sim.unit_m);   // whole units; unit_m is a power of two: exact
-            pos_int[g] = vec4<i32>(pos_int[g].xyz + vec3<i32>(q), 0);
+            pi = pi + vec3<i32>(q);
+            put_pos_int(g, vec4<i32>(pi, 0));
             fr = fr - q * sim.unit_m;          // exact: |result| <= unit/2 is a multiple of ulp(fr)
         }
-        pos_frac[g] = vec4<f32>(fr, pos_frac[g].w);
+        put_pos_frac(g, vec4<f32>(fr, pf.w));
+        x = vec3<f32>(pi) * sim.unit_m + fr;   // position(g), from the values just stored
     }
-    vel[g] = vec4<f32>(v, 0.0);
+    put_vel(g, vec4<f32>(v, 0.0));
     if (ROTATION) {
-        let dw = half_dt * torque[g].xyz * props[g].z;
+        let dw = half_dt * torque[g].xyz * pr.z;
         var w = omega[g].xyz;
         if (second) { w = w + dw; }
         if (first) { w = w + dw; }
-        omega[g] = vec4<f32>(w, 0.0);
+        put_omega(g, vec4<f32>(w, 0.0));
     }
-    if (first) { check_displacement(g, check_domain(g)); }
+    if (first) { check_displacement(g, check_domain_at(g, x)); }
 }

@@ -48,15 +48,15 @@ fn place_member(g: u32, b: Body) {
     let off = member_offset(g, b);
     // split the offset like a position: whole units exact, remainder below half a unit
     let q = round(off / sim.unit_m);
-    pos_int[g] = vec4<i32>(b.pos_int.xyz + vec3<i32>(q), 0);
-    pos_frac[g] = vec4<f32>(b.pos_frac.xyz + (off - q * sim.unit_m), pos_frac[g].w);
+    put_pos_int(g, vec4<i32>(b.pos_int.xyz + vec3<i32>(q), 0));
+    put_pos_frac(g, vec4<f32>(b.pos_frac.xyz + (off - q * sim.unit_m), pos_frac[g].w));
     member_velocity(g, b);
 }
 
 fn member_velocity(g: u32, b: Body) {
     let w = vec3<f32>(0.0, 0.0, body_omega(b));
-    vel[g] = vec4<f32>(vec3<f32>(0.0, 0.0, body_vz(b)) + cross(w, member_offset(g, b)), 0.0);
-    omega[g] = vec4<f32>(w, 0.0);
+    put_vel(g, vec4<f32>(vec3<f32>(0.0, 0.0, body_vz(b)) + cross(w, member_offset(g, b)), 0.0));
+    put_omega(g, vec4<f32>(w, 0.0));
 }
 
 // Second half-kick of a body from the reduced force (and torque) of its members' contacts.

@@ -91,3 +91,30 @@ fn lid_and_bed_weigh_on_floor_and_wall() {
     assert!(((floor + side) / weight - 1.0).abs() < 0.005);
     assert!(lid_z > highest, "the lid must rest on top of the grains");
 }
+
+#[test]
+fn mirror_textures_hold_what_their_buffers_hold() {
+    // The contact pass reads positions, velocities, spins, properties, walls and pairs from
+    // textures (abi::MIRRORS) that every writer of those buffers keeps equal to them: after
+    // steps with fused and split kicks (grains, lid members, two replicas) and after a
+    // checkpoint is put back, each texture holds its buffer's bytes exactly.
+    let gpu = gpu();
+    let a = scene(&lidded_bed(40));
+    let b = scene_with(&lidded_bed(40), &["run.seed=5"]);
+    let mut sim = Simulation::new(gpu, &[a, b]).unwrap();
+    let check = |sim: &Simulation, when: &str| {
+        let got = sim.mirror_contents().unwrap();
+        assert_eq!(got.len(), 7);
+        for (name, tex, buf) in got {
+            assert!(!tex.is_empty(), "{name}");
+            assert!(tex == buf, "{when}: texture `{name}` differs from its buffer");
+        }
+    };
+    check(&sim, "after set-up");
+    sim.advance(3000, 700).unwrap();
+    check(&sim, "after 3000 steps");
+    let (step, saved) = (sim.step, sim.gpu_state().unwrap());
+    sim.advance(500, 1000).unwrap();
+    sim.set_gpu_state(step, &saved).unwrap();
+    check(&sim, "after a checkpoint was put back");
+}

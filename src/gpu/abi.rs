@@ -289,6 +289,7 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("FLOOR_COUNT", "bool", "true", "count new grain-floor (wall 0) contacts"),
     ("N_PER_REPLICA", "u32", "1u", "spheres per replica (grains, then body members)"),
     ("N_REPLICAS", "u32", "1u", ""),
+    ("N_GRAINS", "u32", "1u", "free grains per replica: spheres [0, N_GRAINS) of each, the rest body members"),
     ("N_TYPES", "u32", "1u", "material types"),
     ("N_WALLS", "u32", "0u", "walls per replica"),
     ("N_BODIES", "u32", "0u", "rigid bodies (clumps) per replica"),
@@ -309,6 +310,17 @@ pub struct Binding {
 }
 
 impl Binding {
+    /// A texture view (sampled or storage), not a buffer.
+    pub fn is_texture(&self) -> bool {
+        self.ty.starts_with("texture")
+    }
+    pub fn is_storage_texture(&self) -> bool {
+        self.ty.starts_with("texture_storage")
+    }
+    /// The buffer slot whose data this texture slot holds.
+    pub fn mirrored(&self) -> Option<u32> {
+        MIRRORS.iter().find(|m| m.0 == self.slot || m.1 == Some(self.slot)).map(|m| m.2)
+    }
     pub fn is_uniform(&self) -> bool {
         self.slot == slot::SIM
     }
@@ -362,7 +374,48 @@ bindings! {
     TRACERS = 29, "tracers", "array<u32>", "local indices of the tracer grains";
     WALL_NOW = 30, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
     BUILD_STATE = 31, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    T_POS_INT = 32, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 33, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 34, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 35, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 36, "t_props", "texture_2d<f32>", "props as a texture";
+    S_POS_INT = 37, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 38, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
+    S_VEL = 39, "s_vel", "texture_storage_2d<rgba32float, write>", "";
+    S_OMEGA = 40, "s_omega", "texture_storage_2d<rgba32float, write>", "";
+    T_WALLS = 41, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 42, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
 }
+
+/// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,
+/// g >> TEXEL_SHIFT)): on a SIMD CPU adapter (lavapipe) a scattered storage-buffer load is a
+/// loop over the lanes with a bounds check per lane and component, a texel fetch one gather
+/// (measured: a vec4 partner load 14.5 ns against 1.3-2.7 ns per lane on this machine's
+/// lavapipe), and on a GPU texel fetches go through the texture cache. The buffer stays the
+/// state (what the host reads, writes and checkpoints); every kernel that writes it stores the
+/// same value into the texture (S_*), and the contact pass reads the texture (T_*).
+/// The tables every grain reads per wall and per contact (walls, pairs) are constant during a
+/// run and held as textures the same way. (texture slot, storage-texture slot or none for
+/// constant data, buffer slot)
+pub const MIRRORS: &[(u32, Option<u32>, u32)] = &[
+    (slot::T_POS_INT, Some(slot::S_POS_INT), slot::POS_INT),
+    (slot::T_POS_FRAC, Some(slot::S_POS_FRAC), slot::POS_FRAC),
+    (slot::T_VEL, Some(slot::S_VEL), slot::VEL),
+    (slot::T_OMEGA, Some(slot::S_OMEGA), slot::OMEGA),
+    (slot::T_PROPS, None, slot::PROPS),
+    (slot::T_WALLS, None, slot::WALLS),
+    (slot::T_PAIRS, None, slot::PAIRS),
+];
+
+/// 16-byte texels per Wall and per PairParams in their textures.
+pub const WALL_TEXELS: u32 = (std::mem::size_of::<Wall>() / 16) as u32;
+pub const PAIR_TEXELS: u32 = (std::mem::size_of::<PairParams>() / 16) as u32;
+
+/// Slots below this are buffers, the rest texture views.
+pub const BUFFER_SLOTS: u32 = slot::T_POS_INT;
+
+/// Texels per row of the mirror textures: 2^TEXEL_SHIFT.
+pub const TEXEL_SHIFT: u32 = 12;
 
 /// The WGSL every kernel starts with.
 pub fn header() -> String {
@@ -389,10 +442,20 @@ pub fn header() -> String {
         s.push_str(w);
         s.push('\n');
     }
+    let _ = writeln!(s, "const TEXEL_SHIFT: u32 = {TEXEL_SHIFT}u;");
+    let _ = writeln!(s, "const WALL_TEXELS: u32 = {WALL_TEXELS}u;");
+    let _ = writeln!(s, "const PAIR_TEXELS: u32 = {PAIR_TEXELS}u;");
+    s.push('\n');
     for b in BINDINGS {
-        let space = if b.is_uniform() { "uniform" } else { "storage, read_write" };
+        let space = if b.is_texture() {
+            ""
+        } else if b.is_uniform() {
+            "<uniform>"
+        } else {
+            "<storage, read_write>"
+        };
         let doc = if b.doc.is_empty() { String::new() } else { format!(" // {}", b.doc) };
-        let _ = writeln!(s, "@group(0) @binding({}) var<{space}> {}: {};{doc}", b.slot, b.name, b.ty);
+        let _ = writeln!(s, "@group(0) @binding({}) var{space} {}: {};{doc}", b.slot, b.name, b.ty);
     }
     s.push_str("var<immediate> imm: Immediates;\n");
     s

@@ -42,6 +42,7 @@ pub struct Specialisation {
     pub floor_count: bool,
     pub n_per_replica: u32,
     pub n_replicas: u32,
+    pub n_grains: u32,
     pub n_types: u32,
     pub n_walls: u32,
     pub n_bodies: u32,
@@ -72,6 +73,7 @@ impl Specialisation {
             ("FLOOR_COUNT", b(self.floor_count)),
             ("N_PER_REPLICA", self.n_per_replica as f64),
             ("N_REPLICAS", self.n_replicas as f64),
+            ("N_GRAINS", self.n_grains as f64),
             ("N_TYPES", self.n_types as f64),
             ("N_WALLS", self.n_walls as f64),
             ("N_BODIES", self.n_bodies as f64),
@@ -136,7 +138,7 @@ pub fn checked_module(def: &KernelDef) -> Result<naga::Module> {
             Some(RW) if !writes && !b.is_atomic() => {
                 bail!("kernel {} only reads binding `{}`, declared read-write", def.name, b.name)
             }
-            Some(R) if !b.is_uniform() => {
+            Some(R) if !b.is_uniform() && !b.is_texture() => {
                 gv.space = naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD };
             }
             _ => {}
@@ -180,6 +182,62 @@ pub fn specialised_bindings(def: &KernelDef, spec: &Specialisation) -> Result<Ve
         .collect())
 }
 
+/// The texture format of a mirror texture binding (its WGSL type names the texel kind).
+pub fn texel_format(b: &abi::Binding) -> wgpu::TextureFormat {
+    if b.ty.contains("i32") || b.ty.contains("sint") {
+        wgpu::TextureFormat::Rgba32Sint
+    } else if b.ty.contains("u32") || b.ty.contains("uint") {
+        wgpu::TextureFormat::Rgba32Uint
+    } else {
+        wgpu::TextureFormat::Rgba32Float
+    }
+}
+
+fn binding_type(b: &abi::Binding, access: Access) -> wgpu::BindingType {
+    if b.is_storage_texture() {
+        wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format: texel_format(b),
+            view_dimension: wgpu::TextureViewDimension::D2,
+        }
+    } else if b.is_texture() {
+        let sample_type = match texel_format(b) {
+            wgpu::TextureFormat::Rgba32Sint => wgpu::TextureSampleType::Sint,
+            wgpu::TextureFormat::Rgba32Uint => wgpu::TextureSampleType::Uint,
+            _ => wgpu::TextureSampleType::Float { filterable: false },
+        };
+        wgpu::BindingType::Texture { sample_type, view_dimension: wgpu::TextureViewDimension::D2, multisampled: false }
+    } else {
+        wgpu::BindingType::Buffer {
+            ty: if b.is_uniform() {
+                wgpu::BufferBindingType::Uniform
+            } else {
+                wgpu::BufferBindingType::Storage { read_only: access == R }
+            },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        }
+    }
+}
+
+/// What the bindings of group 0 point at: the buffers by slot, then the mirror textures' views
+/// (slots from abi::slot::T_POS_INT on).
+pub struct Resources<'a> {
+    pub buffers: &'a [wgpu::Buffer],
+    pub views: &'a [wgpu::TextureView],
+}
+
+impl Resources<'_> {
+    fn resource(&self, slot: u32) -> wgpu::BindingResource<'_> {
+        let nb = self.buffers.len() as u32;
+        if slot < nb {
+            self.buffers[slot as usize].as_entire_binding()
+        } else {
+            wgpu::BindingResource::TextureView(&self.views[(slot - nb) as usize])
+        }
+    }
+}
+
 pub struct Kernel {
     pub name: &'static str,
     pub pipeline: wgpu::ComputePipeline,
@@ -205,15 +263,7 @@ pub fn build(gpu: &Gpu, def: &KernelDef, spec: &Specialisation) -> Result<Kernel
         .map(|&(slot, access)| wgpu::BindGroupLayoutEntry {
             binding: slot,
             visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: if abi::binding(slot).is_uniform() {
-                    wgpu::BufferBindingType::Uniform
-                } else {
-                    wgpu::BufferBindingType::Storage { read_only: access == R }
-                },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
+            ty: binding_type(abi::binding(slot), access),
             count: None,
         })
         .collect();
@@ -242,15 +292,12 @@ pub fn build(gpu: &Gpu, def: &KernelDef, spec: &Specialisation) -> Result<Kernel
 }
 
 impl Kernel {
-    /// A bind group of this kernel's bindings, taken from `buffers` (indexed by slot).
-    pub fn bind_group(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) -> wgpu::BindGroup {
+    /// A bind group of this kernel's bindings, taken from `res` (indexed by slot).
+    pub fn bind_group(&self, gpu: &Gpu, res: &Resources) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = self
             .uses
             .iter()
-            .map(|&(slot, _)| wgpu::BindGroupEntry {
-                binding: slot,
-                resource: buffers[slot as usize].as_entire_binding(),
-            })
+            .map(|&(slot, _)| wgpu::BindGroupEntry { binding: slot, resource: res.resource(slot) })
             .collect();
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(self.name),
@@ -267,9 +314,9 @@ pub struct Bound {
 }
 
 impl Bound {
-    pub fn new(gpu: &Gpu, def: &KernelDef, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
+    pub fn new(gpu: &Gpu, def: &KernelDef, spec: &Specialisation, res: &Resources) -> Result<Self> {
         let kernel = build(gpu, def, spec)?;
-        let group = kernel.bind_group(gpu, buffers);
+        let group = kernel.bind_group(gpu, res);
         Ok(Bound { kernel, group })
     }
 
@@ -319,6 +366,7 @@ mod tests {
             floor_count: true,
             n_per_replica: 1,
             n_replicas: 1,
+            n_grains: 1,
             n_types: 1,
             n_walls: 0,
             n_bodies: 0,

@@ -6,7 +6,7 @@ use anyhow::Result;
 
 use super::wgsl;
 use crate::gpu::abi::{slot::*, Immediates, PairParams};
-use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
+use crate::gpu::pipeline::{Bound, KernelDef, Resources, Specialisation, R, RW};
 use crate::gpu::Gpu;
 use crate::scenario::Scene;
 
@@ -31,9 +31,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (SIM, R),
         (POS_FRAC, R),
         (POS_INT, R),
-        (VEL, R),
-        (OMEGA, R),
-        (PROPS, R),
         (FORCE, RW),
         (TORQUE, RW),
         (PAIR_OBS, RW),
@@ -47,14 +44,19 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (WALL_HIST, RW),
         (CELL_COUNT, RW),
         (CELL_ITEMS, RW),
-        (PAIRS, R),
-        (WALLS, R),
         (STATUS, RW),
         (BODY_OF, R),
         (WORK, RW),
         (WALL_MASK, RW),
         (WALL_NOW, R),
         (BUILD_STATE, RW),
+        (T_POS_INT, R),
+        (T_POS_FRAC, R),
+        (T_VEL, R),
+        (T_OMEGA, R),
+        (T_PROPS, R),
+        (T_WALLS, R),
+        (T_PAIRS, R),
     ],
 };
 
@@ -85,8 +87,8 @@ pub struct ContactPass {
 }
 
 impl ContactPass {
-    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(ContactPass { pair_forces: Bound::new(gpu, &PAIR_FORCES, spec, buffers)? })
+    pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
+        Ok(ContactPass { pair_forces: Bound::new(gpu, &PAIR_FORCES, spec, res)? })
     }
 
     pub fn pair_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: [u32; 2]) {

@@ -6,7 +6,7 @@ use anyhow::Result;
 
 use super::wgsl;
 use crate::gpu::abi::{slot::*, Immediates};
-use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
+use crate::gpu::pipeline::{Bound, KernelDef, Resources, Specialisation, R, RW};
 use crate::gpu::Gpu;
 
 pub const STEP: KernelDef = KernelDef {
@@ -19,7 +19,6 @@ pub const STEP: KernelDef = KernelDef {
         (POS_INT, RW),
         (VEL, RW),
         (OMEGA, RW),
-        (PROPS, R),
         (FORCE, R),
         (TORQUE, R),
         (X_BUILD, R),
@@ -27,9 +26,13 @@ pub const STEP: KernelDef = KernelDef {
         (WALLS, R),
         (REPLICAS, R),
         (STATUS, RW),
-        (BODY_OF, R),
         (WALL_NOW, RW),
         (BUILD_STATE, RW),
+        (T_PROPS, R),
+        (S_POS_INT, RW),
+        (S_POS_FRAC, RW),
+        (S_VEL, RW),
+        (S_OMEGA, RW),
     ],
 };
 
@@ -40,8 +43,8 @@ pub struct Integrate {
 }
 
 impl Integrate {
-    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(Integrate { step: Bound::new(gpu, &STEP, spec, buffers)? })
+    pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
+        Ok(Integrate { step: Bound::new(gpu, &STEP, spec, res)? })
     }
 
     /// One invocation per sphere: what `imm.flags` asks (IMM_SECOND, IMM_FIRST, IMM_WALLS).

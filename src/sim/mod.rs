@@ -6,6 +6,7 @@
 pub mod contact;
 pub mod fixed;
 pub mod integrate;
+pub mod mirror;
 pub mod neighbor;
 pub mod observe;
 pub mod pack;
@@ -17,7 +18,7 @@ use anyhow::{anyhow, bail, Result};
 use bytemuck::cast_slice;
 
 use crate::gpu::abi::{self, slot, Body, Immediates, ReplicaParams, SimParams};
-use crate::gpu::pipeline::{grid_for, KernelDef, Specialisation};
+use crate::gpu::pipeline::{grid_for, KernelDef, Resources, Specialisation};
 use crate::gpu::Gpu;
 use crate::observe::Sample;
 use crate::scenario::{Positions, Scene};
@@ -93,6 +94,7 @@ pub struct Simulation<'g> {
     pub step: u64,
     ids: Vec<Vec<u64>>,
     bufs: Vec<wgpu::Buffer>,
+    mirror: mirror::Mirror,
     kernels: Kernels,
     force_rebuild: bool,
     series_len: u64,
@@ -115,6 +117,7 @@ fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32
         floor_count: s0.effects.floor_count,
         n_per_replica: n as u32,
         n_replicas: replicas as u32,
+        n_grains: s0.particles.len() as u32,
         n_types: s0.n_types() as u32,
         n_walls: s0.walls.len() as u32,
         n_bodies: s0.bodies.len() as u32,
@@ -147,11 +150,22 @@ impl<'g> Simulation<'g> {
         let spec = specialise(s0, r, n, max_nbr, grid.cell_cap);
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
         let (bufs, ids) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let texels: Vec<u64> = abi::MIRRORS
+            .iter()
+            .map(|&(_, _, b)| match b {
+                slot::WALLS => (r * s0.walls.len()) as u64 * abi::WALL_TEXELS as u64,
+                slot::PAIRS => (r * s0.n_types() * s0.n_types()) as u64 * abi::PAIR_TEXELS as u64,
+                _ => (n * r) as u64,
+            })
+            .collect();
+        let mirror = mirror::Mirror::new(gpu, &texels)?;
+        mirror.refresh(gpu, &bufs);
+        let res = Resources { buffers: &bufs, views: &mirror.views };
         let kernels = Kernels {
-            integrate: integrate::Integrate::new(gpu, &spec, &bufs)?,
-            contact: contact::ContactPass::new(gpu, &spec, &bufs)?,
-            rigid: rigid::Rigid::new(gpu, &spec, &bufs)?,
-            observe: observe::Observe::new(gpu, &spec, &bufs)?,
+            integrate: integrate::Integrate::new(gpu, &spec, &res)?,
+            contact: contact::ContactPass::new(gpu, &spec, &res)?,
+            rigid: rigid::Rigid::new(gpu, &spec, &res)?,
+            observe: observe::Observe::new(gpu, &spec, &res)?,
         };
         gpu.check("pipeline setup")?;
         let series_len = SAMPLES_PER_SUBMIT * r as u64 * Self::stride_of(&spec) as u64;
@@ -167,6 +181,7 @@ impl<'g> Simulation<'g> {
             step: 0,
             ids,
             bufs,
+            mirror,
             kernels,
             force_rebuild: s0.rebuild_every_step,
             series_len,
@@ -231,7 +246,7 @@ impl<'g> Simulation<'g> {
         status[abi::ST_BAD_STEP as usize] = u32::MAX;
         let tracers: Vec<u32> = scenes.iter().flat_map(|s| s.tracers.iter().copied()).collect();
 
-        let mut bufs: Vec<Option<wgpu::Buffer>> = (0..abi::BINDINGS.len()).map(|_| None).collect();
+        let mut bufs: Vec<Option<wgpu::Buffer>> = (0..abi::BUFFER_SLOTS).map(|_| None).collect();
         let mut put = |slot: u32, buf: wgpu::Buffer| bufs[slot as usize] = Some(buf);
         put(slot::SIM, gpu.uniform("sim", bytemuck::bytes_of(&params)));
         put(slot::POS_FRAC, gpu.storage("pos_frac", cast_slice(&sp.pos_frac)));
@@ -560,7 +575,7 @@ impl<'g> Simulation<'g> {
     /// uniform, the scratch list and the series buffer; the tables of the scene are saved too,
     /// so that a resumed run does not depend on rebuilding them the same way).
     fn checkpointed() -> impl Iterator<Item = u32> {
-        (0..abi::BINDINGS.len() as u32).filter(|&s| s != slot::SIM && s != slot::NBR_TMP && s != slot::SERIES)
+        (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::NBR_TMP && s != slot::SERIES)
     }
 
     /// The GPU's state for a checkpoint: (slot, raw bytes) of every checkpointed buffer. The
@@ -593,14 +608,20 @@ impl<'g> Simulation<'g> {
             }
             self.gpu.queue.write_buffer(b, 0, bytes);
         }
+        self.mirror.refresh(self.gpu, &self.bufs);
         self.step = step;
         self.check_status(&[])?;
         Ok(())
     }
 
-    /// Bytes of GPU memory this simulation allocated, every buffer counted.
+    /// Every mirror texture against its buffer: (texture, texture bytes, buffer bytes).
+    pub fn mirror_contents(&self) -> Result<Vec<mirror::MirrorContents>> {
+        self.mirror.compare(self.gpu, &self.bufs)
+    }
+
+    /// Bytes of GPU memory this simulation allocated, every buffer and texture counted.
     pub fn gpu_bytes(&self) -> u64 {
-        self.bufs.iter().map(|b| b.size()).sum()
+        self.bufs.iter().map(|b| b.size()).sum::<u64>() + self.mirror.bytes()
     }
 
     /// Time of each pass of the step, measured with timestamp queries around each dispatch

@@ -5,7 +5,7 @@ use anyhow::Result;
 
 use super::wgsl;
 use crate::gpu::abi::{slot::*, Immediates};
-use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
+use crate::gpu::pipeline::{Bound, KernelDef, Resources, Specialisation, R, RW};
 use crate::gpu::Gpu;
 
 pub const REDUCE: KernelDef = KernelDef {
@@ -23,7 +23,6 @@ pub const REDUCE: KernelDef = KernelDef {
         (WALL_OBS, R),
         (REPLICAS, R),
         (SERIES, RW),
-        (BODY_OF, R),
         (BODIES, RW),
         (WORK, RW),
         (TRACERS, R),
@@ -38,8 +37,8 @@ pub struct Observe {
 }
 
 impl Observe {
-    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(Observe { reduce: Bound::new(gpu, &REDUCE, spec, buffers)?, replicas: spec.n_replicas })
+    pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
+        Ok(Observe { reduce: Bound::new(gpu, &REDUCE, spec, res)?, replicas: spec.n_replicas })
     }
 
     /// Writes the record of every replica into slot `imm.sample`; clears the per-interval

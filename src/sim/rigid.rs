@@ -8,7 +8,7 @@ use super::fixed::{join, split_position, split_scalar};
 use super::pack::Spheres;
 use super::wgsl;
 use crate::gpu::abi::{self, slot::*, Body, Immediates};
-use crate::gpu::pipeline::{Bound, KernelDef, Specialisation, R, RW};
+use crate::gpu::pipeline::{Bound, KernelDef, Resources, Specialisation, R, RW};
 use crate::gpu::Gpu;
 use crate::scenario::{self, Dof, Scene};
 use crate::state::BodyState;
@@ -32,6 +32,10 @@ pub const BODY_STEP: KernelDef = KernelDef {
         (LOCAL, R),
         (BODIES, RW),
         (BUILD_STATE, RW),
+        (S_POS_INT, RW),
+        (S_POS_FRAC, RW),
+        (S_VEL, RW),
+        (S_OMEGA, RW),
     ],
 };
 
@@ -123,8 +127,8 @@ pub struct Rigid {
 }
 
 impl Rigid {
-    pub fn new(gpu: &Gpu, spec: &Specialisation, buffers: &[wgpu::Buffer]) -> Result<Self> {
-        Ok(Rigid { body_step: Bound::new(gpu, &BODY_STEP, spec, buffers)?, bodies: spec.n_bodies * spec.n_replicas })
+    pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
+        Ok(Rigid { body_step: Bound::new(gpu, &BODY_STEP, spec, res)?, bodies: spec.n_bodies * spec.n_replicas })
     }
 
     /// One workgroup per body: what `imm.flags` asks (IMM_SECOND, IMM_FIRST; neither: only the

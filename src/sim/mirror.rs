@@ -1,0 +1,152 @@
+//! The mirror textures (abi::MIRRORS): per-sphere arrays that the contact pass reads for every
+//! partner, held a second time as textures. The buffers stay the state; integrate.step and
+//! rigid.body_step store every value they write into the texture too, and the host refreshes
+//! the textures from the buffers whenever it writes the buffers (set-up, checkpoint restore).
+//! Texel of sphere g: (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT).
+
+use anyhow::{bail, Result};
+
+use crate::gpu::abi::{self, TEXEL_SHIFT};
+use crate::gpu::pipeline::texel_format;
+use crate::gpu::Gpu;
+
+pub struct Mirror {
+    /// one texture per abi::MIRRORS entry, with its texel count
+    textures: Vec<(wgpu::Texture, u32)>,
+    /// a view per texture slot, in slot order from abi::slot::T_POS_INT
+    pub views: Vec<wgpu::TextureView>,
+}
+
+const ROW: u32 = 1 << TEXEL_SHIFT;
+const TEXEL_BYTES: u32 = 16;
+
+impl Mirror {
+    /// `texels[k]`: texels of abi::MIRRORS[k] (its buffer's bytes / 16).
+    pub fn new(gpu: &Gpu, texels: &[u64]) -> Result<Self> {
+        let mut textures = Vec::new();
+        for (&(t, s, _), &n) in abi::MIRRORS.iter().zip(texels) {
+            let b = abi::binding(t);
+            let width = n.clamp(1, ROW as u64) as u32;
+            let rows = n.div_ceil(ROW as u64).max(1);
+            if rows > gpu.limits.max_texture_dimension_2d as u64 {
+                bail!(
+                    "`{}` needs {rows} rows of {ROW} texels, over this adapter's max_texture_dimension_2d of {}: \
+                     use fewer grains or replicas per run",
+                    b.name,
+                    gpu.limits.max_texture_dimension_2d
+                );
+            }
+            let mut usage =
+                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC;
+            if s.is_some() {
+                usage |= wgpu::TextureUsages::STORAGE_BINDING;
+            }
+            let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(b.name),
+                size: wgpu::Extent3d { width, height: rows as u32, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: texel_format(b),
+                usage,
+                view_formats: &[],
+            });
+            textures.push((tex, n as u32));
+        }
+        let views = abi::BINDINGS
+            .iter()
+            .filter(|b| b.is_texture())
+            .map(|b| {
+                let k = abi::MIRRORS.iter().position(|m| m.0 == b.slot || m.1 == Some(b.slot)).expect("a mirror slot");
+                textures[k].0.create_view(&Default::default())
+            })
+            .collect();
+        Ok(Mirror { textures, views })
+    }
+
+    pub fn bytes(&self) -> u64 {
+        self.textures.iter().map(|(t, _)| t.width() as u64 * t.height() as u64 * TEXEL_BYTES as u64).sum()
+    }
+
+    /// Copies the buffers into their textures (after the host wrote the buffers).
+    pub fn refresh(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) {
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("mirror") });
+        for ((tex, n), &(_, _, buf)) in self.textures.iter().zip(abi::MIRRORS) {
+            let (full, rest) = (n / ROW, n % ROW);
+            // whole rows, then the partial last row
+            for (row0, rows, width) in [(0, full, ROW), (full, u32::from(rest > 0), rest)] {
+                if rows == 0 || width == 0 {
+                    continue;
+                }
+                enc.copy_buffer_to_texture(
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &buffers[buf as usize],
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: row0 as u64 * ROW as u64 * TEXEL_BYTES as u64,
+                            bytes_per_row: Some(ROW * TEXEL_BYTES),
+                            rows_per_image: Some(rows),
+                        },
+                    },
+                    wgpu::TexelCopyTextureInfo {
+                        texture: tex,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d { x: 0, y: row0, z: 0 },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    wgpu::Extent3d { width, height: rows, depth_or_array_layers: 1 },
+                );
+            }
+        }
+        gpu.queue.submit(Some(enc.finish()));
+    }
+}
+
+/// A mirror texture's name, its texels' bytes and its buffer's bytes.
+pub type MirrorContents = (&'static str, Vec<u8>, Vec<u8>);
+
+impl Mirror {
+    /// Each mirror texture's first texels as bytes, next to its buffer's (for the test that
+    /// every writer keeps them equal). (texture name, texture bytes, buffer bytes)
+    pub fn compare(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) -> Result<Vec<MirrorContents>> {
+        let mut out = Vec::new();
+        for ((tex, n), &(t, _, buf)) in self.textures.iter().zip(abi::MIRRORS) {
+            let (w, h) = (tex.width(), tex.height());
+            let row = (w * TEXEL_BYTES).next_multiple_of(256);
+            let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("mirror readback"),
+                size: row as u64 * h as u64,
+                usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            let mut enc = gpu.device.create_command_encoder(&Default::default());
+            enc.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: tex,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &staging,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(row),
+                        rows_per_image: Some(h),
+                    },
+                },
+                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            );
+            gpu.queue.submit(Some(enc.finish()));
+            let bytes = (*n as u64) * TEXEL_BYTES as u64;
+            let got = gpu.read(&[(&staging, 0, staging.size()), (&buffers[buf as usize], 0, bytes)])?;
+            let mut texels = Vec::with_capacity(bytes as usize);
+            for y in 0..h as usize {
+                let start = y * row as usize;
+                texels.extend_from_slice(&got[0][start..start + (w * TEXEL_BYTES) as usize]);
+            }
+            texels.truncate(bytes as usize);
+            out.push((abi::binding(t).name, texels, got[1].clone()));
+        }
+        Ok(out)
+    }
+}
