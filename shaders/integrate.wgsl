@@ -1,5 +1,6 @@
 // Velocity Verlet for translation and rotation (LAMMPS fix nve/sphere, PHYSICS.md §2), for the
-// free grains (body members follow their body: rigid.wgsl).
+// free grains; body members are placed from their body, which rigid.body_step has just moved
+// (rigid.wgsl member_step).
 //
 // One pass does what the step needs between two contact passes: the second half-kick of the step
 // whose forces were just computed (IMM_SECOND), and the first half-kick and drift of the next
@@ -33,9 +34,13 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
         @builtin(local_invocation_index) lid: u32) {
     let g = sphere_index(wid, nwg, lid);
     if (N_WALLS > 0u && g < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(g); }
-    if (g >= n_total() || is_member(g)) { return; }
+    if (g >= n_total()) { return; }
     release_cell(g);
     let r = g / N_PER_REPLICA;
+    if (is_member(g)) {
+        if (N_BODIES > 0u) { member_step(g, r); }
+        return;
+    }
     let half_dt = 0.5 * sim.dt_s;
     let second = has_flag(IMM_SECOND);
     let first = has_flag(IMM_FIRST);

@@ -2,10 +2,12 @@
 // the vertical axis under a constant torque. body_step runs one workgroup per body, after the
 // contact pass, in the same two halves as integrate.step:
 //   IMM_SECOND: the members' contact forces reduced in a fixed-order tree to the body's force
-//     and torque, then the second half-kick; members get the body's velocity at their point.
-//   IMM_FIRST: the first half-kick and the move; every member is placed at body point + R(angle)
-//     offset, with the body's velocity there. Members take part in contacts like grains (m_eff
-//     uses the body's mass), but not in walls.
+//     and torque, then the second half-kick;
+//   IMM_FIRST: the first half-kick and the move.
+// integrate.step, the next dispatch, then places every member (member_step, one invocation per
+// member, in parallel: on a CPU adapter a workgroup runs on one core) at body point + R(angle)
+// offset, with the body's velocity there. Members take part in contacts like grains (m_eff
+// uses the body's mass), but not in walls.
 // The angle, v_z and omega_z are kept as integer counts of a unit plus an f32 remainder, so a body
 // accumulates small kicks without rounding loss (measured: plain f32 omega lost 0.2% in 1e5 steps);
 // a member's position is recomputed from it every step, so the clump cannot deform.
@@ -43,14 +45,27 @@ fn member_offset(g: u32, b: Body) -> vec3<f32> {
     return vec3<f32>(c * o.x - s * o.y, s * o.x + c * o.y, o.z);
 }
 
-// Places member g of body b (its position and velocity follow the body).
-fn place_member(g: u32, b: Body) {
+// Places member g of body b (its position and velocity follow the body); returns position(g).
+fn place_member(g: u32, b: Body) -> vec3<f32> {
     let off = member_offset(g, b);
     // split the offset like a position: whole units exact, remainder below half a unit
     let q = round(off / sim.unit_m);
-    put_pos_int(g, vec4<i32>(b.pos_int.xyz + vec3<i32>(q), 0));
-    put_pos_frac(g, vec4<f32>(b.pos_frac.xyz + (off - q * sim.unit_m), pos_frac[g].w));
+    let pi = b.pos_int.xyz + vec3<i32>(q);
+    let pf = b.pos_frac.xyz + (off - q * sim.unit_m);
+    put_pos_int(g, vec4<i32>(pi, 0));
+    put_pos_frac(g, vec4<f32>(pf, pos_frac[g].w));
     member_velocity(g, b);
+    return vec3<f32>(pi) * sim.unit_m + pf;
+}
+
+// integrate.step's work for member g of replica r, after body_step moved its body.
+fn member_step(g: u32, r: u32) {
+    let b = bodies[body_index(r, g)];
+    if (has_flag(IMM_FIRST)) {
+        check_displacement(g, check_domain_at(g, place_member(g, b)));
+    } else if (has_flag(IMM_SECOND)) {
+        member_velocity(g, b);
+    }
 }
 
 fn member_velocity(g: u32, b: Body) {
@@ -96,7 +111,6 @@ fn body_first_half(b: ptr<function, Body>, r: u32) {
 
 const RED_B: u32 = 256u;
 var<workgroup> red_b: array<vec4<f32>, 256>;
-var<workgroup> shared_body: Body;
 
 @compute @workgroup_size(256)
 fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
@@ -124,20 +138,5 @@ fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_i
         if (has_flag(IMM_SECOND)) { body_second_half(&b, r); }
     }
     if (has_flag(IMM_FIRST)) { body_first_half(&b, r); }
-    if (lid == 0u) {
-        bodies[k] = b;
-        shared_body = b;
-    }
-    workgroupBarrier();
-    let nb = workgroupUniformLoad(&shared_body);
-    for (var m = lid; m < nb.count; m += RED_B) {
-        let g = base + nb.first + m;
-        release_cell(g);
-        if (has_flag(IMM_FIRST)) {
-            place_member(g, nb);
-            check_displacement(g, check_domain(g));
-        } else if (has_flag(IMM_SECOND)) {
-            member_velocity(g, nb);
-        }
-    }
+    if (lid == 0u) { bodies[k] = b; }
 }

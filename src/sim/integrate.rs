@@ -11,7 +11,7 @@ use crate::gpu::Gpu;
 
 pub const STEP: KernelDef = KernelDef {
     name: "integrate.step",
-    modules: &[wgsl::COMMON, wgsl::WALLS, wgsl::INTEGRATE],
+    modules: &[wgsl::COMMON, wgsl::WALLS, wgsl::RIGID, wgsl::INTEGRATE],
     entry: "step",
     uses: &[
         (SIM, R),
@@ -29,6 +29,9 @@ pub const STEP: KernelDef = KernelDef {
         (WALL_NOW, RW),
         (BUILD_STATE, RW),
         (T_PROPS, R),
+        (BODY_OF, R),
+        (LOCAL, R),
+        (BODIES, R),
         (S_POS_INT, RW),
         (S_POS_FRAC, RW),
         (S_VEL, RW),

@@ -1,6 +1,6 @@
 //! Rigid bodies of glued spheres (shaders/rigid.wgsl): a lid free along z, a vane turning about z
 //! under a constant torque. One pass, a workgroup per body: the fixed-order reduction of its
-//! members' forces, its half-kicks and move, and its members placed from it.
+//! members' forces, its half-kicks and move; integrate.step then places the members from it.
 
 use anyhow::Result;
 
@@ -17,26 +17,7 @@ pub const BODY_STEP: KernelDef = KernelDef {
     name: "rigid.body_step",
     modules: &[wgsl::COMMON, wgsl::RIGID],
     entry: "body_step",
-    uses: &[
-        (SIM, R),
-        (POS_FRAC, RW),
-        (POS_INT, RW),
-        (VEL, RW),
-        (OMEGA, RW),
-        (FORCE, R),
-        (TORQUE, R),
-        (X_BUILD, R),
-        (CELL_COUNT, RW),
-        (REPLICAS, R),
-        (STATUS, RW),
-        (LOCAL, R),
-        (BODIES, RW),
-        (BUILD_STATE, RW),
-        (S_POS_INT, RW),
-        (S_POS_FRAC, RW),
-        (S_VEL, RW),
-        (S_OMEGA, RW),
-    ],
+    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (FORCE, R), (TORQUE, R), (REPLICAS, R), (BODIES, RW)],
 };
 
 pub const KERNELS: &[&KernelDef] = &[&BODY_STEP];

@@ -5,9 +5,10 @@
 //!   contact.pair_forces        grain-grain contacts then the walls within reach, per sphere;
 //!                              the neighbour-list rebuild runs here when one is due
 //!   rigid.body_step            members' forces reduced per body; its second half-kick, then the
-//!                              next first half-kick, the move, the members placed (with bodies)
+//!                              next first half-kick and the move (with bodies)
 //!   integrate.step             each grain's second half-kick, then the next first half-kick and
-//!                              drift; the walls' motion of the next level; the rebuild trigger
+//!                              drift; each member placed from its body; the walls' motion of the
+//!                              next level; the rebuild trigger
 //! The two kicks are split (IMM_SECOND, then IMM_FIRST) around observe.reduce on sample steps
 //! and at the ends of `advance`, where the velocities must be those of a full step. The host
 //! never reads the state inside this loop.
