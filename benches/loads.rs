@@ -1,0 +1,256 @@
+//! What a partner load costs on the adapter: a storage-buffer load against a texel fetch, each
+//! a vec4 per lane at a scattered index (as the contact pass reads its partners), plus the
+//! index load and the stores. The reason the contact pass reads partners from textures
+//! (src/sim/mirror.rs). `cargo bench --bench loads` (VIBRODEM_ADAPTER picks the adapter).
+//! Each kernel does K = 8 loads per invocation over N invocations; the table gives the wall
+//! time per load and lane, nothing subtracted (the `*_only` rows are the floor). Kernels:
+//!   idx_only    partner index from a buffer, nothing else     hash_only   index computed
+//!   ssbo        index and partner vec4 from buffers           hash_ssbo   computed index, buffer
+//!   texl        index from a buffer, partner from a texture   hash_tex    computed index, texture
+//!   ntex_tex    index and partner from textures               own_ssbo    contiguous vec4, buffer
+//!   store_ssbo  vec4 stores to a buffer                       store_tex   to a storage texture
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+const N: u32 = 41600;
+const K: u32 = 8;
+
+fn main() {
+    let gpu = vibrodem::gpu::Gpu::new(None).unwrap();
+    println!("{}", gpu.describe());
+    let dev = &gpu.device;
+    let mut nbr = vec![0u32; (N * K) as usize];
+    let mut h = 12345u64;
+    for g in 0..N {
+        for k in 0..K {
+            h = h.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let off = ((h >> 33) % 129) as i64 - 64;
+            nbr[(g * K + k) as usize] = ((g as i64 + off).rem_euclid(N as i64)) as u32;
+        }
+    }
+    let pos: Vec<[f32; 4]> = (0..N).map(|i| [i as f32, 1.0, 2.0, 3.0]).collect();
+    let nbr_b = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&nbr),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let pos_b = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&pos),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let out_b = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: N as u64 * 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    let w = 4096u32;
+    let hgt = N.div_ceil(w);
+    let tex = dev.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d { width: w, height: hgt, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut padded = pos.clone();
+    padded.resize((w * hgt) as usize, [0.0; 4]);
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &tex,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&padded),
+        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 16), rows_per_image: Some(hgt) },
+        wgpu::Extent3d { width: w, height: hgt, depth_or_array_layers: 1 },
+    );
+    let view = tex.create_view(&Default::default());
+    let stex = dev.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d { width: w, height: hgt, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::STORAGE_BINDING,
+        view_formats: &[],
+    });
+    let sview = stex.create_view(&Default::default());
+    let nw = 4096u32;
+    let nh = (N * K).div_ceil(nw);
+    let ntex = dev.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d { width: nw, height: nh, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::R32Uint,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut np = nbr.clone();
+    np.resize((nw * nh) as usize, 0);
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &ntex,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytemuck::cast_slice(&np),
+        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(nw * 4), rows_per_image: Some(nh) },
+        wgpu::Extent3d { width: nw, height: nh, depth_or_array_layers: 1 },
+    );
+    let nview = ntex.create_view(&Default::default());
+    let src = format!(
+        r#"
+@group(0) @binding(0) var<storage, read> nbr: array<u32>;
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var tex: texture_2d<f32>;
+@group(0) @binding(3) var<storage, read_write> outb: array<vec4<f32>>;
+@group(0) @binding(4) var stex: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(5) var ntex: texture_2d<u32>;
+const N: u32 = {N}u;
+const K: u32 = {K}u;
+fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >> 26u)) % N; }}
+@compute @workgroup_size(64) fn idx_only(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = nbr[g * K + k]; s += vec4<f32>(f32(j)); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = nbr[g * K + k]; s += pos[j]; }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn texl(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = nbr[g * K + k]; s += textureLoad(tex, vec2<u32>(j & 4095u, j >> 12u), 0); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn hash_only(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = hidx(g, k); s += vec4<f32>(f32(j)); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn hash_ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = hidx(g, k); s += pos[j]; }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn hash_tex(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = hidx(g, k); s += textureLoad(tex, vec2<u32>(j & 4095u, j >> 12u), 0); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn own_ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ s += pos[(g + k * 64u) % N]; }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn ntex_tex(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let q = g * K + k; let j = textureLoad(ntex, vec2<u32>(q & 4095u, q >> 12u), 0).x; s += textureLoad(tex, vec2<u32>(j & 4095u, j >> 12u), 0); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn store_ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  for (var k = 0u; k < K; k++) {{ outb[(g + k * 64u) % N] = vec4<f32>(f32(k)); }}
+}}
+@compute @workgroup_size(64) fn store_tex(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  for (var k = 0u; k < K; k++) {{ let j = (g + k * 64u) % N; textureStore(stex, vec2<u32>(j & 4095u, j >> 12u), vec4<f32>(f32(k))); }}
+}}
+"#
+    );
+    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: None,
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    println!("{:12} {:>14} {:>22}", "kernel", "us/dispatch", "ns per load and lane");
+    let reps = 200;
+    for round in 0..2 {
+        for entry in [
+            "idx_only",
+            "ssbo",
+            "texl",
+            "hash_only",
+            "hash_ssbo",
+            "hash_tex",
+            "own_ssbo",
+            "ntex_tex",
+            "store_ssbo",
+            "store_tex",
+        ] {
+            let p = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: None,
+                layout: None,
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            let bgl = p.get_bind_group_layout(0);
+            let mut entries = vec![];
+            // auto layouts only include used bindings
+            let uses: &[u32] = match entry {
+                "idx_only" => &[0, 3],
+                "ssbo" => &[0, 1, 3],
+                "texl" => &[0, 2, 3],
+                "hash_only" => &[3],
+                "hash_ssbo" | "own_ssbo" => &[1, 3],
+                "hash_tex" => &[2, 3],
+                "ntex_tex" => &[2, 3, 5],
+                "store_ssbo" => &[3],
+                "store_tex" => &[4],
+                _ => unreachable!(),
+            };
+            for &b in uses {
+                let res = match b {
+                    0 => nbr_b.as_entire_binding(),
+                    1 => pos_b.as_entire_binding(),
+                    2 => wgpu::BindingResource::TextureView(&view),
+                    4 => wgpu::BindingResource::TextureView(&sview),
+                    5 => wgpu::BindingResource::TextureView(&nview),
+                    _ => out_b.as_entire_binding(),
+                };
+                entries.push(wgpu::BindGroupEntry { binding: b, resource: res });
+            }
+            let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &bgl, entries: &entries });
+            let run = |n: u32| {
+                let mut enc = dev.create_command_encoder(&Default::default());
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(&p);
+                    pass.set_bind_group(0, &bg, &[]);
+                    for _ in 0..n {
+                        pass.dispatch_workgroups(N.div_ceil(64), 1, 1);
+                    }
+                }
+                gpu.queue.submit(Some(enc.finish()));
+                dev.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            };
+            run(2);
+            let t = Instant::now();
+            run(reps);
+            let dt = t.elapsed().as_secs_f64() / reps as f64;
+            if round == 1 {
+                println!("{:12} {:>14.1} {:>22.2}", entry, dt * 1e6, dt * 1e9 / (N * K) as f64);
+            }
+        }
+    }
+}
