@@ -27,6 +27,7 @@ fn every_effect_combination_compiles() {
             n_tracers: if bits & 16 != 0 { 3 } else { 0 },
             max_nbr: 24,
             cell_cap: 8,
+            texel_shift: 8,
         };
         for def in sim::all_kernels() {
             pipeline::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
@@ -112,6 +113,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         n_tracers: 5,
         max_nbr: 24,
         cell_cap: 8,
+        texel_shift: 8,
     };
     let uses = |name: &str, spec: &Specialisation| -> Vec<&'static str> {
         let def = sim::all_kernels().into_iter().find(|k| k.name == name).unwrap();

@@ -298,6 +298,7 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("MASK_WORDS", "u32", "1u", "u32 words of touch bits per sphere: ceil(MAX_NBR / 32)"),
     ("CELL_CAP", "u32", "16u", "spheres per grid cell"),
     ("WG", "u32", "64u", "workgroup size of the per-sphere kernels"),
+    ("TEXEL_SHIFT", "u32", "12u", "mirror textures: texel of entry g is (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT)"),
 ];
 
 /// One binding of group 0.
@@ -414,8 +415,10 @@ pub const PAIR_TEXELS: u32 = (std::mem::size_of::<PairParams>() / 16) as u32;
 /// Slots below this are buffers, the rest texture views.
 pub const BUFFER_SLOTS: u32 = slot::T_POS_INT;
 
-/// Texels per row of the mirror textures: 2^TEXEL_SHIFT.
-pub const TEXEL_SHIFT: u32 = 12;
+/// Rows of the mirror textures hold 2^TEXEL_SHIFT texels (an override, per run): the narrowest
+/// row of at least 2^MIN_TEXEL_SHIFT whose rows fit the adapter's texture height, so that the
+/// last, partly used row wastes little.
+pub const MIN_TEXEL_SHIFT: u32 = 8;
 
 /// The WGSL every kernel starts with.
 pub fn header() -> String {
@@ -442,7 +445,6 @@ pub fn header() -> String {
         s.push_str(w);
         s.push('\n');
     }
-    let _ = writeln!(s, "const TEXEL_SHIFT: u32 = {TEXEL_SHIFT}u;");
     let _ = writeln!(s, "const WALL_TEXELS: u32 = {WALL_TEXELS}u;");
     let _ = writeln!(s, "const PAIR_TEXELS: u32 = {PAIR_TEXELS}u;");
     s.push('\n');

@@ -49,6 +49,8 @@ pub struct Specialisation {
     pub n_tracers: u32,
     pub max_nbr: u32,
     pub cell_cap: u32,
+    /// log2 of the mirror textures' row length (abi::MIN_TEXEL_SHIFT)
+    pub texel_shift: u32,
 }
 
 impl Specialisation {
@@ -82,6 +84,7 @@ impl Specialisation {
             ("MASK_WORDS", self.mask_words() as f64),
             ("CELL_CAP", self.cell_cap as f64),
             ("WG", WG as f64),
+            ("TEXEL_SHIFT", self.texel_shift as f64),
         ]
     }
 }
@@ -373,6 +376,7 @@ mod tests {
             n_tracers: 0,
             max_nbr: 1,
             cell_cap: 1,
+            texel_shift: 8,
         };
         let given: Vec<&str> = spec.constants().iter().map(|c| c.0).collect();
         let declared: Vec<&str> = abi::OVERRIDES.iter().map(|o| o.0).collect();

@@ -2,11 +2,12 @@
 //! partner, held a second time as textures. The buffers stay the state; integrate.step and
 //! rigid.body_step store every value they write into the texture too, and the host refreshes
 //! the textures from the buffers whenever it writes the buffers (set-up, checkpoint restore).
-//! Texel of sphere g: (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT).
+//! Texel of sphere g: (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT), TEXEL_SHIFT chosen per run
+//! ([`texel_shift`]).
 
 use anyhow::{bail, Result};
 
-use crate::gpu::abi::{self, TEXEL_SHIFT};
+use crate::gpu::abi::{self, MIN_TEXEL_SHIFT};
 use crate::gpu::pipeline::texel_format;
 use crate::gpu::Gpu;
 
@@ -15,22 +16,36 @@ pub struct Mirror {
     textures: Vec<(wgpu::Texture, u32)>,
     /// a view per texture slot, in slot order from abi::slot::T_POS_INT
     pub views: Vec<wgpu::TextureView>,
+    /// texels per row
+    row: u32,
 }
 
-const ROW: u32 = 1 << TEXEL_SHIFT;
 const TEXEL_BYTES: u32 = 16;
+
+/// The row length (log2) for `texels` entries: the narrowest of at least 2^MIN_TEXEL_SHIFT
+/// whose rows fit `max_dim`.
+pub fn texel_shift(texels: u64, max_dim: u32) -> Result<u32> {
+    let top = max_dim.max(1).ilog2();
+    (MIN_TEXEL_SHIFT.min(top)..=top).find(|&s| texels.div_ceil(1u64 << s) <= max_dim as u64).ok_or_else(|| {
+        anyhow::anyhow!(
+            "{texels} spheres do not fit the mirror textures of this adapter ({max_dim} x {max_dim} texels): \
+             use fewer grains or replicas per run"
+        )
+    })
+}
 
 impl Mirror {
     /// `texels[k]`: texels of abi::MIRRORS[k] (its buffer's bytes / 16).
-    pub fn new(gpu: &Gpu, texels: &[u64]) -> Result<Self> {
+    pub fn new(gpu: &Gpu, texels: &[u64], shift: u32) -> Result<Self> {
+        let row = 1u32 << shift;
         let mut textures = Vec::new();
         for (&(t, s, _), &n) in abi::MIRRORS.iter().zip(texels) {
             let b = abi::binding(t);
-            let width = n.clamp(1, ROW as u64) as u32;
-            let rows = n.div_ceil(ROW as u64).max(1);
+            let width = n.clamp(1, row as u64) as u32;
+            let rows = n.div_ceil(row as u64).max(1);
             if rows > gpu.limits.max_texture_dimension_2d as u64 {
                 bail!(
-                    "`{}` needs {rows} rows of {ROW} texels, over this adapter's max_texture_dimension_2d of {}: \
+                    "`{}` needs {rows} rows of {row} texels, over this adapter's max_texture_dimension_2d of {}: \
                      use fewer grains or replicas per run",
                     b.name,
                     gpu.limits.max_texture_dimension_2d
@@ -61,7 +76,7 @@ impl Mirror {
                 textures[k].0.create_view(&Default::default())
             })
             .collect();
-        Ok(Mirror { textures, views })
+        Ok(Mirror { textures, views, row })
     }
 
     pub fn bytes(&self) -> u64 {
@@ -71,10 +86,11 @@ impl Mirror {
     /// Copies the buffers into their textures (after the host wrote the buffers).
     pub fn refresh(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("mirror") });
+        let row = self.row;
         for ((tex, n), &(_, _, buf)) in self.textures.iter().zip(abi::MIRRORS) {
-            let (full, rest) = (n / ROW, n % ROW);
+            let (full, rest) = (n / row, n % row);
             // whole rows, then the partial last row
-            for (row0, rows, width) in [(0, full, ROW), (full, u32::from(rest > 0), rest)] {
+            for (row0, rows, width) in [(0, full, row), (full, u32::from(rest > 0), rest)] {
                 if rows == 0 || width == 0 {
                     continue;
                 }
@@ -82,8 +98,8 @@ impl Mirror {
                     wgpu::TexelCopyBufferInfo {
                         buffer: &buffers[buf as usize],
                         layout: wgpu::TexelCopyBufferLayout {
-                            offset: row0 as u64 * ROW as u64 * TEXEL_BYTES as u64,
-                            bytes_per_row: Some(ROW * TEXEL_BYTES),
+                            offset: row0 as u64 * row as u64 * TEXEL_BYTES as u64,
+                            bytes_per_row: Some(row * TEXEL_BYTES),
                             rows_per_image: Some(rows),
                         },
                     },
@@ -148,5 +164,19 @@ impl Mirror {
             out.push((abi::binding(t).name, texels, got[1].clone()));
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_as_short_as_the_texture_height_allows() {
+        assert_eq!(texel_shift(4365, 8192).unwrap(), MIN_TEXEL_SHIFT);
+        // 5M spheres in rows of 1024 need 4883 rows
+        assert_eq!(texel_shift(5_000_000, 8192).unwrap(), 10);
+        assert_eq!(texel_shift(130_000_000, 32768).unwrap(), 12);
+        assert!(texel_shift(8193 * 8192, 8192).is_err());
     }
 }

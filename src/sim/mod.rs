@@ -107,7 +107,7 @@ pub struct Simulation<'g> {
 }
 
 /// The override constants of a run.
-fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32) -> Specialisation {
+fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32, texel_shift: u32) -> Specialisation {
     Specialisation {
         rotation: s0.effects.rotation,
         friction: s0.effects.friction,
@@ -124,6 +124,7 @@ fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32
         n_tracers: s0.tracers.len() as u32,
         max_nbr,
         cell_cap,
+        texel_shift,
     }
 }
 
@@ -147,9 +148,6 @@ impl<'g> Simulation<'g> {
         let r = scenes.len();
         let grid = neighbor::plan_grid(s0);
         let max_nbr = scenes.iter().map(|s| s.max_neighbors).max().unwrap();
-        let spec = specialise(s0, r, n, max_nbr, grid.cell_cap);
-        let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
-        let (bufs, ids) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let texels: Vec<u64> = abi::MIRRORS
             .iter()
             .map(|&(_, _, b)| match b {
@@ -158,7 +156,11 @@ impl<'g> Simulation<'g> {
                 _ => (n * r) as u64,
             })
             .collect();
-        let mirror = mirror::Mirror::new(gpu, &texels)?;
+        let texel_shift = mirror::texel_shift(*texels.iter().max().unwrap(), gpu.limits.max_texture_dimension_2d)?;
+        let spec = specialise(s0, r, n, max_nbr, grid.cell_cap, texel_shift);
+        let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
+        let (bufs, ids) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
         let res = Resources { buffers: &bufs, views: &mirror.views };
         let kernels = Kernels {
