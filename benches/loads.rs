@@ -15,6 +15,42 @@ use wgpu::util::DeviceExt;
 const N: u32 = 41600;
 const K: u32 = 8;
 
+/// A 2-D texture of `size` texels, filled with `data` (whole rows) when given; its view.
+fn texture(
+    gpu: &vibrodem::gpu::Gpu,
+    size: [u32; 2],
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+    data: Option<&[u8]>,
+) -> wgpu::TextureView {
+    let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
+    let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: extent,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    });
+    if let Some(d) = data {
+        let row = d.len() as u32 / size[1];
+        gpu.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &tex,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            d,
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(size[1]) },
+            extent,
+        );
+    }
+    tex.create_view(&Default::default())
+}
+
 fn main() {
     let gpu = vibrodem::gpu::Gpu::new(None).unwrap();
     println!("{}", gpu.describe());
@@ -47,67 +83,15 @@ fn main() {
     });
     let w = 4096u32;
     let hgt = N.div_ceil(w);
-    let tex = dev.create_texture(&wgpu::TextureDescriptor {
-        label: None,
-        size: wgpu::Extent3d { width: w, height: hgt, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
+    let sampled = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
     let mut padded = pos.clone();
     padded.resize((w * hgt) as usize, [0.0; 4]);
-    gpu.queue.write_texture(
-        wgpu::TexelCopyTextureInfo {
-            texture: &tex,
-            mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        bytemuck::cast_slice(&padded),
-        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 16), rows_per_image: Some(hgt) },
-        wgpu::Extent3d { width: w, height: hgt, depth_or_array_layers: 1 },
-    );
-    let view = tex.create_view(&Default::default());
-    let stex = dev.create_texture(&wgpu::TextureDescriptor {
-        label: None,
-        size: wgpu::Extent3d { width: w, height: hgt, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
-        usage: wgpu::TextureUsages::STORAGE_BINDING,
-        view_formats: &[],
-    });
-    let sview = stex.create_view(&Default::default());
-    let nw = 4096u32;
-    let nh = (N * K).div_ceil(nw);
-    let ntex = dev.create_texture(&wgpu::TextureDescriptor {
-        label: None,
-        size: wgpu::Extent3d { width: nw, height: nh, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::R32Uint,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
+    let view = texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, sampled, Some(bytemuck::cast_slice(&padded)));
+    let sview = texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, wgpu::TextureUsages::STORAGE_BINDING, None);
+    let nh = (N * K).div_ceil(w);
     let mut np = nbr.clone();
-    np.resize((nw * nh) as usize, 0);
-    gpu.queue.write_texture(
-        wgpu::TexelCopyTextureInfo {
-            texture: &ntex,
-            mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        bytemuck::cast_slice(&np),
-        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(nw * 4), rows_per_image: Some(nh) },
-        wgpu::Extent3d { width: nw, height: nh, depth_or_array_layers: 1 },
-    );
-    let nview = ntex.create_view(&Default::default());
+    np.resize((w * nh) as usize, 0);
+    let nview = texture(&gpu, [w, nh], wgpu::TextureFormat::R32Uint, sampled, Some(bytemuck::cast_slice(&np)));
     let src = format!(
         r#"
 @group(0) @binding(0) var<storage, read> nbr: array<u32>;
