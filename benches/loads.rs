@@ -24,16 +24,7 @@ fn texture(
     data: Option<&[u8]>,
 ) -> wgpu::TextureView {
     let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
-    let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: None,
-        size: extent,
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
-    });
+    let tex = gpu.texture_2d("loads", size, format, usage);
     if let Some(d) = data {
         let row = d.len() as u32 / size[1];
         gpu.queue.write_texture(

@@ -69,7 +69,6 @@ fn wall_at(k: u32) -> Wall {
                 t5.x, t5.y, t5.z, t5.w, t6.x, t6.y, t6.z, t6.w);
 }
 
-fn grain_type(g: u32) -> u32 { return bitcast<u32>(props[g].w); }
 
 // The sphere an invocation of a per-sphere dispatch handles. Workgroups are laid out in 2-D
 // (x up to 65,535, then rows in y) so that more than 65,535 * WG spheres fit in one dispatch.

@@ -318,9 +318,9 @@ impl Binding {
     pub fn is_storage_texture(&self) -> bool {
         self.ty.starts_with("texture_storage")
     }
-    /// The buffer slot whose data this texture slot holds.
-    pub fn mirrored(&self) -> Option<u32> {
-        MIRRORS.iter().find(|m| m.0 == self.slot || m.1 == Some(self.slot)).map(|m| m.2)
+    /// The entry of MIRRORS this texture slot (sampled or storage) belongs to.
+    pub fn mirror(&self) -> Option<usize> {
+        MIRRORS.iter().position(|m| m.0 == self.slot || m.1 == Some(self.slot))
     }
     pub fn is_uniform(&self) -> bool {
         self.slot == slot::SIM

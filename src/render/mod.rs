@@ -462,18 +462,7 @@ impl Renderer {
         Renderer::check_size(gpu, Size { width: w, height: h })?;
         let dev = &gpu.device;
         let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
-        let tex = |label: &str, format, usage| {
-            dev.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: extent,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
+        let tex = |label: &str, format, usage| gpu.texture_2d(label, [w, h], format, usage);
         let color =
             tex("render.color", COLOR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
         let depth = tex("render.depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);

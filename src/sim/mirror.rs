@@ -56,25 +56,13 @@ impl Mirror {
             if s.is_some() {
                 usage |= wgpu::TextureUsages::STORAGE_BINDING;
             }
-            let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(b.name),
-                size: wgpu::Extent3d { width, height: rows as u32, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: texel_format(b),
-                usage,
-                view_formats: &[],
-            });
+            let tex = gpu.texture_2d(b.name, [width, rows as u32], texel_format(b), usage);
             textures.push((tex, n as u32));
         }
         let views = abi::BINDINGS
             .iter()
             .filter(|b| b.is_texture())
-            .map(|b| {
-                let k = abi::MIRRORS.iter().position(|m| m.0 == b.slot || m.1 == Some(b.slot)).expect("a mirror slot");
-                textures[k].0.create_view(&Default::default())
-            })
+            .map(|b| textures[b.mirror().expect("a mirror slot")].0.create_view(&Default::default()))
             .collect();
         Ok(Mirror { textures, views, row })
     }
