@@ -7,10 +7,22 @@
 // copies of the history and both forces are bitwise equal, so f_b = -f_a exactly (Newton's third
 // law) and the history is antisymmetric by construction (stored as s_ab in both lists).
 //
-// Two loops: the first tests the distance to every partner (erasing the history of a contact
-// that ended), the second evaluates the contact model for the touching ones only, in list order.
-// On a SIMD adapter the expensive loop then runs as many times as the busiest lane has contacts,
-// not partners. Writes force/torque (overwriting the previous step's) and per-sphere observables.
+// Two loops per 32 partners: the first tests the distance to each (erasing the history of a
+// contact that ended) and keeps a bit per touching one, the second evaluates the contact model
+// over the set bits, in list order. On a SIMD adapter the expensive loop then runs as many times
+// as the busiest lane has contacts, not partners. Writes force/torque (overwriting the previous
+// step's) and per-sphere observables.
+
+// Separation a - b (m) of a pair in canonical orientation (a = lower index) from the lattice
+// (integer) and fractional parts of the two positions.
+fn pair_separation(own_int: vec3<i32>, own_frac: vec3<f32>, part_int: vec3<i32>, part_frac: vec3<f32>,
+              i_is_a: bool) -> vec3<f32> {
+    let a_int = select(part_int, own_int, i_is_a);
+    let b_int = select(own_int, part_int, i_is_a);
+    let a_frac = select(part_frac, own_frac, i_is_a);
+    let b_frac = select(own_frac, part_frac, i_is_a);
+    return vec3<f32>(a_int - b_int) * sim.unit_m + (a_frac - b_frac);
+}
 
 @compute @workgroup_size(WG)
 fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
@@ -51,105 +63,94 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     if (ROTATION) { own_w = textureLoad(t_omega, own_t, 0).xyz; }
     let list = g * MAX_NBR;
 
-    // loop 1: which partners touch; the pair's separation in canonical orientation is kept
-    // for loop 2 (the same expression as the old single loop: the same bits)
-    var t_k: array<u32, TOUCH_CAP>;
-    var t_d: array<vec3<f32>, TOUCH_CAP>;
-    var n_touch = 0u;
-    var word = 0u;
-    for (var k = 0u; k < count; k++) {
-        if (FRICTION && k % 32u == 0u) { word = touch[g * MASK_WORDS + k / 32u]; }
-        let j = nbr[list + k];
-        let gj = base + j;
-        let i_is_a = i < j;
-        let tj = texel(gj);
-        let part_int = textureLoad(t_pos_int, tj, 0).xyz;
-        let part_frac = textureLoad(t_pos_frac, tj, 0);
-        let a_int = select(part_int, own_int, i_is_a);
-        let b_int = select(own_int, part_int, i_is_a);
-        let a_frac = select(part_frac.xyz, own_frac, i_is_a);
-        let b_frac = select(own_frac, part_frac.xyz, i_is_a);
-        let d = vec3<f32>(a_int - b_int) * sim.unit_m + (a_frac - b_frac);
-        let rsum = select(part_frac.w, own_r, i_is_a) + select(own_r, part_frac.w, i_is_a);
-        let bit = 1u << (k % 32u);
-        if (dot(d, d) < rsum * rsum) {
-            if (n_touch < TOUCH_CAP) {
-                t_k[n_touch] = k;
-                t_d[n_touch] = d;
-            }
-            n_touch++;
-            word |= bit;
-        } else if (FRICTION && (word & bit) != 0u) {
-            hist[list + k] = vec4<f32>(0.0);   // contact over: history erased
-            word &= ~bit;
-        }
-        if (FRICTION && (k % 32u == 31u || k + 1u == count)) { touch[g * MASK_WORDS + k / 32u] = word; }
-    }
-    if (n_touch > TOUCH_CAP) {
-        flag(FLAG_CONTACT_OVERFLOW, g);
-        n_touch = TOUCH_CAP;
-    }
     // one pair table for all when there is one material
     var pp_one = pair_entry(r * N_TYPES * N_TYPES);
-
-    // loop 2: the contact model for the touching partners, in list order
     var f = vec3<f32>(0.0);
     var tau = vec3<f32>(0.0);
     var n_upper = 0.0;
     var max_xi = 0.0;
     var energy = 0.0;
     var wk = vec4<f32>(0.0);
-    for (var t = 0u; t < n_touch; t++) {
-        let k = t_k[t];
-        let d = t_d[t];
-        let j = nbr[list + k];
-        let gj = base + j;
-        let i_is_a = i < j;
-        let tj = texel(gj);
-        let part_r = textureLoad(t_pos_frac, tj, 0).w;
-        let ra = select(part_r, own_r, i_is_a);
-        let rb = select(own_r, part_r, i_is_a);
-        let rsum = ra + rb;
-        let dist = sqrt(dot(d, d));
-        let part_props = textureLoad(t_props, tj, 0);
-        let part_m = part_props.y;
-        let ma = select(part_m, own_m, i_is_a);
-        let mb = select(own_m, part_m, i_is_a);
-        let part_v = textureLoad(t_vel, tj, 0).xyz;
-        var c: Contact;
-        c.n = d / dist;
-        c.xi = rsum - dist;
-        c.r_eff = ra * rb / rsum;
-        c.m_eff = ma * mb / (ma + mb);
-        c.vr = select(part_v, own_v, i_is_a) - select(own_v, part_v, i_is_a);
-        c.w_sum = vec3<f32>(0.0);
-        if (ROTATION) {
-            let part_w = textureLoad(t_omega, tj, 0).xyz;
-            c.w_sum = ra * select(part_w, own_w, i_is_a) + rb * select(own_w, part_w, i_is_a);
+    // the list in chunks of 32 partners (one touch word each). The touching partners are kept as
+    // bits, and loop 2 reloads what it needs, rather than in an indexed private array (on
+    // lavapipe an access to one at a data-dependent index costs about a buffer load:
+    // benches/loads.rs priv_arr) and there is no cap on the contacts of one sphere.
+    for (var k0 = 0u; k0 < count; k0 += 32u) {
+        let k1 = min(count, k0 + 32u);
+        var was = 0u;
+        if (FRICTION) { was = touch[g * MASK_WORDS + k0 / 32u]; }
+        var now = 0u;
+        for (var k = k0; k < k1; k++) {
+            let j = nbr[list + k];
+            let tj = texel(base + j);
+            let i_is_a = i < j;
+            let part_frac = textureLoad(t_pos_frac, tj, 0);
+            let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj, 0).xyz, part_frac.xyz, i_is_a);
+            let rsum = select(part_frac.w, own_r, i_is_a) + select(own_r, part_frac.w, i_is_a);
+            let bit = 1u << (k - k0);
+            if (dot(d, d) < rsum * rsum) {
+                now |= bit;
+            } else if (FRICTION && (was & bit) != 0u) {
+                hist[list + k] = vec4<f32>(0.0);   // contact over: history erased
+            }
         }
-        var pp = pp_one;
-        if (N_TYPES > 1u) {
-            let part_type = bitcast<u32>(part_props.w);
-            pp = pair_params(r, select(part_type, own_type, i_is_a), select(own_type, part_type, i_is_a));
+        if (FRICTION) { touch[g * MASK_WORDS + k0 / 32u] = now; }
+
+        var left = now;
+        while (left != 0u) {
+            let k = k0 + firstTrailingBit(left);
+            left &= left - 1u;
+            let j = nbr[list + k];
+            let tj = texel(base + j);
+            let i_is_a = i < j;
+            let part_frac = textureLoad(t_pos_frac, tj, 0);
+            // the same expression as in the test above: the same bits
+            let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj, 0).xyz, part_frac.xyz, i_is_a);
+            let part_r = part_frac.w;
+            let ra = select(part_r, own_r, i_is_a);
+            let rb = select(own_r, part_r, i_is_a);
+            let rsum = ra + rb;
+            let dist = sqrt(dot(d, d));
+            let part_props = textureLoad(t_props, tj, 0);
+            let part_m = part_props.y;
+            let ma = select(part_m, own_m, i_is_a);
+            let mb = select(own_m, part_m, i_is_a);
+            let part_v = textureLoad(t_vel, tj, 0).xyz;
+            var c: Contact;
+            c.n = d / dist;
+            c.xi = rsum - dist;
+            c.r_eff = ra * rb / rsum;
+            c.m_eff = ma * mb / (ma + mb);
+            c.vr = select(part_v, own_v, i_is_a) - select(own_v, part_v, i_is_a);
+            c.w_sum = vec3<f32>(0.0);
+            if (ROTATION) {
+                let part_w = textureLoad(t_omega, tj, 0).xyz;
+                c.w_sum = ra * select(part_w, own_w, i_is_a) + rb * select(own_w, part_w, i_is_a);
+            }
+            var pp = pp_one;
+            if (N_TYPES > 1u) {
+                let part_type = bitcast<u32>(part_props.w);
+                pp = pair_params(r, select(part_type, own_type, i_is_a), select(own_type, part_type, i_is_a));
+            }
+            var s = vec3<f32>(0.0);
+            if (FRICTION) { s = hist[list + k].xyz; }
+            let cf = contact_force(pp, c, &s, update);
+            if (FRICTION) { hist[list + k] = vec4<f32>(s, 0.0); }
+            if (ENERGY && i_is_a && update) { wk += energy_terms(cf, 0.0); }
+            // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
+            let nxft = cross(c.n, cf.ft);
+            if (i_is_a) {
+                f = f + cf.f;
+                tau = tau - ra * nxft;
+                n_upper = n_upper + 1.0;
+            } else {
+                f = f - cf.f;
+                tau = tau - rb * nxft;
+            }
+            max_xi = max(max_xi, c.xi);
+            energy = energy + 0.5 * cf.energy_j;
+            if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
         }
-        var s = vec3<f32>(0.0);
-        if (FRICTION) { s = hist[list + k].xyz; }
-        let cf = contact_force(pp, c, &s, update);
-        if (FRICTION) { hist[list + k] = vec4<f32>(s, 0.0); }
-        if (ENERGY && i_is_a && update) { wk += energy_terms(cf, 0.0); }
-        // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
-        let nxft = cross(c.n, cf.ft);
-        if (i_is_a) {
-            f = f + cf.f;
-            tau = tau - ra * nxft;
-            n_upper = n_upper + 1.0;
-        } else {
-            f = f - cf.f;
-            tau = tau - rb * nxft;
-        }
-        max_xi = max(max_xi, c.xi);
-        energy = energy + 0.5 * cf.energy_j;
-        if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
     }
     var new_floor = 0.0;
     if (N_WALLS > 0u && !is_member(g)) {   // walls act on free grains

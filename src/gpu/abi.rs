@@ -217,8 +217,6 @@ gpu_consts! { STATUS_CONSTS;
     FLAG_CELL_OVERFLOW = 8;
     /// a grain moved more than half the skin before its lists were rebuilt (contacts could be missed)
     FLAG_STALE = 16;
-    /// a sphere touched more than TOUCH_CAP partners at once
-    FLAG_CONTACT_OVERFLOW = 32;
 }
 
 gpu_consts! { BUILD_CONSTS;
@@ -228,8 +226,6 @@ gpu_consts! { BUILD_CONSTS;
     STAGE_BINNED = 1;
     /// its lists were built from the grid; the next integrate pass empties its cell
     STAGE_BUILT = 2;
-    /// contacts a sphere may have at once (a private array of the contact pass)
-    TOUCH_CAP = 32;
 }
 
 gpu_consts! { SHAPE_CONSTS;
