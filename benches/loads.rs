@@ -9,6 +9,9 @@
 //!   texl        index from a buffer, partner from a texture   hash_tex    computed index, texture
 //!   ntex_tex    index and partner from textures               own_ssbo    contiguous vec4, buffer
 //!   store_ssbo  vec4 stores to a buffer                       store_tex   to a storage texture
+//!   priv_arr    computed index; the even ones kept in an indexed private array at the running
+//!               count, then summed from it (the contact pass's old list of touching partners;
+//!               a store and a load per kept value, about half of K)
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -142,6 +145,15 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
   for (var k = 0u; k < K; k++) {{ let q = g * K + k; let j = textureLoad(ntex, vec2<u32>(q & 4095u, q >> 12u), 0).x; s += textureLoad(tex, vec2<u32>(j & 4095u, j >> 12u), 0); }}
   outb[g] = s;
 }}
+@compute @workgroup_size(64) fn priv_arr(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var a: array<vec4<f32>, 32>;
+  var n = 0u;
+  for (var k = 0u; k < K; k++) {{ let j = hidx(g, k); if ((j & 1u) == 0u) {{ a[n] = vec4<f32>(f32(j)); n += 1u; }} }}
+  var s = vec4<f32>(0.0);
+  for (var t = 0u; t < n; t++) {{ s += a[t]; }}
+  outb[g] = s;
+}}
 @compute @workgroup_size(64) fn store_ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
   let g = gid.x; if (g >= N) {{ return; }}
   for (var k = 0u; k < K; k++) {{ outb[(g + k * 64u) % N] = vec4<f32>(f32(k)); }}
@@ -170,6 +182,7 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
             "ntex_tex",
             "store_ssbo",
             "store_tex",
+            "priv_arr",
         ] {
             let p = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: None,
@@ -186,7 +199,7 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
                 "idx_only" => &[0, 3],
                 "ssbo" => &[0, 1, 3],
                 "texl" => &[0, 2, 3],
-                "hash_only" => &[3],
+                "hash_only" | "priv_arr" => &[3],
                 "hash_ssbo" | "own_ssbo" => &[1, 3],
                 "hash_tex" => &[2, 3],
                 "ntex_tex" => &[2, 3, 5],
