@@ -144,7 +144,7 @@ enum Cmd {
         #[arg(long, conflicts_with = "profile")]
         quick: bool,
         /// quick (half-size bed, about 35 minutes on a 2-core lavapipe), standard (the paper's bed,
-        /// lid and vane, windows long enough for the block-error plateau: 2.3-4.9 hours there) or
+        /// lid and vane, windows long enough for the block-error plateau: about 3.5 hours there) or
         /// full (the paper's lengths, for a GPU; the default)
         #[arg(long, default_value = "full")]
         profile: String,

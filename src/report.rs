@@ -153,10 +153,10 @@ pub fn profile(name: &str) -> Result<Profile> {
                 "LAMMPS side by side: the bed without lid (scenarios/paper/no_lid.toml and benches/lammps/cone2600.in), \
                  the same 6 frequencies and windows"
                     .into(),
-                "44 points of 66,981 steps (dt = 2.7e-6 s): 2.9e6 replica-steps of the bed with lid, about 4.9 \
-                 hours at the 6.0 ms per replica-step measured on a 2-core lavapipe on 2026-12-17 (2.3 hours at \
-                 the 2.8 ms of the 2026-12-14 machine), and the LAMMPS comparison (6 points in each code) about \
-                 40 minutes"
+                "44 points of 66,981 steps (dt = 2.7e-6 s): 2.9e6 replica-steps of the bed with lid, about 3.5 \
+                 hours at the 4.3 ms per replica-step measured on a 2-core lavapipe on 2026-12-17 (82a8c74, a \
+                 batch of 6 points on an idle machine; an older build gave 2.8 ms on the faster machine of \
+                 2026-12-14), and the LAMMPS comparison (6 points in each code) about 40 minutes"
                     .into(),
             ],
             vane: Some(VaneSweep {
