@@ -458,7 +458,10 @@ fn real_main() -> Result<()> {
             let r =
                 if no_run { vibrodem::report::finished(&p, &work)? } else { vibrodem::report::run(&gpu, &p, &work)? };
             let d = vibrodem::report::write_markdown(&p, &r, &work, &out, &gpu.describe())?;
-            println!("wrote {} in {:.0} s", d.display(), r.seconds);
+            match r.seconds {
+                Some(t) => println!("wrote {} in {t:.0} s", d.display()),
+                None => println!("wrote {} from the finished sweeps", d.display()),
+            }
         }
         Cmd::Accuracy { quick, out, work } => {
             let gpu = Gpu::new(cli.adapter.as_deref())?;

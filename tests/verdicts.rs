@@ -88,7 +88,7 @@ impl Bed {
             lammps: Vec::new(),
             vane_lammps: None,
             fits: String::new(),
-            seconds: 0.0,
+            seconds: None,
         }
     }
 }
