@@ -154,7 +154,7 @@ pub fn profile(name: &str) -> Result<Profile> {
                  the same 6 frequencies and windows"
                     .into(),
                 "44 points of 66,981 steps (dt = 2.7e-6 s): 2.9e6 replica-steps of the bed with lid, about 3.5 \
-                 hours at the 4.3 ms per replica-step measured on a 2-core lavapipe on 2026-12-17 (82a8c74, a \
+                 hours at the 4.4 ms per replica-step measured on a 2-core lavapipe on 2026-12-17 (82a8c74, a \
                  batch of 6 points on an idle machine; an older build gave 2.8 ms on the faster machine of \
                  2026-12-14), and the LAMMPS comparison (6 points in each code) about 40 minutes"
                     .into(),
