@@ -952,6 +952,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<Row> {
     let gamma = missing("gamma_n", r.gamma_sweep.len(), p.gammas.len() * p.freqs.len());
     let kn = missing("k_n", r.kn_sweep.len(), p.k_ns.len() * p.kn_freqs.len());
     let amp = missing("A", r.amp_sweep.len(), p.amps.len() * p.amp_freqs.len());
+    let vane = p.vane.as_ref().and_then(|v| missing("vane", r.vane_sweep.len(), v.gammas.len() * v.freqs.len()));
     let judge = |i: usize, why: &[&Option<String>], f: &dyn Fn() -> Row| -> Row {
         match why.iter().find_map(|w| w.as_ref()) {
             Some(w) => (TITLES[i].into(), w.clone(), "not judged".into()),
@@ -963,7 +964,7 @@ pub fn claims(p: &Profile, r: &Results) -> Vec<Row> {
         judge(1, &[&gamma, &kn], &|| claim_dissipation(p, r)),
         judge(2, &[&amp], &|| claim_amplitude(p, r)),
         judge(3, &[&gamma], &|| claim_rotation(p, r)),
-        claim_vane(p, r),
+        judge(4, &[&vane], &|| claim_vane(p, r)),
         judge(5, &[&gamma], &|| claim_cage(p, r)),
         judge(6, &[&gamma], &|| claim_collisions(p, r)),
         judge(7, &[&gamma], &|| claim_model(p, r)),

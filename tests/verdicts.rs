@@ -157,12 +157,16 @@ fn a_claim_whose_sweep_has_not_finished_is_not_judged() {
     let mut r = bed.results(&p);
     r.amp_sweep.truncate(r.amp_sweep.len() - 1);
     r.kn_sweep.clear();
+    r.vane_sweep.truncate(7);
     let rows = report::claims(&p, &r);
-    for i in [1, 2] {
+    for i in [1, 2, 4] {
         assert_eq!(rows[i].2, "not judged", "claim {}: {:?}", i + 1, rows[i]);
     }
     assert!(rows[1].1.contains("k_n sweep has 0 of"), "{:?}", rows[1]);
     assert!(rows[2].1.contains("A sweep has 5 of its 6 points"), "{:?}", rows[2]);
+    // the command that finishes it names the profile (without it, `report` runs the full one)
+    assert!(rows[4].1.contains("vane sweep has 7 of its 32 points"), "{:?}", rows[4]);
+    assert!(rows[4].1.contains("--profile quick --only vane"), "{:?}", rows[4]);
     assert_eq!(rows[0].2, "holds", "claim 1 has its sweep");
     assert_eq!(rows[3].2, "holds", "claim 4 has its sweep");
 }
