@@ -97,6 +97,8 @@ pub struct Profile {
     pub neighbours_per_sphere: f64,
     pub contacts_per_grain: f64,
     pub gpu_bytes: u64,
+    /// every buffer and texture with its bytes, largest first
+    pub memory: Vec<(&'static str, u64)>,
     /// neighbour-list rebuilds per profiled step
     pub rebuilds_per_step: f64,
     /// the longest list built, and the capacity
@@ -123,6 +125,7 @@ pub fn profile_scene(gpu: &Gpu, scene: &Scene, state: Option<&crate::state::Stat
         neighbours_per_sphere: counts.iter().sum::<u32>() as f64 / counts.len() as f64,
         contacts_per_grain: 2.0 * contacts / sim.n_grains as f64,
         gpu_bytes: sim.gpu_bytes(),
+        memory: sim.memory(),
         rebuilds_per_step,
         longest_list: sim.counters.max_neighbors_seen,
         list_capacity: sim.spec.max_nbr,
@@ -151,6 +154,13 @@ pub fn profile_table(name: &str, p: &Profile) -> String {
     for (label, t) in &p.passes {
         s += &format!("  {label:<24} {:>9.1} us {:>6.1}%\n", t * 1e6, 100.0 * t / sum.max(1e-30));
     }
+    s += "  GPU memory per sphere:";
+    let per = |b: u64| b as f64 / p.spheres as f64;
+    let (big, small): (Vec<_>, Vec<_>) = p.memory.iter().partition(|m| per(m.1) >= 4.0);
+    for (name, b) in &big {
+        s += &format!(" {name} {:.0},", per(*b));
+    }
+    s += &format!(" the other {} {:.1} B\n", small.len(), per(small.iter().map(|m| m.1).sum()));
     s
 }
 
@@ -164,7 +174,7 @@ pub fn lattice_bed(n: usize) -> Result<Scene> {
     let ext = side as f64 * spacing;
     let text = format!(
         "name = \"lattice bed of {n} grains\"\n[domain]\nlo_m = [0.0, 0.0, -0.001]\nhi_m = [{e}, {e}, {e}]\n\
-         [run]\ndt_s = 2.7e-6\nsteps = 10\nmax_neighbors = 4\ncell_capacity = 2\nimpact_speed_m_s = 0.5\n\
+         [run]\ndt_s = 2.7e-6\nsteps = 10\nmax_neighbors = 4\nimpact_speed_m_s = 0.5\n\
          [materials.grain]\nk_n = 6.1e7\ngamma_n = 2.9e7\n\
          [[walls]]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nmaterial = \"grain\"\n\
          [[particles.list]]\nmaterial = \"grain\"\nx_m = [0.0, 0.0, 0.01]\nradius_m = {r}\nmass_kg = 2.7e-4\n",

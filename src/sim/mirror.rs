@@ -67,8 +67,15 @@ impl Mirror {
         Ok(Mirror { textures, views, row })
     }
 
-    pub fn bytes(&self) -> u64 {
-        self.textures.iter().map(|(t, _)| t.width() as u64 * t.height() as u64 * TEXEL_BYTES as u64).sum()
+    /// Each texture's name and bytes.
+    pub fn sizes(&self) -> Vec<(&'static str, u64)> {
+        self.textures
+            .iter()
+            .zip(abi::MIRRORS)
+            .map(|((t, _), &(slot, _, _))| {
+                (abi::binding(slot).name, t.width() as u64 * t.height() as u64 * TEXEL_BYTES as u64)
+            })
+            .collect()
     }
 
     /// Copies the buffers into their textures (after the host wrote the buffers).

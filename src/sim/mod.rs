@@ -623,7 +623,16 @@ impl<'g> Simulation<'g> {
 
     /// Bytes of GPU memory this simulation allocated, every buffer and texture counted.
     pub fn gpu_bytes(&self) -> u64 {
-        self.bufs.iter().map(|b| b.size()).sum::<u64>() + self.mirror.bytes()
+        self.memory().iter().map(|m| m.1).sum()
+    }
+
+    /// Every buffer and texture with its bytes, largest first.
+    pub fn memory(&self) -> Vec<(&'static str, u64)> {
+        let mut m: Vec<(&'static str, u64)> =
+            self.bufs.iter().enumerate().map(|(s, b)| (abi::binding(s as u32).name, b.size())).collect();
+        m.extend(self.mirror.sizes());
+        m.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+        m
     }
 
     /// Time of each pass of the step, measured with timestamp queries around each dispatch
