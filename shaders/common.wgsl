@@ -99,7 +99,7 @@ fn check_displacement(g: u32, x: vec3<f32>) {
 fn release_cell(g: u32) {
     let bs = build_state[g];
     if (bs.x == STAGE_BUILT) {
-        atomicStore(&cell_count[bs.y], 0u);
+        atomicStore(&cell_head[bs.y], CELL_EMPTY);
         build_state[g] = vec2<u32>(STAGE_IDLE, 0u);
     }
 }

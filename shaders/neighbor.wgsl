@@ -1,9 +1,9 @@
-// Neighbour search: a uniform cell grid and Verlet lists with a skin, rebuilt on the GPU without
-// passes of their own. When a grain of a level has moved beyond trigger_m since the last build
+// Neighbour search: a uniform cell grid (a linked list per cell: cell_head, cell_next; no
+// capacity per cell) and Verlet lists with a skin, rebuilt on the GPU without passes of their own. When a grain of a level has moved beyond trigger_m since the last build
 // (integrate.step or rigid.body_step raise the level's trigger word), the rebuild runs through
 // the next passes of the step:
-//   contact pass of that level: every sphere bins itself into the grid (atomic slot per cell)
-//     and records where (x_build) -- the forces of that level still use the old, exact lists;
+//   contact pass of that level: every sphere bins itself into the grid (pushed onto its cell's
+//     list by an atomic exchange) and records where (x_build) -- the forces of that level still use the old, exact lists;
 //   contact pass of the next level: every sphere builds its sorted list from the grid, carries
 //     each contact's history over by partner, and finds the walls within reach;
 //   integrate (or rigid) pass after it: the sphere's cell is emptied for the next binning.
@@ -29,13 +29,7 @@ fn bin_sphere(g: u32, r: u32) {
     let x = position(g);
     x_build[g] = vec4<f32>(x, 0.0);
     let c = cell_index(r, cell_coord(x));
-    let slot = atomicAdd(&cell_count[c], 1u);
-    if (slot < CELL_CAP) {
-        cell_items[c * CELL_CAP + slot] = g - r * N_PER_REPLICA;
-    } else {
-        atomicMax(&status[ST_MAX_CELL_SEEN], slot + 1u);
-        flag(FLAG_CELL_OVERFLOW, g);
-    }
+    cell_next[g] = atomicExchange(&cell_head[c], g - r * N_PER_REPLICA);
     build_state[g] = vec2<u32>(STAGE_BINNED, c);
 }
 
@@ -53,15 +47,19 @@ fn build_list(g: u32, r: u32) -> u32 {
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
     var count = 0u;
+    var seen = 0u;   // candidates visited: bounded, for lavapipe's loop cap
     for (var dz = -1; dz <= 1; dz++) {
         for (var dy = -1; dy <= 1; dy++) {
             for (var dx = -1; dx <= 1; dx++) {
                 let c = c0 + vec3<i32>(dx, dy, dz);
                 if (any(c < vec3<i32>(0)) || any(c >= dims)) { continue; }
-                let ci = cell_index(r, c);
-                let m = min(atomicLoad(&cell_count[ci]), CELL_CAP);
-                for (var k = 0u; k < m; k++) {
-                    let j = cell_items[ci * CELL_CAP + k];
+                // the cell's spheres in the order binned (atomics): the sorted insertion below
+                // makes the list independent of it
+                var next = atomicLoad(&cell_head[cell_index(r, c)]);
+                while (next != CELL_EMPTY && seen < MAX_CANDIDATES) {
+                    let j = next;
+                    next = cell_next[base + j];
+                    seen++;
                     if (j == i) { continue; }
                     let gj = base + j;
                     if (N_BODIES > 0u && my_body != NO_BODY && body_of[gj] == my_body) { continue; }   // glued: no contact
@@ -84,6 +82,8 @@ fn build_list(g: u32, r: u32) -> u32 {
         }
     }
     atomicMax(&status[ST_MAX_NBR_SEEN], count);
+    atomicMax(&status[ST_MAX_CANDIDATES], seen);
+    if (seen >= MAX_CANDIDATES) { flag(FLAG_CROWDED, g); }
     if (count > MAX_NBR) {
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;

@@ -289,7 +289,7 @@ fn forced_rebuilds_change_no_force() {
     // must give bitwise the same states.
     let gpu = gpu();
     let base = bed_scene(40, 1);
-    let never = scene_with(&base, &["run.skin_m=0.08", "run.max_neighbors=64", "run.cell_capacity=64"]);
+    let never = scene_with(&base, &["run.skin_m=0.08", "run.max_neighbors=64"]);
     let every = scene_with(&base, &["run.rebuild_every_step=true"]);
     let mut a = Simulation::new(gpu, std::slice::from_ref(&never)).unwrap();
     let mut b = Simulation::new(gpu, std::slice::from_ref(&every)).unwrap();
@@ -321,4 +321,17 @@ fn forced_rebuilds_change_no_force() {
     assert_eq!(sa, sb, "sampled observables differ");
     let (xa, xb) = (a.read_state().unwrap(), b.read_state().unwrap());
     assert_eq!(xa, xb, "states (positions, velocities, forces, torques) differ");
+}
+
+#[test]
+fn a_crowded_grid_stops_the_run_with_a_diagnostic() {
+    // 9000 grains in a 9.5 cm lattice inside a 100 m domain: the grid (at most 2 cells per
+    // sphere) has cells of 3.8 m, so every build meets all 9000 in one cell, past the bound that
+    // keeps a build's loop below lavapipe's silent cap. The run must stop and say why, not
+    // miss partners.
+    let mut s = vibrodem::bench::lattice_bed(9000).unwrap();
+    s.domain_hi_m = [100.0, 100.0, 100.0];
+    let err = Simulation::new(gpu(), std::slice::from_ref(&s)).and_then(|mut sim| sim.advance(2, 1)).err();
+    let msg = format!("{:#}", err.expect("a crowded grid must stop the run"));
+    assert!(msg.contains("27 grid cells") && msg.contains("domain.hi_m"), "{msg}");
 }

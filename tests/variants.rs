@@ -26,7 +26,6 @@ fn every_effect_combination_compiles() {
             n_bodies: if bits & 32 != 0 { 2 } else { 0 },
             n_tracers: if bits & 16 != 0 { 3 } else { 0 },
             max_nbr: 24,
-            cell_cap: 8,
             texel_shift: 8,
         };
         for def in sim::all_kernels() {
@@ -112,7 +111,6 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         n_bodies: 1,
         n_tracers: 5,
         max_nbr: 24,
-        cell_cap: 8,
         texel_shift: 8,
     };
     let uses = |name: &str, spec: &Specialisation| -> Vec<&'static str> {

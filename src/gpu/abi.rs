@@ -206,7 +206,8 @@ gpu_consts! { STATUS_CONSTS;
     ST_N_REBUILDS = 4;
     /// status word: the longest neighbour list built
     ST_MAX_NBR_SEEN = 5;
-    ST_MAX_CELL_SEEN = 6;
+    /// status word: the most candidates one list build visited (spheres in its 27 cells)
+    ST_MAX_CANDIDATES = 6;
     /// status word: smallest step at which a flag was raised
     ST_BAD_STEP = 7;
     STATUS_WORDS = 8;
@@ -214,7 +215,10 @@ gpu_consts! { STATUS_CONSTS;
     FLAG_DOMAIN = 1;
     FLAG_OVERLAP = 2;
     FLAG_NBR_OVERFLOW = 4;
-    FLAG_CELL_OVERFLOW = 8;
+    /// a list build met more than MAX_CANDIDATES spheres in its 27 cells (the build stops there:
+    /// lavapipe silently ends an invocation's loops after 65,535 iterations)
+    FLAG_CROWDED = 8;
+    MAX_CANDIDATES = 8192;
     /// a grain moved more than half the skin before its lists were rebuilt (contacts could be missed)
     FLAG_STALE = 16;
 }
@@ -226,6 +230,8 @@ gpu_consts! { BUILD_CONSTS;
     STAGE_BINNED = 1;
     /// its lists were built from the grid; the next integrate pass empties its cell
     STAGE_BUILT = 2;
+    /// cell_head / cell_next: no (further) sphere in the cell
+    CELL_EMPTY = 0xffff_ffff;
 }
 
 gpu_consts! { SHAPE_CONSTS;
@@ -292,7 +298,6 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("N_TRACERS", "u32", "0u", "grains whose xy positions every sample records (MSD)"),
     ("MAX_NBR", "u32", "32u", "neighbour-list capacity per sphere"),
     ("MASK_WORDS", "u32", "1u", "u32 words of touch bits per sphere: ceil(MAX_NBR / 32)"),
-    ("CELL_CAP", "u32", "16u", "spheres per grid cell"),
     ("WG", "u32", "64u", "workgroup size of the per-sphere kernels"),
     ("TEXEL_SHIFT", "u32", "12u", "mirror textures: texel of entry g is (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT)"),
 ];
@@ -355,8 +360,8 @@ bindings! {
     NBR_TMP = 14, "nbr_tmp", "array<u32>", "the list being built";
     TOUCH = 15, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
     WALL_HIST = 16, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_COUNT = 17, "cell_count", "array<atomic<u32>>", "spheres binned per cell";
-    CELL_ITEMS = 18, "cell_items", "array<u32>", "[c * CELL_CAP + k]: local index";
+    CELL_HEAD = 17, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 18, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
     PAIRS = 19, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
     WALLS = 20, "walls", "array<Wall>", "[r * N_WALLS + w]";
     REPLICAS = 21, "replicas", "array<ReplicaParams>", "";

@@ -48,7 +48,6 @@ pub struct Specialisation {
     pub n_bodies: u32,
     pub n_tracers: u32,
     pub max_nbr: u32,
-    pub cell_cap: u32,
     /// log2 of the mirror textures' row length (abi::MIN_TEXEL_SHIFT)
     pub texel_shift: u32,
 }
@@ -82,7 +81,6 @@ impl Specialisation {
             ("N_TRACERS", self.n_tracers as f64),
             ("MAX_NBR", self.max_nbr as f64),
             ("MASK_WORDS", self.mask_words() as f64),
-            ("CELL_CAP", self.cell_cap as f64),
             ("WG", WG as f64),
             ("TEXEL_SHIFT", self.texel_shift as f64),
         ]
@@ -375,7 +373,6 @@ mod tests {
             n_bodies: 0,
             n_tracers: 0,
             max_nbr: 1,
-            cell_cap: 1,
             texel_shift: 8,
         };
         let given: Vec<&str> = spec.constants().iter().map(|c| c.0).collect();

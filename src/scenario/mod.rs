@@ -193,7 +193,6 @@ pub struct Scene {
     pub max_overlap_ratio: f64,
     pub positions: Positions,
     pub max_neighbors: u32,
-    pub cell_capacity: u32,
     pub rebuild_every_step: bool,
     pub domain_lo_m: [f64; 3],
     pub domain_hi_m: [f64; 3],
@@ -413,7 +412,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
     let r_min = particles.iter().map(|p| p.radius_m).chain(member_r).fold(f64::INFINITY, f64::min);
     let skin_m = f.run.skin_m.unwrap_or(0.2 * r_max);
     positive(file, "run.skin_m", skin_m, "m")?;
-    let (max_neighbors, cell_capacity) = capacities(&f.run, file, r_max, r_min, skin_m)?;
+    let max_neighbors = capacity(&f.run, file, r_max, r_min, skin_m)?;
 
     let any_friction = pairs.iter().any(|p| p.mu > 0.0 && p.k_t > 0.0);
     let friction = f.effects.tangential_history.unwrap_or(any_friction);
@@ -437,7 +436,6 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         max_overlap_ratio: f.run.max_overlap_ratio,
         positions: run.positions,
         max_neighbors,
-        cell_capacity,
         rebuild_every_step: f.run.rebuild_every_step,
         domain_lo_m: f.domain.lo_m,
         domain_hi_m: f.domain.hi_m,
@@ -769,20 +767,15 @@ fn check_touching_pairs(
 
 /// Neighbour-list and grid-cell capacities: given, or from packing bounds (0.74 of the volume
 /// in reach, plus a margin).
-fn capacities(run: &schema::RunSection, file: &str, r_max: f64, r_min: f64, skin_m: f64) -> Result<(u32, u32)> {
+fn capacity(run: &schema::RunSection, file: &str, r_max: f64, r_min: f64, skin_m: f64) -> Result<u32> {
     let cut = 2.0 * r_max + skin_m;
     let pack = |vol: f64| (0.74 * vol / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3))).ceil() as u32;
     let est_nbr = (pack(4.0 / 3.0 * std::f64::consts::PI * (cut + r_min).powi(3)) + 8).clamp(16, 512);
-    let est_cell = (pack(cut.powi(3)) + 4).clamp(8, 256);
     let max_neighbors = run.max_neighbors.unwrap_or(est_nbr);
-    let cell_capacity = run.cell_capacity.unwrap_or(est_cell);
     if !(1..=1024).contains(&max_neighbors) {
         return Err(key_error(file, "run.max_neighbors", max_neighbors, "must be in 1..=1024"));
     }
-    if !(1..=1024).contains(&cell_capacity) {
-        return Err(key_error(file, "run.cell_capacity", cell_capacity, "must be in 1..=1024"));
-    }
-    Ok((max_neighbors, cell_capacity))
+    Ok(max_neighbors)
 }
 
 fn resolve_prepare(f: &ScenarioFile, file: &str, n_grains: usize) -> Result<Prepare> {

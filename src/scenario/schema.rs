@@ -70,8 +70,6 @@ pub struct RunSection {
     pub positions: PositionsKey,
     #[serde(default)]
     pub max_neighbors: Option<u32>,
-    #[serde(default)]
-    pub cell_capacity: Option<u32>,
     /// Fastest impact speed the stability check should assume (m/s); estimated if absent.
     #[serde(default)]
     pub impact_speed_m_s: Option<f64>,

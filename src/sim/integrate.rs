@@ -22,7 +22,7 @@ pub const STEP: KernelDef = KernelDef {
         (FORCE, R),
         (TORQUE, R),
         (X_BUILD, R),
-        (CELL_COUNT, RW),
+        (CELL_HEAD, RW),
         (WALLS, R),
         (REPLICAS, R),
         (STATUS, RW),

@@ -66,7 +66,6 @@ pub struct GrainState {
 pub struct Counters {
     pub rebuilds: u32,
     pub max_neighbors_seen: u32,
-    pub max_cell_seen: u32,
 }
 
 /// The kernel families, each owning its pipelines.
@@ -107,7 +106,7 @@ pub struct Simulation<'g> {
 }
 
 /// The override constants of a run.
-fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32, texel_shift: u32) -> Specialisation {
+fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, texel_shift: u32) -> Specialisation {
     Specialisation {
         rotation: s0.effects.rotation,
         friction: s0.effects.friction,
@@ -123,7 +122,6 @@ fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, cell_cap: u32
         n_bodies: s0.bodies.len() as u32,
         n_tracers: s0.tracers.len() as u32,
         max_nbr,
-        cell_cap,
         texel_shift,
     }
 }
@@ -157,7 +155,7 @@ impl<'g> Simulation<'g> {
             })
             .collect();
         let texel_shift = mirror::texel_shift(*texels.iter().max().unwrap(), gpu.limits.max_texture_dimension_2d)?;
-        let spec = specialise(s0, r, n, max_nbr, grid.cell_cap, texel_shift);
+        let spec = specialise(s0, r, n, max_nbr, texel_shift);
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
         let (bufs, ids) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
@@ -277,8 +275,8 @@ impl<'g> Simulation<'g> {
             gpu.storage_zeroed("touch", if spec.friction { total * spec.mask_words() as u64 * 4 } else { 4 }),
         );
         put(slot::WALL_HIST, gpu.storage("wall_hist", cast_slice(&lists.wall_hist)));
-        put(slot::CELL_COUNT, gpu.storage_zeroed("cell_count", cell_slots * 4));
-        put(slot::CELL_ITEMS, gpu.storage_zeroed("cell_items", cell_slots * grid.cell_cap as u64 * 4));
+        put(slot::CELL_HEAD, gpu.storage("cell_head", cast_slice(&vec![abi::CELL_EMPTY; cell_slots as usize])));
+        put(slot::CELL_NEXT, gpu.storage_zeroed("cell_next", total * 4));
         put(slot::PAIRS, gpu.storage("pairs", cast_slice(&contact::pack_pairs(scenes))));
         put(slot::WALLS, gpu.storage("walls", cast_slice(&walls::pack_walls(scenes, unit_m, spec.compensated))));
         put(slot::REPLICAS, gpu.storage("replicas", cast_slice(&reps)));
@@ -445,7 +443,6 @@ impl<'g> Simulation<'g> {
         let word = |w: u32| st[w as usize];
         self.counters.rebuilds = word(abi::ST_N_REBUILDS);
         self.counters.max_neighbors_seen = word(abi::ST_MAX_NBR_SEEN);
-        self.counters.max_cell_seen = word(abi::ST_MAX_CELL_SEEN);
         if word(abi::ST_FLAGS) != 0 {
             return Err(self.diagnose(&st));
         }
@@ -493,11 +490,14 @@ impl<'g> Simulation<'g> {
                 self.spec.max_nbr
             ));
         }
-        if flags & abi::FLAG_CELL_OVERFLOW != 0 {
+        if flags & abi::FLAG_CROWDED != 0 {
             why.push(format!(
-                "a grid cell held {} grains, over its capacity {} (raise run.cell_capacity)",
-                word(abi::ST_MAX_CELL_SEEN),
-                self.spec.cell_cap
+                "a neighbour-list build met {} spheres in the 27 grid cells around one sphere, over {} \
+                 (the grid is coarsened to at most {} cells per sphere: the domain is much larger than the \
+                 region the spheres crowd into; shrink domain.lo_m / domain.hi_m)",
+                word(abi::ST_MAX_CANDIDATES),
+                abi::MAX_CANDIDATES,
+                neighbor::CELLS_PER_SPHERE
             ));
         }
         anyhow::Error::new(crate::error::Unstable(format!(

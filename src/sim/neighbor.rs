@@ -8,13 +8,13 @@ use anyhow::{bail, Result};
 use crate::scenario::Scene;
 use crate::state::State;
 
-/// The uniform cell grid of one replica.
+/// The uniform cell grid of one replica. Each cell is the head of a linked list of the spheres
+/// binned into it (cell_head, cell_next): no capacity per cell, 4 bytes per cell and per sphere.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     pub lo: [f64; 3],
     pub dims: [u32; 3],
     pub cell_m: f64,
-    pub cell_cap: u32,
 }
 
 impl Grid {
@@ -23,26 +23,24 @@ impl Grid {
     }
 }
 
-/// Cells of at least one cut-off (2 R_max + skin) over the domain, coarsened for huge sparse
-/// domains to stay within max(2^22, 2 N) cells per replica (the capacity per cell grows to
-/// match).
+/// Cells of at least one cut-off (2 R_max + skin) over the domain, coarsened (by 1.25 at a
+/// time) until there are at most max(CELLS_PER_SPHERE N, MIN_CELLS) per replica: a tall or sparse
+/// domain costs a few bytes per sphere, and a build visits a few more candidates per cell.
 pub fn plan_grid(s: &Scene) -> Grid {
     let mut cell = 2.0 * s.r_max() + s.skin_m;
     let ext: Vec<f64> = (0..3).map(|a| s.domain_hi_m[a] - s.domain_lo_m[a]).collect();
-    let mut cap = s.cell_capacity;
     let spheres = (s.particles.len() + s.n_members()) as f64;
-    let most = ((1u64 << 22) as f64).max(2.0 * spheres);
-    loop {
-        let n: f64 = ext.iter().map(|e| (e / cell).ceil().max(1.0)).product();
-        if n <= most {
-            break;
-        }
+    let most = (CELLS_PER_SPHERE * spheres).max(MIN_CELLS);
+    while ext.iter().map(|e| (e / cell).ceil().max(1.0)).product::<f64>() > most {
         cell *= 1.25;
-        cap = ((cap as f64) * 1.25f64.powi(3)).ceil() as u32;
     }
     let dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as u32).max(1));
-    Grid { lo: s.domain_lo_m, dims, cell_m: cell, cell_cap: cap.min(1024) }
+    Grid { lo: s.domain_lo_m, dims, cell_m: cell }
 }
+
+/// Grid cells allowed per sphere, and in any case (see [`plan_grid`]).
+pub const CELLS_PER_SPHERE: f64 = 2.0;
+pub const MIN_CELLS: f64 = 4096.0;
 
 /// Neighbour lists (sorted by partner) with their histories, and wall histories: a restored
 /// state's contacts enter as the "old" lists, so the first build carries them over by partner
@@ -101,10 +99,14 @@ mod tests {
     fn grid_cells_cover_the_domain_and_coarsen_for_huge_domains() {
         let text = "[domain]\nlo_m = [-0.05, -0.05, 0.0]\nhi_m = [0.05, 0.05, 0.1]\n[run]\ndt_s = 1e-6\nsteps = 1\n\
                     [materials.g]\nk_n = 6e7\n[[particles.list]]\nmaterial = \"g\"\nx_m = [0.0, 0.0, 0.05]\nradius_m = 2e-3\nmass_kg = 2.7e-4\n";
-        let s = crate::scenario::load_str(text, "t", std::path::Path::new("."), &[]).unwrap();
+        let small = ["domain.hi_m=[0.05, 0.05, 0.05]".to_string(), "domain.lo_m=[0.0, 0.0, 0.0]".to_string()];
+        let s = crate::scenario::load_str(text, "t", std::path::Path::new("."), &small).unwrap();
         let g = plan_grid(&s);
         let cut = 2.0 * 2e-3 + s.skin_m;
-        assert!((g.cell_m - cut).abs() < 1e-15);
+        assert!((g.cell_m - cut).abs() < 1e-15, "12^3 cells need no coarsening");
+        let s = crate::scenario::load_str(text, "t", std::path::Path::new("."), &[]).unwrap();
+        let g = plan_grid(&s);
+        assert!(g.cell_m > cut && g.cells() as f64 <= MIN_CELLS, "23^3 cells for one sphere are coarsened");
         for a in 0..3 {
             assert!(g.dims[a] as f64 * g.cell_m >= s.domain_hi_m[a] - s.domain_lo_m[a]);
         }
@@ -112,7 +114,7 @@ mod tests {
             crate::scenario::load_str(text, "t", std::path::Path::new("."), &["domain.hi_m=[50.0, 50.0, 50.0]".into()])
                 .unwrap();
         let g = plan_grid(&huge);
-        assert!(g.cells() <= 1 << 22);
-        assert!(g.cell_m > cut && g.cell_cap > s.cell_capacity);
+        assert!(g.cells() as f64 <= MIN_CELLS);
+        assert!(g.cell_m > cut);
     }
 }
