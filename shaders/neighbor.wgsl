@@ -46,6 +46,10 @@ fn build_list(g: u32, r: u32) -> u32 {
     let c0 = cell_coord(xi);
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
+    // the old list's partners go to the w words of its histories, so that the new list can be
+    // built in place (no second list: 4 B per slot)
+    let old_n = nbr_count[g];
+    if (FRICTION) { for (var k = 0u; k < old_n; k++) { hist[out + k].w = nbr[out + k]; } }
     var count = 0u;
     var seen = 0u;   // candidates visited: bounded, for lavapipe's loop cap
     for (var dz = -1; dz <= 1; dz++) {
@@ -69,11 +73,11 @@ fn build_list(g: u32, r: u32) -> u32 {
                         if (count < MAX_NBR) {
                             // insertion into the sorted list
                             var p = count;
-                            while (p > 0u && nbr_tmp[out + p - 1u] > j) {
-                                nbr_tmp[out + p] = nbr_tmp[out + p - 1u];
+                            while (p > 0u && nbr[out + p - 1u] > j) {
+                                nbr[out + p] = nbr[out + p - 1u];
                                 p--;
                             }
-                            nbr_tmp[out + p] = j;
+                            nbr[out + p] = j;
                         }
                         count++;
                     }
@@ -88,37 +92,38 @@ fn build_list(g: u32, r: u32) -> u32 {
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;
     }
-    // carry the histories over in place: entry k of the new list (partners in nbr_tmp) takes the
-    // history of the same partner in the old list (nbr), at o(k). o is increasing, so copying the
-    // entries with o(k) >= k in a forward pass, then those with o(k) < k in a backward pass, never
-    // overwrites a history still to be read; new pairs get zero last.
-    let old_n = nbr_count[g];
+    // carry the histories over in place: entry k of the new list (partner nbr[k]) takes the
+    // history (xyz) of the same partner in the old list (partner hist[o].w), at o(k). o is
+    // increasing, so copying the entries with o(k) >= k in a forward pass, then those with
+    // o(k) < k in a backward pass, never overwrites a history still to be read; the w words are
+    // kept until new pairs get zero last.
     if (FRICTION) {
         var o = 0u;
         for (var k = 0u; k < count; k++) {
-            let j = nbr_tmp[out + k];
-            while (o < old_n && nbr[out + o] < j) { o++; }
-            if (o < old_n && nbr[out + o] == j && o > k) { hist[out + k] = hist[out + o]; }
+            let j = nbr[out + k];
+            while (o < old_n && hist[out + o].w < j) { o++; }
+            if (o < old_n && hist[out + o].w == j && o > k) { hist[out + k] = vec4<u32>(hist[out + o].xyz, hist[out + k].w); }
         }
         var ob = old_n;   // one past the candidate, scanning down
         for (var kk = count; kk > 0u; kk--) {
             let k = kk - 1u;
-            let j = nbr_tmp[out + k];
-            while (ob > 0u && nbr[out + ob - 1u] > j) { ob--; }
-            if (ob > 0u && nbr[out + ob - 1u] == j && ob - 1u < k) { hist[out + k] = hist[out + ob - 1u]; }
+            let j = nbr[out + k];
+            while (ob > 0u && hist[out + ob - 1u].w > j) { ob--; }
+            if (ob > 0u && hist[out + ob - 1u].w == j && ob - 1u < k) {
+                hist[out + k] = vec4<u32>(hist[out + ob - 1u].xyz, hist[out + k].w);
+            }
         }
         o = 0u;
         for (var k = 0u; k < count; k++) {
-            let j = nbr_tmp[out + k];
-            while (o < old_n && nbr[out + o] < j) { o++; }
-            if (!(o < old_n && nbr[out + o] == j)) { hist[out + k] = vec4<f32>(0.0); }
+            let j = nbr[out + k];
+            while (o < old_n && hist[out + o].w < j) { o++; }
+            if (!(o < old_n && hist[out + o].w == j)) { hist[out + k] = vec4<u32>(0u, 0u, 0u, hist[out + k].w); }
         }
-    }
-    if (FRICTION) { for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; } }
-    for (var k = 0u; k < count; k++) {
-        nbr[out + k] = nbr_tmp[out + k];
-        if (FRICTION && any(hist[out + k] != vec4<f32>(0.0))) {
-            touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);
+        for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
+        for (var k = 0u; k < count; k++) {
+            let h = hist[out + k].xyz;
+            hist[out + k] = vec4<u32>(h, 0u);
+            if (any(h != vec3<u32>(0u))) { touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u); }
         }
     }
     nbr_count[g] = count;

@@ -356,37 +356,37 @@ bindings! {
     WALL_OBS = 10, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
     NBR = 11, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
     NBR_COUNT = 12, "nbr_count", "array<u32>", "";
-    HIST = 13, "hist", "array<vec4<f32>>", "[g * MAX_NBR + k]: tangential history s of the (lower, higher) pair (m)";
-    NBR_TMP = 14, "nbr_tmp", "array<u32>", "the list being built";
-    TOUCH = 15, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 16, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 17, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 18, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 19, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 20, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 21, "replicas", "array<ReplicaParams>", "";
-    STATUS = 22, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 23, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 24, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 25, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
-    LOCAL = 26, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
-    BODIES = 27, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 28, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    HIST = 13, "hist", "array<vec4<u32>>", "[g * MAX_NBR + k]: xyz: bits of the tangential history s (m, f32) of the (lower, higher) pair; \
+        w: the old list's partner during a rebuild, else 0";
+    TOUCH = 14, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 15, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 16, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 17, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 18, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 19, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 20, "replicas", "array<ReplicaParams>", "";
+    STATUS = 21, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 22, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 23, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 24, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
+    LOCAL = 25, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
+    BODIES = 26, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 27, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 29, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 30, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 31, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    T_POS_INT = 32, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 33, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 34, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 35, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 36, "t_props", "texture_2d<f32>", "props as a texture";
-    S_POS_INT = 37, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 38, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
-    S_VEL = 39, "s_vel", "texture_storage_2d<rgba32float, write>", "";
-    S_OMEGA = 40, "s_omega", "texture_storage_2d<rgba32float, write>", "";
-    T_WALLS = 41, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 42, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    TRACERS = 28, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 29, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 30, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    T_POS_INT = 31, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 32, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 33, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 34, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 35, "t_props", "texture_2d<f32>", "props as a texture";
+    S_POS_INT = 36, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 37, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
+    S_VEL = 38, "s_vel", "texture_storage_2d<rgba32float, write>", "";
+    S_OMEGA = 39, "s_omega", "texture_storage_2d<rgba32float, write>", "";
+    T_WALLS = 40, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 41, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
 }
 
 /// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,

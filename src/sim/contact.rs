@@ -39,7 +39,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (NBR, RW),
         (NBR_COUNT, RW),
         (HIST, RW),
-        (NBR_TMP, RW),
         (TOUCH, RW),
         (WALL_HIST, RW),
         (CELL_HEAD, RW),

@@ -269,7 +269,6 @@ impl<'g> Simulation<'g> {
                 gpu.storage_zeroed("hist", hist_slots * v4)
             },
         );
-        put(slot::NBR_TMP, gpu.storage_zeroed("nbr_tmp", nbr_slots * 4));
         put(
             slot::TOUCH,
             gpu.storage_zeroed("touch", if spec.friction { total * spec.mask_words() as u64 * 4 } else { 4 }),
@@ -574,10 +573,10 @@ impl<'g> Simulation<'g> {
     }
 
     /// The slots a checkpoint saves: every buffer that changes during a run (all but the
-    /// uniform, the scratch list and the series buffer; the tables of the scene are saved too,
+    /// uniform and the series buffer; the tables of the scene are saved too,
     /// so that a resumed run does not depend on rebuilding them the same way).
     fn checkpointed() -> impl Iterator<Item = u32> {
-        (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::NBR_TMP && s != slot::SERIES)
+        (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::SERIES)
     }
 
     /// The GPU's state for a checkpoint: (slot, raw bytes) of every checkpointed buffer. The
