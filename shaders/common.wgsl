@@ -10,6 +10,19 @@ fn is_member(g: u32) -> bool {
     return g % N_PER_REPLICA >= N_GRAINS;
 }
 
+// Index of member g in the arrays that only members have (body_of, local), all replicas'
+// members in turn.
+fn member_slot(g: u32) -> u32 {
+    let r = g / N_PER_REPLICA;
+    return r * (N_PER_REPLICA - N_GRAINS) + (g - r * N_PER_REPLICA - N_GRAINS);
+}
+
+// The body sphere g belongs to (its index in its replica), or NO_BODY for a free grain.
+fn body_of_sphere(g: u32) -> u32 {
+    if (!is_member(g)) { return NO_BODY; }
+    return body_of[member_slot(g)];
+}
+
 fn n_total() -> u32 { return N_PER_REPLICA * N_REPLICAS; }
 
 // Position of sphere g, rounded to f32 (cell binning, observables: where absolute precision

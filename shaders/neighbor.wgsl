@@ -41,7 +41,7 @@ fn build_list(g: u32, r: u32) -> u32 {
     let i = g - base;
     let ri = radius(g);
     var my_body = NO_BODY;
-    if (N_BODIES > 0u) { my_body = body_of[g]; }
+    if (N_BODIES > 0u) { my_body = body_of_sphere(g); }
     let xi = x_build[g].xyz;
     let c0 = cell_coord(xi);
     let dims = vec3<i32>(sim.grid_dims.xyz);
@@ -66,7 +66,7 @@ fn build_list(g: u32, r: u32) -> u32 {
                     seen++;
                     if (j == i) { continue; }
                     let gj = base + j;
-                    if (N_BODIES > 0u && my_body != NO_BODY && body_of[gj] == my_body) { continue; }   // glued: no contact
+                    if (N_BODIES > 0u && my_body != NO_BODY && body_of_sphere(gj) == my_body) { continue; }   // glued: no contact
                     let cut = ri + radius(gj) + sim.skin_m;
                     let d = xi - x_build[gj].xyz;
                     if (dot(d, d) < cut * cut) {

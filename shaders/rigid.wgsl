@@ -12,7 +12,7 @@
 // accumulates small kicks without rounding loss (measured: plain f32 omega lost 0.2% in 1e5 steps);
 // a member's position is recomputed from it every step, so the clump cannot deform.
 
-fn body_index(r: u32, g: u32) -> u32 { return r * N_BODIES + body_of[g]; }
+fn body_index(r: u32, g: u32) -> u32 { return r * N_BODIES + body_of[member_slot(g)]; }
 
 fn body_vz(b: Body) -> f32 { return f32(b.vz_int) * VZ_UNIT + b.vz_frac; }
 fn body_omega(b: Body) -> f32 { return f32(b.omega_int) * OMEGA_UNIT + b.omega_frac; }
@@ -37,7 +37,7 @@ fn body_angle_rad(b: Body) -> f32 {
 
 // Offset of member g from its body's point, rotated by the body's angle.
 fn member_offset(g: u32, b: Body) -> vec3<f32> {
-    let o = local[g].xyz;
+    let o = local[member_slot(g)].xyz;
     if (b.dof != DOF_RZ) { return o; }
     let a = body_angle_rad(b);
     let c = cos(a);

@@ -368,8 +368,8 @@ bindings! {
     STATUS = 21, "status", "array<atomic<u32>>", "ST_* words";
     WALL_MASK = 22, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
     SERIES = 23, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 24, "body_of", "array<u32>", "per sphere: its body's index in its replica, or NO_BODY";
-    LOCAL = 25, "local", "array<vec4<f32>>", "per member: offset from its body's point at angle 0 (m)";
+    BODY_OF = 24, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 25, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
     BODIES = 26, "bodies", "array<Body>", "[r * N_BODIES + b]";
     WORK = 27, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";

@@ -5,7 +5,7 @@ use anyhow::{bail, Result};
 
 use super::fixed::split_position;
 use super::rigid;
-use crate::gpu::abi::{self, Body};
+use crate::gpu::abi::Body;
 use crate::scenario::Scene;
 use crate::state::State;
 
@@ -18,6 +18,7 @@ pub struct Spheres {
     pub omega: Vec<[f32; 4]>,
     /// mass, mass in m_eff, 1/I, material bits
     pub props: Vec<[f32; 4]>,
+    /// per member (grains have none)
     pub body_of: Vec<u32>,
     pub local: Vec<[f32; 4]>,
     /// user ids, per replica
@@ -77,8 +78,6 @@ pub fn pack_spheres(
     for (r, s) in scenes.iter().enumerate() {
         sp.ids.push(Vec::new());
         for p in &s.particles {
-            sp.body_of.push(abi::NO_BODY);
-            sp.local.push([0.0; 4]);
             let w = if rotation { p.w_rad_s } else { [0.0; 3] };
             let inv_i = if rotation { 1.0 / (0.4 * p.mass_kg * p.radius_m * p.radius_m) } else { 0.0 };
             let props = [p.mass_kg as f32, p.mass_kg as f32, inv_i as f32, f32::from_bits(p.material as u32)];
