@@ -45,10 +45,11 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
     var acc: array<f32, FIELDS_BASE>;
     for (var i = lid; i < N_PER_REPLICA; i += RED) {
         let g = base + i;
-        let m = props[g].x;
+        let pr = textureLoad(t_props, texel(g), 0);
+        let m = pr.x;
         let v = vel[g].xyz;
         let w = omega[g].xyz;
-        let inv_i = props[g].z;
+        let inv_i = pr.z;
         let po = pair_obs[g];
         acc[F_CONTACTS] += po.x;
         acc[F_MAX_OVERLAP] = max(acc[F_MAX_OVERLAP], po.y);

@@ -347,46 +347,45 @@ bindings! {
     POS_INT = 2, "pos_int", "array<vec4<i32>>", "xyz: position in integer units of sim.unit_m";
     VEL = 3, "vel", "array<vec4<f32>>", "m/s";
     OMEGA = 4, "omega", "array<vec4<f32>>", "rad/s";
-    PROPS = 5, "props", "array<vec4<f32>>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits)";
-    FORCE = 6, "force", "array<vec4<f32>>", "N";
-    TORQUE = 7, "torque", "array<vec4<f32>>", "N m";
-    X_BUILD = 8, "x_build", "array<vec4<f32>>", "position at the last list build (m)";
-    PAIR_OBS = 9, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
+    FORCE = 5, "force", "array<vec4<f32>>", "N";
+    TORQUE = 6, "torque", "array<vec4<f32>>", "N m";
+    X_BUILD = 7, "x_build", "array<vec4<f32>>", "position at the last list build (m)";
+    PAIR_OBS = 8, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
         w: new floor contacts since the last sample";
-    WALL_OBS = 10, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
-    NBR = 11, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
-    NBR_COUNT = 12, "nbr_count", "array<u32>", "";
-    HIST = 13, "hist", "array<vec4<u32>>", "[g * MAX_NBR + k]: xyz: bits of the tangential history s (m, f32) of the (lower, higher) pair; \
+    WALL_OBS = 9, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
+    NBR = 10, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
+    NBR_COUNT = 11, "nbr_count", "array<u32>", "";
+    HIST = 12, "hist", "array<vec4<u32>>", "[g * MAX_NBR + k]: xyz: bits of the tangential history s (m, f32) of the (lower, higher) pair; \
         w: the old list's partner during a rebuild, else 0";
-    TOUCH = 14, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 15, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 16, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 17, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 18, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 19, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 20, "replicas", "array<ReplicaParams>", "";
-    STATUS = 21, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 22, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 23, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 24, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
-    LOCAL = 25, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
-    BODIES = 26, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 27, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    TOUCH = 13, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 14, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 15, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 16, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 17, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 18, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 19, "replicas", "array<ReplicaParams>", "";
+    STATUS = 20, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 21, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 22, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 23, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 24, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
+    BODIES = 25, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 26, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 28, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 29, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 30, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    T_POS_INT = 31, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 32, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 33, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 34, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 35, "t_props", "texture_2d<f32>", "props as a texture";
-    S_POS_INT = 36, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 37, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
-    S_VEL = 38, "s_vel", "texture_storage_2d<rgba32float, write>", "";
-    S_OMEGA = 39, "s_omega", "texture_storage_2d<rgba32float, write>", "";
-    T_WALLS = 40, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 41, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    TRACERS = 27, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 28, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 29, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    T_POS_INT = 30, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 31, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 32, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 33, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 34, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 35, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 36, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
+    S_VEL = 37, "s_vel", "texture_storage_2d<rgba32float, write>", "";
+    S_OMEGA = 38, "s_omega", "texture_storage_2d<rgba32float, write>", "";
+    T_WALLS = 39, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 40, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
 }
 
 /// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,
@@ -397,16 +396,17 @@ bindings! {
 /// state (what the host reads, writes and checkpoints); every kernel that writes it stores the
 /// same value into the texture (S_*), and the contact pass reads the texture (T_*).
 /// The tables every grain reads per wall and per contact (walls, pairs) are constant during a
-/// run and held as textures the same way. (texture slot, storage-texture slot or none for
-/// constant data, buffer slot)
-pub const MIRRORS: &[(u32, Option<u32>, u32)] = &[
-    (slot::T_POS_INT, Some(slot::S_POS_INT), slot::POS_INT),
-    (slot::T_POS_FRAC, Some(slot::S_POS_FRAC), slot::POS_FRAC),
-    (slot::T_VEL, Some(slot::S_VEL), slot::VEL),
-    (slot::T_OMEGA, Some(slot::S_OMEGA), slot::OMEGA),
-    (slot::T_PROPS, None, slot::PROPS),
-    (slot::T_WALLS, None, slot::WALLS),
-    (slot::T_PAIRS, None, slot::PAIRS),
+/// run and held as textures the same way; the spheres' properties (t_props, constant too) are
+/// held as a texture only, filled by the host at set-up. (texture slot, storage-texture slot
+/// or none for constant data, buffer slot or none)
+pub const MIRRORS: &[(u32, Option<u32>, Option<u32>)] = &[
+    (slot::T_POS_INT, Some(slot::S_POS_INT), Some(slot::POS_INT)),
+    (slot::T_POS_FRAC, Some(slot::S_POS_FRAC), Some(slot::POS_FRAC)),
+    (slot::T_VEL, Some(slot::S_VEL), Some(slot::VEL)),
+    (slot::T_OMEGA, Some(slot::S_OMEGA), Some(slot::OMEGA)),
+    (slot::T_PROPS, None, None),
+    (slot::T_WALLS, None, Some(slot::WALLS)),
+    (slot::T_PAIRS, None, Some(slot::PAIRS)),
 ];
 
 /// 16-byte texels per Wall and per PairParams in their textures.

@@ -78,37 +78,61 @@ impl Mirror {
             .collect()
     }
 
-    /// Copies the buffers into their textures (after the host wrote the buffers).
+    /// Copies the buffers into their textures (after the host wrote the buffers); the
+    /// textures without a buffer keep what [`Mirror::upload`] put there.
     pub fn refresh(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("mirror") });
-        let row = self.row;
-        for ((tex, n), &(_, _, buf)) in self.textures.iter().zip(abi::MIRRORS) {
-            let (full, rest) = (n / row, n % row);
-            // whole rows, then the partial last row
-            for (row0, rows, width) in [(0, full, row), (full, u32::from(rest > 0), rest)] {
-                if rows == 0 || width == 0 {
-                    continue;
-                }
-                enc.copy_buffer_to_texture(
-                    wgpu::TexelCopyBufferInfo {
-                        buffer: &buffers[buf as usize],
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: row0 as u64 * row as u64 * TEXEL_BYTES as u64,
-                            bytes_per_row: Some(row * TEXEL_BYTES),
-                            rows_per_image: Some(rows),
-                        },
-                    },
-                    wgpu::TexelCopyTextureInfo {
-                        texture: tex,
-                        mip_level: 0,
-                        origin: wgpu::Origin3d { x: 0, y: row0, z: 0 },
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    wgpu::Extent3d { width, height: rows, depth_or_array_layers: 1 },
-                );
+        for (k, &(_, _, buf)) in abi::MIRRORS.iter().enumerate() {
+            if let Some(buf) = buf {
+                self.copy_rows(&mut enc, &buffers[buf as usize], k);
             }
         }
         gpu.queue.submit(Some(enc.finish()));
+    }
+
+    /// Fills the texture of MIRRORS entry `texture` (a slot) from host bytes: the constant
+    /// tables held as textures only.
+    pub fn upload(&self, gpu: &Gpu, texture: u32, bytes: &[u8]) -> Result<()> {
+        let k = abi::binding(texture).mirror().expect("a mirror slot");
+        let n = self.textures[k].1 as usize;
+        if bytes.len() != n * TEXEL_BYTES as usize {
+            bail!("{} bytes for the {n} texels of `{}`", bytes.len(), abi::binding(texture).name);
+        }
+        let staging = gpu.storage("mirror upload", bytes);
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("mirror") });
+        self.copy_rows(&mut enc, &staging, k);
+        gpu.queue.submit(Some(enc.finish()));
+        Ok(())
+    }
+
+    /// Records the copy of a buffer holding MIRRORS entry k's texels into its texture.
+    fn copy_rows(&self, enc: &mut wgpu::CommandEncoder, buffer: &wgpu::Buffer, k: usize) {
+        let row = self.row;
+        let (tex, n) = (&self.textures[k].0, self.textures[k].1);
+        let (full, rest) = (n / row, n % row);
+        // whole rows, then the partial last row
+        for (row0, rows, width) in [(0, full, row), (full, u32::from(rest > 0), rest)] {
+            if rows == 0 || width == 0 {
+                continue;
+            }
+            enc.copy_buffer_to_texture(
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: row0 as u64 * row as u64 * TEXEL_BYTES as u64,
+                        bytes_per_row: Some(row * TEXEL_BYTES),
+                        rows_per_image: Some(rows),
+                    },
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture: tex,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: 0, y: row0, z: 0 },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d { width, height: rows, depth_or_array_layers: 1 },
+            );
+        }
     }
 }
 
@@ -116,49 +140,59 @@ impl Mirror {
 pub type MirrorContents = (&'static str, Vec<u8>, Vec<u8>);
 
 impl Mirror {
-    /// Each mirror texture's first texels as bytes, next to its buffer's (for the test that
+    /// Each mirror texture that has a buffer: its texels as bytes, next to its buffer's (for the test that
     /// every writer keeps them equal). (texture name, texture bytes, buffer bytes)
     pub fn compare(&self, gpu: &Gpu, buffers: &[wgpu::Buffer]) -> Result<Vec<MirrorContents>> {
         let mut out = Vec::new();
-        for ((tex, n), &(t, _, buf)) in self.textures.iter().zip(abi::MIRRORS) {
-            let (w, h) = (tex.width(), tex.height());
-            let row = (w * TEXEL_BYTES).next_multiple_of(256);
-            let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("mirror readback"),
-                size: row as u64 * h as u64,
-                usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::STORAGE,
-                mapped_at_creation: false,
-            });
-            let mut enc = gpu.device.create_command_encoder(&Default::default());
-            enc.copy_texture_to_buffer(
-                wgpu::TexelCopyTextureInfo {
-                    texture: tex,
-                    mip_level: 0,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &staging,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(row),
-                        rows_per_image: Some(h),
-                    },
-                },
-                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-            );
-            gpu.queue.submit(Some(enc.finish()));
-            let bytes = (*n as u64) * TEXEL_BYTES as u64;
-            let got = gpu.read(&[(&staging, 0, staging.size()), (&buffers[buf as usize], 0, bytes)])?;
-            let mut texels = Vec::with_capacity(bytes as usize);
-            for y in 0..h as usize {
-                let start = y * row as usize;
-                texels.extend_from_slice(&got[0][start..start + (w * TEXEL_BYTES) as usize]);
-            }
-            texels.truncate(bytes as usize);
-            out.push((abi::binding(t).name, texels, got[1].clone()));
+        for (k, &(t, _, buf)) in abi::MIRRORS.iter().enumerate() {
+            let Some(buf) = buf else { continue }; // texture only: nothing to compare with
+            let texels = self.texels(gpu, k)?;
+            let got = gpu.read(&[(&buffers[buf as usize], 0, texels.len() as u64)])?;
+            out.push((abi::binding(t).name, texels, got[0].clone()));
         }
         Ok(out)
+    }
+
+    /// The texels of the mirror texture in slot `texture`, as bytes.
+    pub fn read(&self, gpu: &Gpu, texture: u32) -> Result<Vec<u8>> {
+        self.texels(gpu, abi::binding(texture).mirror().expect("a mirror slot"))
+    }
+
+    /// MIRRORS entry k's texels (its texture read back row by row), as bytes.
+    fn texels(&self, gpu: &Gpu, k: usize) -> Result<Vec<u8>> {
+        let (tex, n) = (&self.textures[k].0, self.textures[k].1);
+        let (w, h) = (tex.width(), tex.height());
+        let row = (w * TEXEL_BYTES).next_multiple_of(256);
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("mirror readback"),
+            size: row as u64 * h as u64,
+            usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: tex,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &staging,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(h) },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        gpu.queue.submit(Some(enc.finish()));
+        let bytes = n as usize * TEXEL_BYTES as usize;
+        let got = gpu.read(&[(&staging, 0, staging.size())])?;
+        let mut texels = Vec::with_capacity(bytes);
+        for y in 0..h as usize {
+            let start = y * row as usize;
+            texels.extend_from_slice(&got[0][start..start + (w * TEXEL_BYTES) as usize]);
+        }
+        texels.truncate(bytes);
+        Ok(texels)
     }
 }
 

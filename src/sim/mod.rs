@@ -105,6 +105,10 @@ pub struct Simulation<'g> {
     body_sizes: Vec<usize>,
 }
 
+/// What [`Simulation::buffers`] makes: the buffers by slot, the user ids of each replica, and
+/// the spheres' properties (for the t_props texture).
+type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<[f32; 4]>);
+
 /// The override constants of a run.
 fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, texel_shift: u32) -> Specialisation {
     Specialisation {
@@ -148,18 +152,19 @@ impl<'g> Simulation<'g> {
         let max_nbr = scenes.iter().map(|s| s.max_neighbors).max().unwrap();
         let texels: Vec<u64> = abi::MIRRORS
             .iter()
-            .map(|&(_, _, b)| match b {
-                slot::WALLS => (r * s0.walls.len()) as u64 * abi::WALL_TEXELS as u64,
-                slot::PAIRS => (r * s0.n_types() * s0.n_types()) as u64 * abi::PAIR_TEXELS as u64,
+            .map(|&(t, _, _)| match t {
+                slot::T_WALLS => (r * s0.walls.len()) as u64 * abi::WALL_TEXELS as u64,
+                slot::T_PAIRS => (r * s0.n_types() * s0.n_types()) as u64 * abi::PAIR_TEXELS as u64,
                 _ => (n * r) as u64,
             })
             .collect();
         let texel_shift = mirror::texel_shift(*texels.iter().max().unwrap(), gpu.limits.max_texture_dimension_2d)?;
         let spec = specialise(s0, r, n, max_nbr, texel_shift);
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
-        let (bufs, ids) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let (bufs, ids, props) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
+        mirror.upload(gpu, slot::T_PROPS, cast_slice(&props))?;
         let res = Resources { buffers: &bufs, views: &mirror.views };
         let kernels = Kernels {
             integrate: integrate::Integrate::new(gpu, &spec, &res)?,
@@ -198,7 +203,8 @@ impl<'g> Simulation<'g> {
         crate::observe::stride(spec.n_walls as usize, spec.n_bodies as usize, spec.n_tracers as usize)
     }
 
-    /// Every buffer of the run, indexed by binding slot, and the user ids of each replica.
+    /// Every buffer of the run, indexed by binding slot, the user ids of each replica, and the
+    /// spheres' properties (abi t_props: held in a texture only).
     fn buffers(
         gpu: &Gpu,
         scenes: &[Scene],
@@ -206,7 +212,7 @@ impl<'g> Simulation<'g> {
         spec: &Specialisation,
         grid: &neighbor::Grid,
         unit_m: f64,
-    ) -> Result<(Vec<wgpu::Buffer>, Vec<Vec<u64>>)> {
+    ) -> Result<Allocated> {
         let s0 = &scenes[0];
         let (r, n, nw) = (scenes.len(), spec.n_per_replica as usize, s0.walls.len());
         let (sp, bodies) = pack::pack_spheres(scenes, states, unit_m, spec.compensated, spec.rotation);
@@ -253,7 +259,6 @@ impl<'g> Simulation<'g> {
         put(slot::POS_INT, gpu.storage("pos_int", cast_slice(&sp.pos_int)));
         put(slot::VEL, gpu.storage("vel", cast_slice(&sp.vel)));
         put(slot::OMEGA, gpu.storage("omega", cast_slice(&sp.omega)));
-        put(slot::PROPS, gpu.storage("props", cast_slice(&sp.props)));
         put(slot::FORCE, gpu.storage_zeroed("force", total * v4));
         put(slot::TORQUE, gpu.storage_zeroed("torque", total * v4));
         put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v4));
@@ -303,7 +308,7 @@ impl<'g> Simulation<'g> {
                 );
             }
         }
-        Ok((bufs, sp.ids))
+        Ok((bufs, sp.ids, sp.props))
     }
 
     /// Labels of the passes one ordinary step records, in order (no sample).
@@ -718,10 +723,10 @@ impl<'g> Simulation<'g> {
     /// replica, as the GPU holds them.
     pub fn sphere_props(&self) -> Result<Vec<Vec<(f64, f64, usize)>>> {
         let bytes = (self.n * self.replicas * 16) as u64;
-        let d = self
-            .gpu
-            .read(&[(&self.bufs[slot::POS_FRAC as usize], 0, bytes), (&self.bufs[slot::PROPS as usize], 0, bytes)])?;
-        let (fr, pr): (Vec<f32>, Vec<f32>) = (bytemuck::pod_collect_to_vec(&d[0]), bytemuck::pod_collect_to_vec(&d[1]));
+        let d = self.gpu.read(&[(&self.bufs[slot::POS_FRAC as usize], 0, bytes)])?;
+        let fr: Vec<f32> = bytemuck::pod_collect_to_vec(&d[0]);
+        let pr = self.mirror.read(self.gpu, slot::T_PROPS)?;
+        let pr: Vec<f32> = bytemuck::pod_collect_to_vec(&pr);
         let mut out = vec![Vec::with_capacity(self.n); self.replicas];
         for g in 0..self.n * self.replicas {
             out[g / self.n].push((fr[4 * g + 3] as f64, pr[4 * g] as f64, pr[4 * g + 3].to_bits() as usize));

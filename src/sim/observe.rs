@@ -18,7 +18,7 @@ pub const REDUCE: KernelDef = KernelDef {
         (POS_INT, R),
         (VEL, R),
         (OMEGA, R),
-        (PROPS, R),
+        (T_PROPS, R),
         (PAIR_OBS, RW),
         (WALL_OBS, R),
         (REPLICAS, R),
