@@ -97,24 +97,28 @@ fn mirror_textures_hold_what_their_buffers_hold() {
     // The contact pass reads positions, velocities, spins, properties, walls and pairs from
     // textures (abi::MIRRORS) that every writer of those buffers keeps equal to them: after
     // steps with fused and split kicks (grains, lid members, two replicas) and after a
-    // checkpoint is put back, each texture holds its buffer's bytes exactly.
+    // checkpoint is put back, each texture holds its buffer's bytes exactly. The properties
+    // are held as a texture only: they stay what set-up put there.
     let gpu = gpu();
     let a = scene(&lidded_bed(40));
     let b = scene_with(&lidded_bed(40), &["run.seed=5"]);
     let mut sim = Simulation::new(gpu, &[a, b]).unwrap();
     let check = |sim: &Simulation, when: &str| {
         let got = sim.mirror_contents().unwrap();
-        assert_eq!(got.len(), 7);
+        assert_eq!(got.len(), 6, "textures with a buffer: positions (2), velocities, spins, walls, pairs");
         for (name, tex, buf) in got {
             assert!(!tex.is_empty(), "{name}");
             assert!(tex == buf, "{when}: texture `{name}` differs from its buffer");
         }
     };
     check(&sim, "after set-up");
+    let props = sim.sphere_props().unwrap();
+    assert!(props.iter().flatten().all(|p| p.0 > 0.0 && p.1 > 0.0), "radii and masses are positive");
     sim.advance(3000, 700).unwrap();
     check(&sim, "after 3000 steps");
     let (step, saved) = (sim.step, sim.gpu_state().unwrap());
     sim.advance(500, 1000).unwrap();
     sim.set_gpu_state(step, &saved).unwrap();
     check(&sim, "after a checkpoint was put back");
+    assert_eq!(sim.sphere_props().unwrap(), props, "the properties' texture changed");
 }
