@@ -191,7 +191,7 @@ enum Cmd {
         /// Timed steps per configuration (after a quarter as many for warm-up)
         #[arg(long, default_value_t = 2000)]
         steps: u64,
-        /// Profile this scenario pass by pass instead (timestamp queries)
+        /// Profile this scenario pass by pass instead (timestamp queries), with its GPU memory buffer by buffer
         #[arg(long)]
         profile: Option<PathBuf>,
         /// State the profiled scenario starts from
