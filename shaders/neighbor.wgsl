@@ -1,9 +1,11 @@
 // Neighbour search: a uniform cell grid (a linked list per cell: cell_head, cell_next; no
-// capacity per cell) and Verlet lists with a skin, rebuilt on the GPU without passes of their own. When a grain of a level has moved beyond trigger_m since the last build
-// (integrate.step or rigid.body_step raise the level's trigger word), the rebuild runs through
-// the next passes of the step:
+// capacity per cell) and Verlet lists with a skin, rebuilt on the GPU without passes of their
+// own. When a grain of a level has moved beyond trigger_m since the last build (integrate.step
+// or rigid.body_step raise the level's trigger word), the rebuild runs through the next passes
+// of the step:
 //   contact pass of that level: every sphere bins itself into the grid (pushed onto its cell's
-//     list by an atomic exchange) and records where (x_build) -- the forces of that level still use the old, exact lists;
+//     list by an atomic exchange) and records where (x_build) -- the forces of that level still
+//     use the old, exact lists;
 //   contact pass of the next level: every sphere builds its sorted list from the grid, carries
 //     each contact's history over by partner, and finds the walls within reach;
 //   integrate (or rigid) pass after it: the sphere's cell is emptied for the next binning.
