@@ -699,12 +699,17 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
         let f2 = verdict::bootstrap(&kv, &se, 70 + j as u64, |y| half_max_above_peak(&f, y));
         let v_quiet = if below.is_empty() { Verdict::NotResolved } else { quiet.below(0.1) };
         verdict = verdict.and(v_quiet).and(peaked.above(0.0)).and(f2.within(0.0, f64::MAX));
+        // K_v that stays above half its maximum to the sweep's end has no f_2 inside it
+        let f2_txt = if f2.value.is_finite() {
+            format!("{} Hz", f2.show(3))
+        } else {
+            format!("beyond {:.0} Hz (K_v stays above half its maximum to the end of the sweep)", f[n - 1])
+        };
         txt.push(format!(
             "gamma_n {gm:.1e}: f_1 = {f1:.0} Hz, largest K_v below f_1 / max K_v = {} (criterion: < 0.1), peak excess \
-             {} J (> 0), f_2 = {} Hz",
+             {} J (> 0), f_2 = {f2_txt}",
             if below.is_empty() { "- (no point below f_1)".to_string() } else { quiet.show(2) },
             peaked.show(2),
-            f2.show(3)
         ));
         f2s.push(f2);
         all.0.extend(kv);
@@ -719,7 +724,11 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
         (half_max_above_peak(&fs[fs.len() - 1], b) / half_max_above_peak(&fs[0], a)).ln().abs()
     });
     verdict = verdict.and(moved.above(0.1));
-    txt.push(format!("|ln f_2 ratio| between the extreme gamma_n = {} (criterion: > 0.1)", moved.show(2)));
+    if moved.value.is_finite() {
+        txt.push(format!("|ln f_2 ratio| between the extreme gamma_n = {} (criterion: > 0.1)", moved.show(2)));
+    } else {
+        txt.push("|ln f_2 ratio| between the extreme gamma_n: undefined, an f_2 lies beyond the sweep".into());
+    }
     (claim, txt.join("; "), verdict.text().into())
 }
 

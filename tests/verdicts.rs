@@ -170,3 +170,21 @@ fn a_claim_whose_sweep_has_not_finished_is_not_judged() {
     assert_eq!(rows[0].2, "holds", "claim 1 has its sweep");
     assert_eq!(rows[3].2, "holds", "claim 4 has its sweep");
 }
+
+/// Where K_v does not fall to half its maximum within the sweep, f_2 is beyond it: the report
+/// says so instead of printing NaN.
+#[test]
+fn an_f2_beyond_the_sweep_is_named_not_printed_as_nan() {
+    let p = profile_with_vane();
+    let bed = Bed { rel: 0.02, monotone: false, rate_power: 1.0 };
+    let mut r = bed.results(&p);
+    for x in r.vane_sweep.iter_mut().filter(|x| x.params.get("gamma_n") == Some(&2.9e6)) {
+        // still rising at the last frequency
+        x.vane_k_v_j = Some(1e-9 * x.frequency_hz);
+        x.vane_k_v_se = Some(1e-12 * x.frequency_hz);
+    }
+    let rows = report::claims(&p, &r);
+    assert!(!rows[4].1.contains("NaN"), "{:?}", rows[4]);
+    assert!(rows[4].1.contains("f_2 = beyond 2000 Hz"), "{:?}", rows[4]);
+    assert!(rows[4].1.contains("undefined, an f_2 lies beyond the sweep"), "{:?}", rows[4]);
+}
