@@ -287,11 +287,9 @@ impl<'g> Simulation<'g> {
         put(slot::STATUS, gpu.storage("status", cast_slice(&status)));
         put(slot::WALL_MASK, gpu.storage_zeroed("wall_mask", total * 4));
         put(slot::SERIES, gpu.storage_zeroed("series", series_len * 4));
-        // members only (common.wgsl member_slot); a word where there are none
-        let (body_of, local) =
-            if sp.body_of.is_empty() { (vec![abi::NO_BODY], vec![[0.0; 4]]) } else { (sp.body_of, sp.local) };
-        put(slot::BODY_OF, gpu.storage("body_of", cast_slice(&body_of)));
-        put(slot::LOCAL, gpu.storage("local", cast_slice(&local)));
+        // members only (common.wgsl member_slot); storage() pads them when there are none
+        put(slot::BODY_OF, gpu.storage("body_of", cast_slice(&sp.body_of)));
+        put(slot::LOCAL, gpu.storage("local", cast_slice(&sp.local)));
         put(slot::BODIES, gpu.storage("bodies", cast_slice(&bodies)));
         put(slot::WORK, gpu.storage_zeroed("work", total * v4));
         put(slot::TRACERS, gpu.storage("tracers", cast_slice(&tracers)));
