@@ -44,6 +44,12 @@ fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
 
 fn radius(g: u32) -> f32 { return pos_frac[g].w; }
 
+// Records of three words (12 B, no padding word): the tangential histories of the list slots
+// and the positions at the last list build.
+fn hist_at(s: u32) -> vec3<u32> { let h = hist[s]; return vec3<u32>(h[0], h[1], h[2]); }
+fn set_hist(s: u32, h: vec3<u32>) { hist[s] = array<u32, 3>(h.x, h.y, h.z); }
+fn build_point(g: u32) -> vec3<f32> { let x = x_build[g]; return vec3<f32>(x[0], x[1], x[2]); }
+
 // The texel of sphere g in the mirror textures (abi::MIRRORS): the contact pass reads partners
 // there; whoever writes pos_int, pos_frac, vel or omega stores the same value there too.
 fn texel(g: u32) -> vec2<u32> { return vec2<u32>(g & ((1u << TEXEL_SHIFT) - 1u), g >> TEXEL_SHIFT); }
@@ -98,7 +104,7 @@ fn trigger_word(level: u32) -> u32 { return ST_TRIGGER + (level & 1u); }
 // Displacement since the lists were built: beyond trigger_m a rebuild is requested; beyond half
 // the skin the lists may miss a contact, and the run stops.
 fn check_displacement(g: u32, x: vec3<f32>) {
-    let d = x - x_build[g].xyz;
+    let d = x - build_point(g);
     let dd = dot(d, d);
     if (dd > sim.trigger_m * sim.trigger_m || has_flag(IMM_FORCE_REBUILD)) {
         atomicOr(&status[trigger_word(imm.step)], 1u);

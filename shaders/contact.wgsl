@@ -91,7 +91,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             if (dot(d, d) < rsum * rsum) {
                 now |= bit;
             } else if (FRICTION && (was & bit) != 0u) {
-                hist[list + k] = vec4<u32>(0u);   // contact over: history erased
+                set_hist(list + k, vec3<u32>(0u));   // contact over: history erased
             }
         }
         if (FRICTION) { touch[g * MASK_WORDS + k0 / 32u] = now; }
@@ -133,9 +133,9 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
                 pp = pair_params(r, select(part_type, own_type, i_is_a), select(own_type, part_type, i_is_a));
             }
             var s = vec3<f32>(0.0);
-            if (FRICTION) { s = bitcast<vec3<f32>>(hist[list + k].xyz); }
+            if (FRICTION) { s = bitcast<vec3<f32>>(hist_at(list + k)); }
             let cf = contact_force(pp, c, &s, update);
-            if (FRICTION) { hist[list + k] = vec4<u32>(bitcast<vec3<u32>>(s), 0u); }
+            if (FRICTION) { set_hist(list + k, bitcast<vec3<u32>>(s)); }
             if (ENERGY && i_is_a && update) { wk += energy_terms(cf, 0.0); }
             // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
             let nxft = cross(c.n, cf.ft);

@@ -12,6 +12,10 @@ fn wall_motion(k: u32) -> WallState {
     return WallState(wall_now[2u * k].xyz, wall_now[2u * k + 1u].xyz);
 }
 
+// The tangential history of a grain-wall contact (m; 12 B a record).
+fn wall_hist_at(slot: u32) -> vec3<f32> { let h = wall_hist[slot]; return vec3<f32>(h[0], h[1], h[2]); }
+fn set_wall_hist(slot: u32, s: vec3<f32>) { wall_hist[slot] = array<f32, 3>(s.x, s.y, s.z); }
+
 // A grain's own data, as the contact pass read it.
 struct Own { pos_int: vec3<i32>, pos_frac: vec3<f32>, r: f32, m_eff: f32, ty: u32, v: vec3<f32>, w: vec3<f32> }
 
@@ -29,7 +33,7 @@ fn wall_candidates(g: u32, r: u32) -> u32 {
         if (gap.h < ri + sim.skin_m + 2.0 * abs(wall.amplitude_m)) {
             mask |= 1u << w;
         } else {
-            if (FRICTION) { wall_hist[g * N_WALLS + w] = vec4<f32>(0.0); }
+            if (FRICTION) { set_wall_hist(g * N_WALLS + w, vec3<f32>(0.0)); }
             wall_obs[g * N_WALLS + w] = vec4<f32>(0.0);
         }
     }
@@ -56,7 +60,7 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>
         let gap = wall_gap(wall, rel - ws.disp, ri);
         let xi = ri - gap.h;
         if (xi <= 0.0) {
-            if (FRICTION) { wall_hist[slot] = vec4<f32>(0.0); }
+            if (FRICTION) { set_wall_hist(slot, vec3<f32>(0.0)); }
             wall_obs[slot] = vec4<f32>(0.0);
             continue;
         }
@@ -72,10 +76,10 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>
         if (ROTATION) { c.w_sum = ri * own.w; }
         let pp = pair_params(r, ti, wall.material);
         var s = vec3<f32>(0.0);
-        if (FRICTION) { s = wall_hist[slot].xyz; }
+        if (FRICTION) { s = wall_hist_at(slot); }
         let cf = contact_force(pp, c, &s, update);
         if (FRICTION) {
-            wall_hist[slot] = vec4<f32>(s, 0.0);
+            set_wall_hist(slot, s);
             *tau = *tau - ri * cross(c.n, cf.ft);
         }
         // power the moving wall puts into the grain, and what the contact dissipates

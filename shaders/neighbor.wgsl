@@ -29,7 +29,7 @@ fn cell_index(r: u32, c: vec3<i32>) -> u32 {
 // Puts sphere g into the grid at its present position and marks it for the next build.
 fn bin_sphere(g: u32, r: u32) {
     let x = position(g);
-    x_build[g] = vec4<f32>(x, 0.0);
+    x_build[g] = array<f32, 3>(x.x, x.y, x.z);
     let c = cell_index(r, cell_coord(x));
     cell_next[g] = atomicExchange(&cell_head[c], g - r * N_PER_REPLICA);
     build_state[g] = vec2<u32>(STAGE_BINNED, c);
@@ -44,14 +44,32 @@ fn build_list(g: u32, r: u32) -> u32 {
     let ri = radius(g);
     var my_body = NO_BODY;
     if (N_BODIES > 0u) { my_body = body_of_sphere(g); }
-    let xi = x_build[g].xyz;
+    let xi = build_point(g);
     let c0 = cell_coord(xi);
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
-    // the old list's partners go to the w words of its histories, so that the new list can be
-    // built in place (no second list: 4 B per slot)
+    // the old list's non-zero histories (its touching pairs) move to the front of the sphere's
+    // history slots, their partners into a private array, so that the new list can be built in
+    // place (no second list, no spare word per history)
     let old_n = nbr_count[g];
-    if (FRICTION) { for (var k = 0u; k < old_n; k++) { hist[out + k].w = nbr[out + k]; } }
+    var carry: array<u32, CARRY_CAP>;
+    var n_carry = 0u;
+    if (FRICTION) {
+        for (var k = 0u; k < old_n; k++) {
+            let h = hist_at(out + k);
+            if (any(h != vec3<u32>(0u))) {
+                if (n_carry < CARRY_CAP) {
+                    carry[n_carry] = nbr[out + k];
+                    set_hist(out + n_carry, h);
+                }
+                n_carry++;
+            }
+        }
+        if (n_carry > CARRY_CAP) {
+            flag(FLAG_CARRY_OVERFLOW, g);
+            n_carry = CARRY_CAP;
+        }
+    }
     var count = 0u;
     var seen = 0u;   // candidates visited: bounded, for lavapipe's loop cap
     for (var dz = -1; dz <= 1; dz++) {
@@ -70,7 +88,7 @@ fn build_list(g: u32, r: u32) -> u32 {
                     let gj = base + j;
                     if (N_BODIES > 0u && my_body != NO_BODY && body_of_sphere(gj) == my_body) { continue; }   // glued: no contact
                     let cut = ri + radius(gj) + sim.skin_m;
-                    let d = xi - x_build[gj].xyz;
+                    let d = xi - build_point(gj);
                     if (dot(d, d) < cut * cut) {
                         if (count < MAX_NBR) {
                             // insertion into the sorted list
@@ -94,38 +112,36 @@ fn build_list(g: u32, r: u32) -> u32 {
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;
     }
-    // carry the histories over in place: entry k of the new list (partner nbr[k]) takes the
-    // history (xyz) of the same partner in the old list (partner hist[o].w), at o(k). o is
-    // increasing, so copying the entries with o(k) >= k in a forward pass, then those with
-    // o(k) < k in a backward pass, never overwrites a history still to be read; the w words are
-    // kept until new pairs get zero last.
+    // carry the histories over in place: entry k of the new list (partner nbr[k]) takes history
+    // o(k) of the carried ones (partner carry[o]). o is increasing, so copying the entries with
+    // o(k) > k in a forward pass, then those with o(k) < k in a backward pass, never overwrites a
+    // history still to be read; the entries without one get zero last. (Touching pairs are
+    // always in the new list, and then o(k) <= k: the forward pass is for a carried partner that
+    // is not, e.g. a restored contact that does not touch.)
     if (FRICTION) {
         var o = 0u;
         for (var k = 0u; k < count; k++) {
             let j = nbr[out + k];
-            while (o < old_n && hist[out + o].w < j) { o++; }
-            if (o < old_n && hist[out + o].w == j && o > k) { hist[out + k] = vec4<u32>(hist[out + o].xyz, hist[out + k].w); }
+            while (o < n_carry && carry[o] < j) { o++; }
+            if (o < n_carry && carry[o] == j && o > k) { set_hist(out + k, hist_at(out + o)); }
         }
-        var ob = old_n;   // one past the candidate, scanning down
+        var ob = n_carry;   // one past the candidate, scanning down
         for (var kk = count; kk > 0u; kk--) {
             let k = kk - 1u;
             let j = nbr[out + k];
-            while (ob > 0u && hist[out + ob - 1u].w > j) { ob--; }
-            if (ob > 0u && hist[out + ob - 1u].w == j && ob - 1u < k) {
-                hist[out + k] = vec4<u32>(hist[out + ob - 1u].xyz, hist[out + k].w);
-            }
+            while (ob > 0u && carry[ob - 1u] > j) { ob--; }
+            if (ob > 0u && carry[ob - 1u] == j && ob - 1u < k) { set_hist(out + k, hist_at(out + ob - 1u)); }
         }
+        for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
         o = 0u;
         for (var k = 0u; k < count; k++) {
             let j = nbr[out + k];
-            while (o < old_n && hist[out + o].w < j) { o++; }
-            if (!(o < old_n && hist[out + o].w == j)) { hist[out + k] = vec4<u32>(0u, 0u, 0u, hist[out + k].w); }
-        }
-        for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
-        for (var k = 0u; k < count; k++) {
-            let h = hist[out + k].xyz;
-            hist[out + k] = vec4<u32>(h, 0u);
-            if (any(h != vec3<u32>(0u))) { touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u); }
+            while (o < n_carry && carry[o] < j) { o++; }
+            if (o < n_carry && carry[o] == j) {
+                touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);
+            } else {
+                set_hist(out + k, vec3<u32>(0u));
+            }
         }
     }
     nbr_count[g] = count;

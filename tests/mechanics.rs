@@ -335,3 +335,41 @@ fn a_crowded_grid_stops_the_run_with_a_diagnostic() {
     let msg = format!("{:#}", err.expect("a crowded grid must stop the run"));
     assert!(msg.contains("27 grid cells") && msg.contains("domain.hi_m"), "{msg}");
 }
+
+/// A sphere of 10 mm radius with `n` grains of 1 mm pressed onto it (Fibonacci points on the
+/// sphere, 3.9 mm or more apart for n <= 100: the grains do not touch each other), all spinning,
+/// so that every contact's tangential history is non-zero after a step. Lists rebuilt every step.
+fn hedgehog(n: usize) -> String {
+    let (big_r, small_r, xi) = (0.01, 0.001, 1e-5);
+    let mut t = run_header(1e-6, 1, [0.0; 3], [-0.02; 3], [0.02; 3]);
+    t += "max_neighbors = 128\nrebuild_every_step = true\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    let sphere = |x: [f64; 3], r: f64, m: f64, w: [f64; 3]| {
+        format!("[[particles.list]]\nmaterial = \"grain\"\nx_m = {x:?}\nv_m_s = [0.0, 0.0, 0.0]\nw_rad_s = {w:?}\nradius_m = {r:e}\nmass_kg = {m:e}\n")
+    };
+    t += &sphere([0.0; 3], big_r, 3.3e-2, [30.0, 40.0, 50.0]);
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    for k in 0..n {
+        let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
+        let (rho, phi) = ((1.0 - z * z).sqrt(), golden * k as f64);
+        let d = big_r + small_r - xi;
+        t += &sphere([d * rho * phi.cos(), d * rho * phi.sin(), d * z], small_r, 3.3e-5, [50.0, -20.0, 10.0]);
+    }
+    t
+}
+
+#[test]
+fn more_touching_contacts_than_a_rebuild_carries_stop_the_run_with_a_diagnostic() {
+    // A rebuild carries the histories of at most CARRY_CAP = 64 touching contacts per sphere
+    // (they wait in a private array while the list is rebuilt in place). 60 contacts run; 80
+    // must stop the run and say why, not drop histories.
+    let gpu = gpu();
+    let mut ok = Simulation::new(gpu, std::slice::from_ref(&scene(&hedgehog(60)))).unwrap();
+    let smp = ok.advance(20, 20).unwrap();
+    assert_eq!(smp[0].last().unwrap().get(field::CONTACTS), 60.0, "60 contacts must run and stay");
+    assert!(ok.counters.rebuilds >= 5, "the test needs rebuilds: {}", ok.counters.rebuilds);
+    let err =
+        Simulation::new(gpu, std::slice::from_ref(&scene(&hedgehog(80)))).and_then(|mut sim| sim.advance(20, 20)).err();
+    let msg = format!("{:#}", err.expect("80 touching contacts at a rebuild must stop the run"));
+    assert!(msg.contains("more than 64 touching contacts"), "{msg}");
+}

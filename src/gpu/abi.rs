@@ -221,6 +221,10 @@ gpu_consts! { STATUS_CONSTS;
     MAX_CANDIDATES = 8192;
     /// a grain moved more than half the skin before its lists were rebuilt (contacts could be missed)
     FLAG_STALE = 16;
+    /// a sphere had more than CARRY_CAP touching contacts at a list rebuild (their histories
+    /// wait in a private array of that size while the new list is built in place)
+    FLAG_CARRY_OVERFLOW = 32;
+    CARRY_CAP = 64;
 }
 
 gpu_consts! { BUILD_CONSTS;
@@ -349,16 +353,15 @@ bindings! {
     OMEGA = 4, "omega", "array<vec4<f32>>", "rad/s";
     FORCE = 5, "force", "array<vec4<f32>>", "N";
     TORQUE = 6, "torque", "array<vec4<f32>>", "N m";
-    X_BUILD = 7, "x_build", "array<vec4<f32>>", "position at the last list build (m)";
+    X_BUILD = 7, "x_build", "array<array<f32, 3>>", "position at the last list build (m)";
     PAIR_OBS = 8, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
         w: new floor contacts since the last sample";
     WALL_OBS = 9, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
     NBR = 10, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
     NBR_COUNT = 11, "nbr_count", "array<u32>", "";
-    HIST = 12, "hist", "array<vec4<u32>>", "[g * MAX_NBR + k]: xyz: bits of the tangential history s (m, f32) of the (lower, higher) pair; \
-        w: the old list's partner during a rebuild, else 0";
+    HIST = 12, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
     TOUCH = 13, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 14, "wall_hist", "array<vec4<f32>>", "[g * N_WALLS + w]: tangential history (m)";
+    WALL_HIST = 14, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
     CELL_HEAD = 15, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
     CELL_NEXT = 16, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
     PAIRS = 17, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";

@@ -242,6 +242,7 @@ impl<'g> Simulation<'g> {
         };
         let total = (n * r) as u64;
         let v4 = 16u64;
+        let v3 = 12u64;
         let nbr_slots = total * spec.max_nbr as u64;
         // histories only where there is friction
         let hist_slots = if spec.friction { nbr_slots } else { 1 };
@@ -261,7 +262,7 @@ impl<'g> Simulation<'g> {
         put(slot::OMEGA, gpu.storage("omega", cast_slice(&sp.omega)));
         put(slot::FORCE, gpu.storage_zeroed("force", total * v4));
         put(slot::TORQUE, gpu.storage_zeroed("torque", total * v4));
-        put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v4));
+        put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v3));
         put(slot::PAIR_OBS, gpu.storage_zeroed("pair_obs", total * v4));
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
         put(slot::NBR, gpu.storage("nbr", cast_slice(&lists.nbr)));
@@ -271,7 +272,7 @@ impl<'g> Simulation<'g> {
             if spec.friction {
                 gpu.storage("hist", cast_slice(&lists.hist))
             } else {
-                gpu.storage_zeroed("hist", hist_slots * v4)
+                gpu.storage_zeroed("hist", hist_slots * v3)
             },
         );
         put(
@@ -495,6 +496,13 @@ impl<'g> Simulation<'g> {
                 self.spec.max_nbr
             ));
         }
+        if flags & abi::FLAG_CARRY_OVERFLOW != 0 {
+            why.push(format!(
+                "a sphere had more than {} touching contacts at a neighbour-list rebuild (the most whose \
+                 histories a rebuild carries over; spheres of very different sizes?)",
+                abi::CARRY_CAP
+            ));
+        }
         if flags & abi::FLAG_CROWDED != 0 {
             why.push(format!(
                 "a neighbour-list build met {} spheres in the 27 grid cells around one sphere, over {} \
@@ -525,8 +533,8 @@ impl<'g> Simulation<'g> {
         let d = self.gpu.read(&[
             words(slot::NBR, n * m, 1),
             words(slot::NBR_COUNT, n, 1),
-            words(slot::HIST, n * m, 4),
-            words(slot::WALL_HIST, n * nw, 4),
+            words(slot::HIST, n * m, 3),
+            words(slot::WALL_HIST, n * nw, 3),
             (
                 &self.bufs[slot::BODIES as usize],
                 (replica * self.n_bodies * body_bytes) as u64,
@@ -535,16 +543,16 @@ impl<'g> Simulation<'g> {
         ])?;
         let nbr: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
         let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[1]);
-        let hist: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&d[2]);
-        let whist: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&d[3]);
+        let hist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[2]);
+        let whist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[3]);
         let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[4]);
-        let nonzero = |h: [f32; 4]| h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0;
+        let nonzero = |h: [f32; 3]| h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0;
         let mut pairs = Vec::new();
         for i in 0..n {
             for k in 0..cnt[i] as usize {
                 let (j, h) = (nbr[i * m + k] as usize, hist[i * m + k]);
                 if i < j && nonzero(h) {
-                    pairs.push(PairHistory { a: i as u32, b: j as u32, s_m: [h[0], h[1], h[2]] });
+                    pairs.push(PairHistory { a: i as u32, b: j as u32, s_m: h });
                 }
             }
         }
@@ -553,7 +561,7 @@ impl<'g> Simulation<'g> {
             for w in 0..nw {
                 let h = whist[i * nw + w];
                 if nonzero(h) {
-                    walls.push(WallHistory { grain: i as u32, wall: w as u32, s_m: [h[0], h[1], h[2]] });
+                    walls.push(WallHistory { grain: i as u32, wall: w as u32, s_m: h });
                 }
             }
         }

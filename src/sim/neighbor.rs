@@ -48,16 +48,16 @@ pub const MIN_CELLS: f64 = 4096.0;
 pub struct Lists {
     pub nbr: Vec<u32>,
     pub count: Vec<u32>,
-    pub hist: Vec<[f32; 4]>,
-    pub wall_hist: Vec<[f32; 4]>,
+    pub hist: Vec<[f32; 3]>,
+    pub wall_hist: Vec<[f32; 3]>,
 }
 
 pub fn restored_lists(states: &[&State], replicas: usize, n: usize, max_nbr: usize, n_walls: usize) -> Result<Lists> {
     let mut l = Lists {
         nbr: vec![0; replicas * n * max_nbr],
         count: vec![0; replicas * n],
-        hist: vec![[0.0; 4]; replicas * n * max_nbr],
-        wall_hist: vec![[0.0; 4]; replicas * n * n_walls],
+        hist: vec![[0.0; 3]; replicas * n * max_nbr],
+        wall_hist: vec![[0.0; 3]; replicas * n * n_walls],
     };
     for (ri, st) in states.iter().enumerate() {
         let mut lists: Vec<Vec<(u32, [f32; 3])>> = vec![Vec::new(); n];
@@ -78,14 +78,14 @@ pub fn restored_lists(states: &[&State], replicas: usize, n: usize, max_nbr: usi
             l.count[g] = list.len() as u32;
             for (k, (j, sv)) in list.iter().enumerate() {
                 l.nbr[g * max_nbr + k] = *j;
-                l.hist[g * max_nbr + k] = [sv[0], sv[1], sv[2], 0.0];
+                l.hist[g * max_nbr + k] = *sv;
             }
         }
         for h in &st.walls {
             if h.grain as usize >= n || h.wall as usize >= n_walls {
                 bail!("restored wall contact ({}, {}) is outside the scene", h.grain, h.wall);
             }
-            l.wall_hist[(ri * n + h.grain as usize) * n_walls + h.wall as usize] = [h.s_m[0], h.s_m[1], h.s_m[2], 0.0];
+            l.wall_hist[(ri * n + h.grain as usize) * n_walls + h.wall as usize] = h.s_m;
         }
     }
     Ok(l)
