@@ -78,6 +78,12 @@ fn emitted(block: &Block) -> HashSet<Handle<Expression>> {
         for stmt in b.iter() {
             match stmt {
                 Statement::Emit(r) => set.extend(r.clone()),
+                // a call's result is made by its statement, not emitted: `let h = f(..)` in a
+                // branch that is gone must lose its name too, or compact keeps a result of a
+                // function it has dropped
+                Statement::Call { result: Some(r), .. } => {
+                    set.insert(*r);
+                }
                 Statement::Block(b) => walk.push(b),
                 Statement::If { accept, reject, .. } => walk.extend([accept, reject]),
                 Statement::Loop { body, continuing, .. } => walk.extend([body, continuing]),
