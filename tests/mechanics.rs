@@ -373,3 +373,18 @@ fn more_touching_contacts_than_a_rebuild_carries_stop_the_run_with_a_diagnostic(
     let msg = format!("{:#}", err.expect("80 touching contacts at a rebuild must stop the run"));
     assert!(msg.contains("more than 64 touching contacts"), "{msg}");
 }
+
+#[test]
+fn a_grain_outrunning_its_skin_stops_the_run_with_a_diagnostic() {
+    // A grain at 5 m/s with dt = 2 us moves 10 um a step, more than half a 10 um skin in the
+    // first step: its lists may miss contacts before the rebuild the step triggers, so the run
+    // must stop and say why.
+    let mut t = run_header(2e-6, 1, [0.0; 3], [-0.1; 3], [0.1; 3]);
+    t += "skin_m = 1e-5\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &particle([0.0; 3], [5.0, 0.0, 0.0], [0.0; 3]);
+    t += &particle([0.0, 0.05, 0.0], [0.0; 3], [0.0; 3]);
+    let err = Simulation::new(gpu(), std::slice::from_ref(&scene(&t))).and_then(|mut sim| sim.advance(3, 1)).err();
+    let msg = format!("{:#}", err.expect("a grain outrunning its skin must stop the run"));
+    assert!(msg.contains("half of run.skin_m") && msg.contains("grain id 1 "), "{msg}");
+}

@@ -496,6 +496,13 @@ impl<'g> Simulation<'g> {
                 self.spec.max_nbr
             ));
         }
+        if flags & abi::FLAG_STALE != 0 {
+            why.push(
+                "a grain moved more than half of run.skin_m before its neighbour lists were rebuilt, so \
+                 contacts could be missed (too fast for the skin: raise run.skin_m or lower run.dt_s)"
+                    .to_string(),
+            );
+        }
         if flags & abi::FLAG_CARRY_OVERFLOW != 0 {
             why.push(format!(
                 "a sphere had more than {} touching contacts at a neighbour-list rebuild (the most whose \
