@@ -12,6 +12,10 @@
 //!   priv_arr    computed index; the even ones kept in an indexed private array at the running
 //!               count, then summed from it (the contact pass's old list of touching partners;
 //!               a store and a load per kept value, about half of K)
+//!   cold_none   one own load and a store          cold_if     the same plus K loads in an `if`
+//!   cold_loop   the same K loads in a loop        that no invocation takes / zero-trip loop
+//!               (what code that no lane runs still costs: a SIMD CPU adapter runs it under an
+//!               empty mask; the reason the list build is a kernel of its own)
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -154,6 +158,29 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
   for (var t = 0u; t < n; t++) {{ s += a[t]; }}
   outb[g] = s;
 }}
+@compute @workgroup_size(64) fn cold_none(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  outb[g] = vec4<f32>(pos[g].y);
+}}
+@compute @workgroup_size(64) fn cold_if(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(pos[g].y);
+  if (s.x < 0.0) {{
+    s += pos[hidx(g, 0u)]; s += pos[hidx(g, 1u)]; s += pos[hidx(g, 2u)]; s += pos[hidx(g, 3u)];
+    s += pos[hidx(g, 4u)]; s += pos[hidx(g, 5u)]; s += pos[hidx(g, 6u)]; s += pos[hidx(g, 7u)];
+  }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn cold_loop(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(pos[g].y);
+  let n0 = u32(s.x) - 1u;
+  for (var k = 0u; k < n0; k++) {{
+    s += pos[hidx(g, 0u)]; s += pos[hidx(g, 1u)]; s += pos[hidx(g, 2u)]; s += pos[hidx(g, 3u)];
+    s += pos[hidx(g, 4u)]; s += pos[hidx(g, 5u)]; s += pos[hidx(g, 6u)]; s += pos[hidx(g, 7u)];
+  }}
+  outb[g] = s;
+}}
 @compute @workgroup_size(64) fn store_ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
   let g = gid.x; if (g >= N) {{ return; }}
   for (var k = 0u; k < K; k++) {{ outb[(g + k * 64u) % N] = vec4<f32>(f32(k)); }}
@@ -183,6 +210,9 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
             "store_ssbo",
             "store_tex",
             "priv_arr",
+            "cold_none",
+            "cold_if",
+            "cold_loop",
         ] {
             let p = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: None,
@@ -200,7 +230,7 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
                 "ssbo" => &[0, 1, 3],
                 "texl" => &[0, 2, 3],
                 "hash_only" | "priv_arr" => &[3],
-                "hash_ssbo" | "own_ssbo" => &[1, 3],
+                "hash_ssbo" | "own_ssbo" | "cold_none" | "cold_if" | "cold_loop" => &[1, 3],
                 "hash_tex" => &[2, 3],
                 "ntex_tex" => &[2, 3, 5],
                 "store_ssbo" => &[3],
