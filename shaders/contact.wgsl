@@ -1,6 +1,8 @@
 // Grain-grain contacts, gathered per sphere (no float atomics: deterministic sums), then the
-// walls within reach (walls.wgsl), for the same sphere; the rebuild steps of neighbor.wgsl run
-// here too (build first, then forces, then binning if a rebuild was triggered).
+// walls within reach (walls.wgsl), for the same sphere; then the binning of neighbor.wgsl if a
+// rebuild was triggered, which also sets the workgroups of the next neighbor.build_lists (an
+// indirect dispatch, empty otherwise: on a SIMD CPU adapter code a lane skips still runs under
+// its mask, so the build is a kernel of its own rather than a branch of this one).
 //
 // Every pair is evaluated by both of its spheres, always in the canonical orientation
 // a = lower index, b = higher index, from the same inputs with the same instructions: both
@@ -24,30 +26,36 @@ fn pair_separation(own_int: vec3<i32>, own_frac: vec3<f32>, part_int: vec3<i32>,
     return vec3<f32>(a_int - b_int) * sim.unit_m + (a_frac - b_frac);
 }
 
+// Sphere g goes into the grid in this pass: a rebuild was triggered at this level (or the pass
+// only bins), and its lists are not the ones built at the last level.
+fn bins_now(g: u32) -> bool {
+    return build_state[g].x == STAGE_IDLE && (has_flag(IMM_BIN_ONLY) || atomicLoad(&status[trigger_word(imm.step)]) != 0u);
+}
+
 @compute @workgroup_size(WG)
 fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                @builtin(local_invocation_index) lid: u32) {
     let g = sphere_index(wid, nwg, lid);
-    // the trigger word of the next level is raised by the next integrate pass: clear it now
-    if (g == 0u) { atomicStore(&status[trigger_word(imm.step + 1u)], 0u); }
+    if (g == 0u) {
+        // the trigger word of the next level is raised by the next integrate pass: clear it now
+        atomicStore(&status[trigger_word(imm.step + 1u)], 0u);
+        // every sphere is at the same stage: sphere 0 binning now means all build next
+        build_args[0] = select(0u, nwg.x, bins_now(0u));
+        build_args[1] = nwg.y;
+        build_args[2] = 1u;
+    }
     if (g >= n_total()) { return; }
     let r = g / N_PER_REPLICA;
     let base = r * N_PER_REPLICA;
     let i = g - base;
-    let stage = build_state[g].x;
+    let bins = bins_now(g);
     if (has_flag(IMM_BIN_ONLY)) {
-        if (stage == STAGE_IDLE) { bin_sphere(g, r); }
+        if (bins) { bin_sphere(g, r); }
         return;
     }
-    var count = nbr_count[g];
+    let count = nbr_count[g];
     var wmask = 0u;
     if (N_WALLS > 0u) { wmask = wall_mask[g]; }
-    if (stage == STAGE_BINNED) {
-        count = build_list(g, r);
-        if (N_WALLS > 0u && !is_member(g)) { wmask = wall_candidates(g, r); wall_mask[g] = wmask; }
-        build_state[g].x = STAGE_BUILT;
-        if (g == 0u) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
-    }
     let update = has_flag(IMM_UPDATE);
     // this sphere's data, read once (from the mirror textures, as the partners' below)
     let own_t = texel(g);
@@ -164,5 +172,5 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w + new_floor);   // w: cleared by observe
 
     // a rebuild was triggered at this level: bin now (the forces above used the exact old lists)
-    if (stage == STAGE_IDLE && atomicLoad(&status[trigger_word(imm.step)]) != 0u) { bin_sphere(g, r); }
+    if (bins) { bin_sphere(g, r); }
 }

@@ -1,14 +1,16 @@
 // Neighbour search: a uniform cell grid (a linked list per cell: cell_head, cell_next; no
-// capacity per cell) and Verlet lists with a skin, rebuilt on the GPU without passes of their
-// own. When a grain of a level has moved beyond trigger_m since the last build (integrate.step
+// capacity per cell) and Verlet lists with a skin, rebuilt on the GPU: the host never learns
+// when. When a grain of a level has moved beyond trigger_m since the last build (integrate.step
 // or rigid.body_step raise the level's trigger word), the rebuild runs through the next passes
 // of the step:
 //   contact pass of that level: every sphere bins itself into the grid (pushed onto its cell's
 //     list by an atomic exchange) and records where (x_build) -- the forces of that level still
-//     use the old, exact lists;
-//   contact pass of the next level: every sphere builds its sorted list from the grid, carries
-//     each contact's history over by partner, and finds the walls within reach;
-//   integrate (or rigid) pass after it: the sphere's cell is emptied for the next binning.
+//     use the old, exact lists; it sets the workgroups of the next build_lists (build_args);
+//   build_lists, before the contact pass of the next level: every sphere builds its sorted list
+//     from the grid, carries each contact's history over by partner, and finds the walls within
+//     reach. Dispatched indirectly every step, with zero workgroups unless a binning preceded it;
+//   integrate (or rigid) pass after that contact pass: the sphere's cell is emptied for the next
+//     binning.
 // The old lists stay exact throughout: the trigger is 3/4 of half the skin, and a grain moving
 // more than half the skin from where its lists were built stops the run (FLAG_STALE).
 //
@@ -146,4 +148,17 @@ fn build_list(g: u32, r: u32) -> u32 {
     }
     nbr_count[g] = count;
     return count;
+}
+
+// The rebuild's second stage (see the top): one invocation per sphere, all of them binned.
+@compute @workgroup_size(WG)
+fn build_lists(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+               @builtin(local_invocation_index) lid: u32) {
+    let g = sphere_index(wid, nwg, lid);
+    if (g >= n_total() || build_state[g].x != STAGE_BINNED) { return; }
+    let r = g / N_PER_REPLICA;
+    build_list(g, r);
+    if (N_WALLS > 0u && !is_member(g)) { wall_mask[g] = wall_candidates(g, r); }
+    build_state[g].x = STAGE_BUILT;
+    if (g == 0u) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
 }

@@ -15,7 +15,8 @@ use serde::{Deserialize, Serialize};
 use crate::observe::Sample;
 
 pub const MAGIC: &str = "VIBRODEM-CHECKPOINT";
-pub const VERSION: u32 = 1;
+/// 2: histories and build positions of 12 bytes, the build_args buffer (1: before).
+pub const VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {

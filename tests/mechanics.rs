@@ -375,6 +375,38 @@ fn more_touching_contacts_than_a_rebuild_carries_stop_the_run_with_a_diagnostic(
 }
 
 #[test]
+fn the_list_pass_has_work_only_after_a_binning() {
+    // neighbor.build_lists is dispatched before every contact pass with the workgroups the last
+    // contact pass wrote (build_args): all of them (1 for 40 grains) when it binned the spheres
+    // for a rebuild, none otherwise, so a step without a rebuild runs no list code.
+    let gpu = gpu();
+    let args = |sim: &Simulation| -> u32 {
+        let st = sim.gpu_state().unwrap();
+        let (_, bytes) = st.iter().find(|(s, _)| *s == vibrodem::gpu::abi::slot::BUILD_ARGS).unwrap();
+        u32::from_le_bytes(bytes[0..4].try_into().unwrap())
+    };
+    let never = scene_with(&bed_scene(40, 1), &["run.skin_m=0.08", "run.max_neighbors=64"]);
+    let mut a = Simulation::new(gpu, std::slice::from_ref(&never)).unwrap();
+    let mut seen = Vec::new();
+    for _ in 0..20 {
+        a.advance(5, 5).unwrap();
+        seen.push(args(&a));
+    }
+    assert_eq!(a.counters.rebuilds, 1, "the wide-skin run rebuilt its lists");
+    assert!(seen.iter().all(|&x| x == 0), "no rebuild due, yet the list pass had workgroups: {seen:?}");
+    let every = scene_with(&bed_scene(40, 1), &["run.rebuild_every_step=true"]);
+    let mut b = Simulation::new(gpu, std::slice::from_ref(&every)).unwrap();
+    let mut seen = Vec::new();
+    for _ in 0..20 {
+        b.advance(1, 1).unwrap();
+        seen.push(args(&b));
+    }
+    // bin, build, release, bin, ...: every other contact pass bins
+    assert!(seen.contains(&0) && seen.contains(&1) && seen.iter().all(|&x| x <= 1), "{seen:?}");
+    assert!(b.counters.rebuilds >= 5, "{}", b.counters.rebuilds);
+}
+
+#[test]
 fn a_grain_outrunning_its_skin_stops_the_run_with_a_diagnostic() {
     // A grain at 5 m/s with dt = 2 us moves 10 um a step, more than half a 10 um skin in the
     // first step: its lists may miss contacts before the rebuild the step triggers, so the run

@@ -61,8 +61,9 @@ fn scenes_turn_on_only_the_effects_they_use() {
     let s = scene_with(&t, &["effects.rotation=false"]);
     let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
     assert!(sim.spec.friction && !sim.spec.rotation);
-    // a step without bodies is two passes (contacts, integration), whatever else the scene has
-    assert_eq!(sim.step_plan(), ["contact.pair_forces", "integrate.step"]);
+    // a step without bodies is three passes (lists, contacts, integration), whatever else the
+    // scene has; the list pass is an indirect dispatch of no workgroups unless a rebuild is due
+    assert_eq!(sim.step_plan(), ["neighbor.build_lists", "contact.pair_forces", "integrate.step"]);
 }
 
 #[test]
@@ -121,7 +122,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no friction",
             Specialisation { friction: false, ..base.clone() },
-            &["contact.pair_forces"],
+            &["contact.pair_forces", "neighbor.build_lists"],
             &["hist", "touch", "wall_hist"],
         ),
         // a body still takes its members' torques when grains do not spin
@@ -141,14 +142,15 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no walls",
             Specialisation { n_walls: 0, ..base.clone() },
-            &["contact.pair_forces", "integrate.step"],
+            &["contact.pair_forces", "neighbor.build_lists", "integrate.step"],
             &["walls", "t_walls", "wall_hist", "wall_obs", "wall_mask", "wall_now"],
         ),
         (
             "no bodies",
             Specialisation { n_bodies: 0, ..base.clone() },
-            // integrate.step tells members by index (N_GRAINS): it reads nothing of the bodies
-            &["contact.pair_forces", "observe.reduce"],
+            // integrate.step and contact.pair_forces tell members by index (N_GRAINS): they read
+            // nothing of the bodies
+            &["neighbor.build_lists", "observe.reduce"],
             &["body_of", "bodies", "local"],
         ),
         (

@@ -378,17 +378,19 @@ bindings! {
     TRACERS = 27, "tracers", "array<u32>", "local indices of the tracer grains";
     WALL_NOW = 28, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
     BUILD_STATE = 29, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    T_POS_INT = 30, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 31, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 32, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 33, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 34, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 35, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 36, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
-    S_VEL = 37, "s_vel", "texture_storage_2d<rgba32float, write>", "";
-    S_OMEGA = 38, "s_omega", "texture_storage_2d<rgba32float, write>", "";
-    T_WALLS = 39, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 40, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    BUILD_ARGS = 30, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
+        the contact pass that bins sets them, any other sets x = 0";
+    T_POS_INT = 31, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 32, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 33, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 34, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 35, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 36, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 37, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
+    S_VEL = 38, "s_vel", "texture_storage_2d<rgba32float, write>", "";
+    S_OMEGA = 39, "s_omega", "texture_storage_2d<rgba32float, write>", "";
+    T_WALLS = 40, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 41, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
 }
 
 /// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,

@@ -129,6 +129,19 @@ impl Gpu {
         })
     }
 
+    /// The workgroup counts (x, y, z) of an indirect dispatch, zero at first, that kernels write.
+    pub fn indirect_args(&self, label: &str) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::INDIRECT
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
     /// A plain 2-D texture (one mip level, one sample).
     pub fn texture_2d(
         &self,

@@ -332,6 +332,13 @@ impl Bound {
         self.bind(pass, imm);
         pass.dispatch_workgroups(groups[0], groups[1], 1);
     }
+
+    /// The workgroups are read from `args` (x, y, z as u32) when the dispatch runs: a kernel of
+    /// an earlier dispatch decides them (zero: nothing runs).
+    pub fn dispatch_indirect(&self, pass: &mut wgpu::ComputePass, imm: &abi::Immediates, args: &wgpu::Buffer) {
+        self.bind(pass, imm);
+        pass.dispatch_workgroups_indirect(args, 0);
+    }
 }
 
 /// A 2-D grid of workgroups covering `n` invocations of `WG` each, no dimension above `max_dim`.

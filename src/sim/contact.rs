@@ -1,6 +1,7 @@
 //! Grain-grain contacts (shaders/contact.wgsl with the contact model of contact_model.wgsl and
 //! its sub-models contact_normal_hertz, contact_damping_viscous, contact_tangential_history);
-//! the same pass adds the walls of walls.wgsl and runs the list rebuild of neighbor.wgsl.
+//! the same pass adds the walls of walls.wgsl and bins the spheres when a list rebuild is due
+//! (neighbor.wgsl; the lists are built by neighbor.build_lists, a kernel of its own).
 
 use anyhow::Result;
 
@@ -36,19 +37,19 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (PAIR_OBS, RW),
         (X_BUILD, RW),
         (WALL_OBS, RW),
-        (NBR, RW),
-        (NBR_COUNT, RW),
+        (NBR, R),
+        (NBR_COUNT, R),
         (HIST, RW),
         (TOUCH, RW),
         (WALL_HIST, RW),
         (CELL_HEAD, RW),
         (CELL_NEXT, RW),
         (STATUS, RW),
-        (BODY_OF, R),
         (WORK, RW),
-        (WALL_MASK, RW),
+        (WALL_MASK, R),
         (WALL_NOW, R),
         (BUILD_STATE, RW),
+        (BUILD_ARGS, RW),
         (T_POS_INT, R),
         (T_POS_FRAC, R),
         (T_VEL, R),

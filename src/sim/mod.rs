@@ -44,7 +44,7 @@ pub mod wgsl {
 
 /// Every kernel of the engine.
 pub fn all_kernels() -> Vec<&'static KernelDef> {
-    [integrate::KERNELS, contact::KERNELS, rigid::KERNELS, observe::KERNELS].concat()
+    [integrate::KERNELS, neighbor::KERNELS, contact::KERNELS, rigid::KERNELS, observe::KERNELS].concat()
 }
 
 /// Steps recorded per submission (bounded to keep command buffers small and errors prompt).
@@ -71,6 +71,7 @@ pub struct Counters {
 /// The kernel families, each owning its pipelines.
 struct Kernels {
     integrate: integrate::Integrate,
+    neighbor: neighbor::Neighbor,
     contact: contact::ContactPass,
     rigid: rigid::Rigid,
     observe: observe::Observe,
@@ -168,6 +169,7 @@ impl<'g> Simulation<'g> {
         let res = Resources { buffers: &bufs, views: &mirror.views };
         let kernels = Kernels {
             integrate: integrate::Integrate::new(gpu, &spec, &res)?,
+            neighbor: neighbor::Neighbor::new(gpu, &spec, &res)?,
             contact: contact::ContactPass::new(gpu, &spec, &res)?,
             rigid: rigid::Rigid::new(gpu, &spec, &res)?,
             observe: observe::Observe::new(gpu, &spec, &res)?,
@@ -296,6 +298,8 @@ impl<'g> Simulation<'g> {
         put(slot::TRACERS, gpu.storage("tracers", cast_slice(&tracers)));
         put(slot::WALL_NOW, gpu.storage_zeroed("wall_now", r as u64 * nw as u64 * 2 * v4));
         put(slot::BUILD_STATE, gpu.storage_zeroed("build_state", total * 8));
+        // written by the contact pass, read as the workgroups of neighbor.build_lists
+        put(slot::BUILD_ARGS, gpu.indirect_args("build_args"));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.expect("every binding has a buffer")).collect();
         for (b, bf) in abi::BINDINGS.iter().zip(&bufs) {
             if bf.size() > gpu.limits.max_storage_buffer_binding_size {
@@ -331,6 +335,7 @@ impl<'g> Simulation<'g> {
     fn encode(&self, pass: &mut wgpu::ComputePass, p: Pass, imm: &Immediates) {
         let k = &self.kernels;
         match p {
+            Pass::BuildLists => k.neighbor.build_lists(pass, imm, &self.bufs[slot::BUILD_ARGS as usize]),
             Pass::PairForces => k.contact.pair_forces(pass, imm, self.grain_groups()),
             Pass::BodyStep => k.rigid.body_step(pass, imm),
             Pass::Integrate => k.integrate.step(pass, imm, self.grain_groups()),
@@ -355,6 +360,7 @@ impl<'g> Simulation<'g> {
         let mut slot = 0;
         for s in first..end {
             let level = s + 1;
+            v.push((Pass::BuildLists, self.imm(level, up)));
             v.push((Pass::PairForces, self.imm(level, up)));
             let sample = sampled.get(slot) == Some(&level);
             if level < end && !sample {
@@ -383,6 +389,7 @@ impl<'g> Simulation<'g> {
         self.submit("prime", |sim, pass| {
             sim.encode(pass, Pass::Integrate, &sim.imm(level, abi::IMM_WALLS));
             sim.encode(pass, Pass::PairForces, &sim.imm(level, abi::IMM_BIN_ONLY));
+            sim.encode(pass, Pass::BuildLists, &sim.imm(level, 0));
             sim.encode(pass, Pass::PairForces, &sim.imm(level, 0));
             sim.encode(pass, Pass::BodyStep, &sim.imm(level, 0));
         });

@@ -1,12 +1,70 @@
 //! Neighbour search (shaders/neighbor.wgsl): the cell grid and the sorted Verlet lists, rebuilt
-//! on the GPU inside the contact passes when a grain has moved beyond the trigger (3/4 of half
-//! the skin), with the contact histories carried to the new lists. No pass of its own: this
-//! module plans the grid and turns a saved state's contacts into the first lists.
+//! on the GPU when a grain has moved beyond the trigger (3/4 of half the skin), with the contact
+//! histories carried to the new lists. The contact pass bins the spheres; `neighbor.build_lists`
+//! builds the lists, dispatched indirectly before every contact pass with the workgroups the
+//! binning wrote (none in a step without a rebuild). This module also plans the grid and turns a
+//! saved state's contacts into the first lists.
 
 use anyhow::{bail, Result};
 
+use super::wgsl;
+use crate::gpu::abi::{slot::*, Immediates};
+use crate::gpu::pipeline::{Bound, KernelDef, Resources, Specialisation, R, RW};
+use crate::gpu::Gpu;
 use crate::scenario::Scene;
 use crate::state::State;
+
+pub const BUILD_LISTS: KernelDef = KernelDef {
+    name: "neighbor.build_lists",
+    modules: &[
+        wgsl::COMMON,
+        wgsl::NORMAL_HERTZ,
+        wgsl::DAMPING_VISCOUS,
+        wgsl::TANGENTIAL_HISTORY,
+        wgsl::CONTACT_MODEL,
+        wgsl::WALLS,
+        wgsl::CONTACT_WALLS,
+        wgsl::NEIGHBOR,
+    ],
+    entry: "build_lists",
+    uses: &[
+        (SIM, R),
+        (POS_FRAC, R),
+        (POS_INT, R),
+        (X_BUILD, R),
+        (WALL_OBS, RW),
+        (NBR, RW),
+        (NBR_COUNT, RW),
+        (HIST, RW),
+        (TOUCH, RW),
+        (WALL_HIST, RW),
+        (CELL_HEAD, RW),
+        (CELL_NEXT, R),
+        (STATUS, RW),
+        (BODY_OF, R),
+        (WALL_MASK, RW),
+        (WALL_NOW, R),
+        (BUILD_STATE, RW),
+        (T_WALLS, R),
+    ],
+};
+
+pub const KERNELS: &[&KernelDef] = &[&BUILD_LISTS];
+
+pub struct Neighbor {
+    build_lists: Bound,
+}
+
+impl Neighbor {
+    pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
+        Ok(Neighbor { build_lists: Bound::new(gpu, &BUILD_LISTS, spec, res)? })
+    }
+
+    /// One invocation per sphere, as many workgroups as `args` (the build_args buffer) holds.
+    pub fn build_lists(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, args: &wgpu::Buffer) {
+        self.build_lists.dispatch_indirect(pass, imm, args);
+    }
+}
 
 /// The uniform cell grid of one replica. Each cell is the head of a linked list of the spheres
 /// binned into it (cell_head, cell_next): no capacity per cell, 4 bytes per cell and per sphere.

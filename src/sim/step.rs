@@ -1,9 +1,11 @@
 //! The step as one list of passes: the encoder records it, `Simulation::step_plan` reports it,
 //! and the docs are written from it.
 //!
-//! In steady state a step is three dispatches (two without rigid bodies), in this order:
+//! In steady state a step is four dispatches (three without rigid bodies), in this order:
+//!   neighbor.build_lists       the neighbour lists, when the last contact pass binned the
+//!                              spheres for a rebuild; otherwise an indirect dispatch of nothing
 //!   contact.pair_forces        grain-grain contacts then the walls within reach, per sphere;
-//!                              the neighbour-list rebuild runs here when one is due
+//!                              the spheres bin themselves here when a rebuild is due
 //!   rigid.body_step            members' forces reduced per body; its second half-kick, then the
 //!                              next first half-kick and the move (with bodies)
 //!   integrate.step             each grain's second half-kick, then the next first half-kick and
@@ -16,6 +18,7 @@
 /// One labelled pass of the step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Pass {
+    BuildLists,
     PairForces,
     BodyStep,
     Integrate,
@@ -26,6 +29,7 @@ pub enum Pass {
 impl Pass {
     pub fn label(self) -> &'static str {
         match self {
+            Pass::BuildLists => "neighbor.build_lists",
             Pass::PairForces => "contact.pair_forces",
             Pass::BodyStep => "rigid.body_step",
             Pass::Integrate => "integrate.step",
@@ -40,7 +44,7 @@ impl Pass {
 }
 
 /// Every pass of a step, in order.
-pub const STEP: [Pass; 3] = [Pass::PairForces, Pass::BodyStep, Pass::Integrate];
+pub const STEP: [Pass; 4] = [Pass::BuildLists, Pass::PairForces, Pass::BodyStep, Pass::Integrate];
 
 /// The passes of a step for a scene with or without bodies.
 pub fn plan(has_bodies: bool) -> Vec<Pass> {
@@ -62,7 +66,7 @@ mod tests {
             .collect();
         let labels: Vec<&str> = STEP.iter().map(|p| p.label()).collect();
         assert_eq!(listed, labels);
-        assert_eq!(plan(false).len(), 2);
-        assert_eq!(plan(true).len(), 3);
+        assert_eq!(plan(false).len(), 3);
+        assert_eq!(plan(true).len(), 4);
     }
 }
