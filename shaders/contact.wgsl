@@ -160,12 +160,16 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
         }
     }
+    // the pairs' energy terms, then the walls' (for a grain that may touch one), each added to
+    // the account on its own: the order a pass of walls of its own would give
+    if (ENERGY && update) { work[g] = work[g] + wk; }
     var new_floor = 0.0;
     if (N_WALLS > 0u && !is_member(g)) {   // walls act on free grains
         let own = Own(own_int, own_frac, own_r, own_m, own_type, own_v, own_w);
-        new_floor = wall_contacts(g, r, own, wmask, &f, &tau, &wk);
+        var wk_walls = vec4<f32>(0.0);
+        new_floor = wall_contacts(g, r, own, wmask, &f, &tau, &wk_walls);
+        if (ENERGY && update && wmask != 0u) { work[g] = work[g] + wk_walls; }
     }
-    if (ENERGY && update) { work[g] = work[g] + wk; }
     force[g] = vec4<f32>(f, 0.0);
     // bodies take their members' torques even when grains do not spin
     if (ROTATION || N_BODIES > 0u) { torque[g] = vec4<f32>(tau, 0.0); }
