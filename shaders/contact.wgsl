@@ -1,8 +1,9 @@
-// Grain-grain contacts, gathered per sphere (no float atomics: deterministic sums), then the
-// walls within reach (walls.wgsl), for the same sphere; then the binning of neighbor.wgsl if a
-// rebuild was triggered, which also sets the workgroups of the next neighbor.build_lists (an
-// indirect dispatch, empty otherwise: on a SIMD CPU adapter code a lane skips still runs under
-// its mask, so the build is a kernel of its own rather than a branch of this one).
+// Grain-grain contacts, gathered per sphere (no float atomics: deterministic sums); then the
+// binning of neighbor.wgsl if a rebuild was triggered, which also sets the workgroups of the
+// next neighbor.build_lists (an indirect dispatch, empty otherwise). The walls follow in
+// contact.wall_forces (contact_walls.wgsl), over the grains that may touch one. On a SIMD CPU
+// adapter code that a lane skips still runs under its mask, so the list build and the walls
+// are kernels of their own rather than branches of this one.
 //
 // Every pair is evaluated by both of its spheres, always in the canonical orientation
 // a = lower index, b = higher index, from the same inputs with the same instructions: both
@@ -40,9 +41,26 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         // the trigger word of the next level is raised by the next integrate pass: clear it now
         atomicStore(&status[trigger_word(imm.step + 1u)], 0u);
         // every sphere is at the same stage: sphere 0 binning now means all build next
-        build_args[0] = select(0u, nwg.x, bins_now(0u));
+        let bins0 = bins_now(0u);
+        build_args[0] = select(0u, nwg.x, bins0);
         build_args[1] = nwg.y;
         build_args[2] = 1u;
+        if (N_WALLS > 0u) {
+            if (bins0) {
+                // the next build counts its grains afresh; the old list serves this step's walls
+                atomicStore(&status[ST_WALL_COUNTING], 0u);
+            } else {
+                // the last build's list: its length and the workgroups covering it (x at most
+                // this pass's, which respects the adapter's limit per dimension)
+                let n = atomicLoad(&status[ST_WALL_COUNTING]);
+                atomicStore(&status[ST_WALL_GRAINS], n);
+                let groups = (n + WG - 1u) / WG;
+                let x = min(groups, nwg.x);
+                wall_args[0] = x;
+                wall_args[1] = select(1u, (groups + x - 1u) / max(x, 1u), x > 0u);
+                wall_args[2] = 1u;
+            }
+        }
     }
     if (g >= n_total()) { return; }
     let r = g / N_PER_REPLICA;
@@ -54,8 +72,6 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         return;
     }
     let count = nbr_count[g];
-    var wmask = 0u;
-    if (N_WALLS > 0u) { wmask = wall_mask[g]; }
     let update = has_flag(IMM_UPDATE);
     // this sphere's data, read once (from the mirror textures, as the partners' below)
     let own_t = texel(g);
@@ -160,20 +176,11 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
         }
     }
-    // the pairs' energy terms, then the walls' (for a grain that may touch one), each added to
-    // the account on its own: the order a pass of walls of its own would give
     if (ENERGY && update) { work[g] = work[g] + wk; }
-    var new_floor = 0.0;
-    if (N_WALLS > 0u && !is_member(g)) {   // walls act on free grains
-        let own = Own(own_int, own_frac, own_r, own_m, own_type, own_v, own_w);
-        var wk_walls = vec4<f32>(0.0);
-        new_floor = wall_contacts(g, r, own, wmask, &f, &tau, &wk_walls);
-        if (ENERGY && update && wmask != 0u) { work[g] = work[g] + wk_walls; }
-    }
     force[g] = vec4<f32>(f, 0.0);
     // bodies take their members' torques even when grains do not spin
     if (ROTATION || N_BODIES > 0u) { torque[g] = vec4<f32>(tau, 0.0); }
-    pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w + new_floor);   // w: cleared by observe
+    pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w);   // w: the walls', cleared by observe
 
     // a rebuild was triggered at this level: bin now (the forces above used the exact old lists)
     if (bins) { bin_sphere(g, r); }

@@ -2,10 +2,11 @@
 // grain against a sphere of infinite mass, m_eff = m_i; R_eff = R_i for a plane and a cone,
 // R_i R_c / (R_c + R_i) with R_c = -2 R_w inside a cylinder of radius R_w (as LAMMPS does);
 // the wall's velocity enters the relative velocity; one history vector per grain per wall.
-// The contact law is contact_model.wgsl's, the geometry walls.wgsl's. Called by
-// contact.pair_forces for its grain, for the walls the last rebuild found within reach
-// (wall_mask); with N_WALLS = 0 the loop is compiled out. The walls' motion is computed once per
-// step (integrate.step stores it in wall_now).
+// The contact law is contact_model.wgsl's, the geometry walls.wgsl's. The kernel wall_forces
+// runs after contact.pair_forces, one invocation per grain of wall_list (those the last rebuild
+// found within reach of a wall), for the walls of its wall_mask, and adds their forces to the
+// grain's pair forces in wall order; a scene without walls does not dispatch it. The walls'
+// motion is computed once per step (integrate.step stores it in wall_now).
 
 // The motion of wall k (of all replicas) at this level, as integrate.step stored it.
 fn wall_motion(k: u32) -> WallState {
@@ -89,4 +90,32 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>
         if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }
     }
     return new_floor;
+}
+
+@compute @workgroup_size(WG)
+fn wall_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+               @builtin(local_invocation_index) lid: u32) {
+    let q = sphere_index(wid, nwg, lid);
+    if (q >= atomicLoad(&status[ST_WALL_GRAINS])) { return; }
+    let g = wall_list[q];
+    let r = g / N_PER_REPLICA;
+    let t = texel(g);
+    let pf = textureLoad(t_pos_frac, t, 0);
+    let props = textureLoad(t_props, t, 0);
+    var w = vec3<f32>(0.0);
+    if (ROTATION) { w = textureLoad(t_omega, t, 0).xyz; }
+    let own = Own(textureLoad(t_pos_int, t, 0).xyz, pf.xyz, pf.w, props.y, bitcast<u32>(props.w),
+                  textureLoad(t_vel, t, 0).xyz, w);
+    // the grain's pair forces (contact.pair_forces), then each wall's in turn
+    // (torques only from friction, and kept where the pair pass keeps them)
+    let with_torque = FRICTION && (ROTATION || N_BODIES > 0u);
+    var f = force[g].xyz;
+    var tau = vec3<f32>(0.0);
+    if (with_torque) { tau = torque[g].xyz; }
+    var wk = vec4<f32>(0.0);
+    let new_floor = wall_contacts(g, r, own, wall_mask[g], &f, &tau, &wk);
+    force[g] = vec4<f32>(f, 0.0);
+    if (with_torque) { torque[g] = vec4<f32>(tau, 0.0); }
+    if (ENERGY && has_flag(IMM_UPDATE)) { work[g] = work[g] + wk; }
+    if (FLOOR_COUNT) { let po = pair_obs[g]; pair_obs[g] = vec4<f32>(po.xyz, po.w + new_floor); }
 }

@@ -8,7 +8,8 @@
 //     use the old, exact lists; it sets the workgroups of the next build_lists (build_args);
 //   build_lists, before the contact pass of the next level: every sphere builds its sorted list
 //     from the grid, carries each contact's history over by partner, and finds the walls within
-//     reach. Dispatched indirectly every step, with zero workgroups unless a binning preceded it;
+//     reach (the grains that have any go into wall_list, for contact.wall_forces). Dispatched
+//     indirectly every step, with zero workgroups unless a binning preceded it;
 //   integrate (or rigid) pass after that contact pass: the sphere's cell is emptied for the next
 //     binning.
 // The old lists stay exact throughout: the trigger is 3/4 of half the skin, and a grain moving
@@ -158,7 +159,12 @@ fn build_lists(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     if (g >= n_total() || build_state[g].x != STAGE_BINNED) { return; }
     let r = g / N_PER_REPLICA;
     build_list(g, r);
-    if (N_WALLS > 0u && !is_member(g)) { wall_mask[g] = wall_candidates(g, r); }
+    if (N_WALLS > 0u && !is_member(g)) {
+        let mask = wall_candidates(g, r);
+        wall_mask[g] = mask;
+        // the grains contact.wall_forces visits until the next rebuild
+        if (mask != 0u) { wall_list[atomicAdd(&status[ST_WALL_COUNTING], 1u)] = g; }
+    }
     build_state[g].x = STAGE_BUILT;
     if (g == 0u) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
 }

@@ -104,6 +104,8 @@ pub struct Profile {
     /// the longest list built, and the capacity
     pub longest_list: u32,
     pub list_capacity: u32,
+    /// grains within reach of a wall (the wall pass's work)
+    pub wall_grains: u32,
 }
 
 pub fn profile_scene(gpu: &Gpu, scene: &Scene, state: Option<&crate::state::State>, steps: u64) -> Result<Profile> {
@@ -129,19 +131,21 @@ pub fn profile_scene(gpu: &Gpu, scene: &Scene, state: Option<&crate::state::Stat
         rebuilds_per_step,
         longest_list: sim.counters.max_neighbors_seen,
         list_capacity: sim.spec.max_nbr,
+        wall_grains: sim.counters.wall_grains,
     })
 }
 
 pub fn profile_table(name: &str, p: &Profile) -> String {
     let sum: f64 = p.passes.iter().map(|x| x.1).sum();
     let mut s = format!(
-        "{name}: {} spheres ({} grains), {:.2} neighbours per sphere (longest list {} of {}), {:.2} contacts per grain, {:.0} B of GPU memory per sphere\n",
+        "{name}: {} spheres ({} grains), {:.2} neighbours per sphere (longest list {} of {}), {:.2} contacts per grain, {} grains near a wall, {:.0} B of GPU memory per sphere\n",
         p.spheres,
         p.grains,
         p.neighbours_per_sphere,
         p.longest_list,
         p.list_capacity,
         p.contacts_per_grain,
+        p.wall_grains,
         p.gpu_bytes as f64 / p.spheres as f64
     );
     s += &format!(

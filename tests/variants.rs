@@ -48,6 +48,11 @@ fn scenes_turn_on_only_the_effects_they_use() {
     let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
     assert!(!sim.spec.friction && !sim.spec.rotation && !sim.spec.gravity);
     assert_eq!(sim.spec.n_walls, 0, "the wall loop is compiled out (N_WALLS = 0)");
+    assert_eq!(
+        sim.step_plan(),
+        ["neighbor.build_lists", "contact.pair_forces", "integrate.step"],
+        "no wall pass without walls"
+    );
     // friction turns on history and rotation; walls and gravity as given
     let mut t = run_header(1e-6, 1, [0.0, 0.0, -9.81], [-0.01; 3], [0.01; 3]);
     t += &material("grain", K_N, 1.3e8, 0.0, 0.0, 0.5);
@@ -61,9 +66,13 @@ fn scenes_turn_on_only_the_effects_they_use() {
     let s = scene_with(&t, &["effects.rotation=false"]);
     let sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
     assert!(sim.spec.friction && !sim.spec.rotation);
-    // a step without bodies is three passes (lists, contacts, integration), whatever else the
-    // scene has; the list pass is an indirect dispatch of no workgroups unless a rebuild is due
-    assert_eq!(sim.step_plan(), ["neighbor.build_lists", "contact.pair_forces", "integrate.step"]);
+    // a step without bodies is four passes (lists, contacts, walls, integration), whatever else
+    // the scene has; the list pass is an indirect dispatch of no workgroups unless a rebuild is
+    // due, the wall pass one over the grains near a wall
+    assert_eq!(
+        sim.step_plan(),
+        ["neighbor.build_lists", "contact.pair_forces", "contact.wall_forces", "integrate.step"]
+    );
 }
 
 #[test]
@@ -122,7 +131,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no friction",
             Specialisation { friction: false, ..base.clone() },
-            &["contact.pair_forces", "neighbor.build_lists"],
+            &["contact.pair_forces", "contact.wall_forces", "neighbor.build_lists"],
             &["hist", "touch", "wall_hist"],
         ),
         // a body still takes its members' torques when grains do not spin
@@ -142,7 +151,8 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no walls",
             Specialisation { n_walls: 0, ..base.clone() },
-            &["contact.pair_forces", "neighbor.build_lists", "integrate.step"],
+            // (contact.wall_forces is not even built without walls: scenes_turn_on_only_the_effects_they_use)
+            &["neighbor.build_lists", "integrate.step"],
             &["walls", "t_walls", "wall_hist", "wall_obs", "wall_mask", "wall_now"],
         ),
         (
@@ -156,7 +166,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no energy budget",
             Specialisation { energy: false, ..base.clone() },
-            &["contact.pair_forces", "observe.reduce"],
+            &["contact.pair_forces", "contact.wall_forces", "observe.reduce"],
             &["work"],
         ),
         ("no tracers", Specialisation { n_tracers: 0, ..base.clone() }, &["observe.reduce"], &["tracers"]),

@@ -210,7 +210,11 @@ gpu_consts! { STATUS_CONSTS;
     ST_MAX_CANDIDATES = 6;
     /// status word: smallest step at which a flag was raised
     ST_BAD_STEP = 7;
-    STATUS_WORDS = 8;
+    /// status word: grains in wall_list, as contact.wall_forces reads it
+    ST_WALL_GRAINS = 8;
+    /// status word: grains the list build in progress has put into wall_list
+    ST_WALL_COUNTING = 9;
+    STATUS_WORDS = 10;
     /// a grain left the domain, or a position became non-finite
     FLAG_DOMAIN = 1;
     FLAG_OVERLAP = 2;
@@ -380,17 +384,20 @@ bindings! {
     BUILD_STATE = 29, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
     BUILD_ARGS = 30, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
         the contact pass that bins sets them, any other sets x = 0";
-    T_POS_INT = 31, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 32, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 33, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 34, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 35, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 36, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 37, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
-    S_VEL = 38, "s_vel", "texture_storage_2d<rgba32float, write>", "";
-    S_OMEGA = 39, "s_omega", "texture_storage_2d<rgba32float, write>", "";
-    T_WALLS = 40, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 41, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    WALL_LIST = 31, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
+        in no particular order): contact.wall_forces runs one invocation each";
+    WALL_ARGS = 32, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
+    T_POS_INT = 33, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 34, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 35, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 36, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 37, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 38, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 39, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
+    S_VEL = 40, "s_vel", "texture_storage_2d<rgba32float, write>", "";
+    S_OMEGA = 41, "s_omega", "texture_storage_2d<rgba32float, write>", "";
+    T_WALLS = 42, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 43, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
 }
 
 /// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,

@@ -1,7 +1,9 @@
 //! Grain-grain contacts (shaders/contact.wgsl with the contact model of contact_model.wgsl and
 //! its sub-models contact_normal_hertz, contact_damping_viscous, contact_tangential_history);
-//! the same pass adds the walls of walls.wgsl and bins the spheres when a list rebuild is due
-//! (neighbor.wgsl; the lists are built by neighbor.build_lists, a kernel of its own).
+//! the same pass bins the spheres when a list rebuild is due (neighbor.wgsl; the lists are
+//! built by neighbor.build_lists, a kernel of its own). Then contact.wall_forces
+//! (shaders/contact_walls.wgsl, the geometry of walls.wgsl) adds the walls' forces for the grains
+//! the last rebuild found near one.
 
 use anyhow::Result;
 
@@ -36,20 +38,50 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (TORQUE, RW),
         (PAIR_OBS, RW),
         (X_BUILD, RW),
-        (WALL_OBS, RW),
         (NBR, R),
         (NBR_COUNT, R),
         (HIST, RW),
         (TOUCH, RW),
-        (WALL_HIST, RW),
         (CELL_HEAD, RW),
         (CELL_NEXT, RW),
         (STATUS, RW),
         (WORK, RW),
-        (WALL_MASK, R),
-        (WALL_NOW, R),
         (BUILD_STATE, RW),
         (BUILD_ARGS, RW),
+        (WALL_ARGS, RW),
+        (T_POS_INT, R),
+        (T_POS_FRAC, R),
+        (T_VEL, R),
+        (T_OMEGA, R),
+        (T_PROPS, R),
+        (T_PAIRS, R),
+    ],
+};
+
+pub const WALL_FORCES: KernelDef = KernelDef {
+    name: "contact.wall_forces",
+    modules: &[
+        wgsl::COMMON,
+        wgsl::NORMAL_HERTZ,
+        wgsl::DAMPING_VISCOUS,
+        wgsl::TANGENTIAL_HISTORY,
+        wgsl::CONTACT_MODEL,
+        wgsl::WALLS,
+        wgsl::CONTACT_WALLS,
+    ],
+    entry: "wall_forces",
+    uses: &[
+        (SIM, R),
+        (FORCE, RW),
+        (TORQUE, RW),
+        (PAIR_OBS, RW),
+        (WALL_OBS, RW),
+        (WALL_HIST, RW),
+        (STATUS, RW),
+        (WORK, RW),
+        (WALL_MASK, R),
+        (WALL_NOW, R),
+        (WALL_LIST, R),
         (T_POS_INT, R),
         (T_POS_FRAC, R),
         (T_VEL, R),
@@ -60,7 +92,7 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
     ],
 };
 
-pub const KERNELS: &[&KernelDef] = &[&PAIR_FORCES];
+pub const KERNELS: &[&KernelDef] = &[&PAIR_FORCES, &WALL_FORCES];
 
 /// The pair table of each replica, [r * T * T + a * T + b].
 pub fn pack_pairs(scenes: &[Scene]) -> Vec<PairParams> {
@@ -84,14 +116,24 @@ pub fn pack_pairs(scenes: &[Scene]) -> Vec<PairParams> {
 
 pub struct ContactPass {
     pair_forces: Bound,
+    /// absent in a scene without walls
+    wall_forces: Option<Bound>,
 }
 
 impl ContactPass {
     pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
-        Ok(ContactPass { pair_forces: Bound::new(gpu, &PAIR_FORCES, spec, res)? })
+        let wall_forces = if spec.n_walls > 0 { Some(Bound::new(gpu, &WALL_FORCES, spec, res)?) } else { None };
+        Ok(ContactPass { pair_forces: Bound::new(gpu, &PAIR_FORCES, spec, res)?, wall_forces })
     }
 
     pub fn pair_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: [u32; 2]) {
         self.pair_forces.dispatch(pass, imm, groups);
+    }
+
+    /// One invocation per grain of wall_list, as many workgroups as `args` (wall_args) holds.
+    pub fn wall_forces(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, args: &wgpu::Buffer) {
+        if let Some(k) = &self.wall_forces {
+            k.dispatch_indirect(pass, imm, args);
+        }
     }
 }

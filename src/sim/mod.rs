@@ -66,6 +66,8 @@ pub struct GrainState {
 pub struct Counters {
     pub rebuilds: u32,
     pub max_neighbors_seen: u32,
+    /// grains the last rebuild found within reach of a wall (contact.wall_forces visits them)
+    pub wall_grains: u32,
 }
 
 /// The kernel families, each owning its pipelines.
@@ -300,6 +302,9 @@ impl<'g> Simulation<'g> {
         put(slot::BUILD_STATE, gpu.storage_zeroed("build_state", total * 8));
         // written by the contact pass, read as the workgroups of neighbor.build_lists
         put(slot::BUILD_ARGS, gpu.indirect_args("build_args"));
+        // the grains near a wall (neighbor.build_lists), and the workgroups of contact.wall_forces
+        put(slot::WALL_LIST, gpu.storage_zeroed("wall_list", if nw > 0 { total * 4 } else { 4 }));
+        put(slot::WALL_ARGS, gpu.indirect_args("wall_args"));
         let bufs: Vec<wgpu::Buffer> = bufs.into_iter().map(|b| b.expect("every binding has a buffer")).collect();
         for (b, bf) in abi::BINDINGS.iter().zip(&bufs) {
             if bf.size() > gpu.limits.max_storage_buffer_binding_size {
@@ -316,7 +321,7 @@ impl<'g> Simulation<'g> {
 
     /// Labels of the passes one ordinary step records, in order (no sample).
     pub fn step_plan(&self) -> Vec<&'static str> {
-        step::plan(self.n_bodies > 0).iter().map(|p| p.label()).collect()
+        step::plan(self.n_bodies > 0, self.n_walls > 0).iter().map(|p| p.label()).collect()
     }
 
     pub fn ids(&self, replica: usize) -> &[u64] {
@@ -337,6 +342,7 @@ impl<'g> Simulation<'g> {
         match p {
             Pass::BuildLists => k.neighbor.build_lists(pass, imm, &self.bufs[slot::BUILD_ARGS as usize]),
             Pass::PairForces => k.contact.pair_forces(pass, imm, self.grain_groups()),
+            Pass::WallForces => k.contact.wall_forces(pass, imm, &self.bufs[slot::WALL_ARGS as usize]),
             Pass::BodyStep => k.rigid.body_step(pass, imm),
             Pass::Integrate => k.integrate.step(pass, imm, self.grain_groups()),
             Pass::Observe => k.observe.reduce(pass, imm),
@@ -362,6 +368,9 @@ impl<'g> Simulation<'g> {
             let level = s + 1;
             v.push((Pass::BuildLists, self.imm(level, up)));
             v.push((Pass::PairForces, self.imm(level, up)));
+            if self.n_walls > 0 {
+                v.push((Pass::WallForces, self.imm(level, up)));
+            }
             let sample = sampled.get(slot) == Some(&level);
             if level < end && !sample {
                 // the second half of this step fused with the first half of the next
@@ -391,6 +400,7 @@ impl<'g> Simulation<'g> {
             sim.encode(pass, Pass::PairForces, &sim.imm(level, abi::IMM_BIN_ONLY));
             sim.encode(pass, Pass::BuildLists, &sim.imm(level, 0));
             sim.encode(pass, Pass::PairForces, &sim.imm(level, 0));
+            sim.encode(pass, Pass::WallForces, &sim.imm(level, 0));
             sim.encode(pass, Pass::BodyStep, &sim.imm(level, 0));
         });
         self.check_status(&[])?;
@@ -456,6 +466,7 @@ impl<'g> Simulation<'g> {
         let word = |w: u32| st[w as usize];
         self.counters.rebuilds = word(abi::ST_N_REBUILDS);
         self.counters.max_neighbors_seen = word(abi::ST_MAX_NBR_SEEN);
+        self.counters.wall_grains = word(abi::ST_WALL_GRAINS);
         if word(abi::ST_FLAGS) != 0 {
             return Err(self.diagnose(&st));
         }
@@ -670,7 +681,8 @@ impl<'g> Simulation<'g> {
             return Ok(None);
         }
         let per_submit = 256u64;
-        let queries = 2 * 4 * (per_submit as u32 + 2);
+        // two timestamps per pass: every pass of a step, and the split halves at the ends
+        let queries = 2 * step::STEP.len() as u32 * (per_submit as u32 + 2);
         let set = self.gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
             label: Some("profile"),
             ty: wgpu::QueryType::Timestamp,
@@ -683,7 +695,7 @@ impl<'g> Simulation<'g> {
             mapped_at_creation: false,
         });
         let period_s = self.gpu.queue.get_timestamp_period() as f64 * 1e-9;
-        let labels: Vec<Pass> = step::plan(self.n_bodies > 0);
+        let labels: Vec<Pass> = step::plan(self.n_bodies > 0, self.n_walls > 0);
         let mut total = vec![0.0f64; labels.len()];
         let mut done = 0;
         while done < steps {

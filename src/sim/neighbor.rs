@@ -45,6 +45,7 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
         (WALL_MASK, RW),
         (WALL_NOW, R),
         (BUILD_STATE, RW),
+        (WALL_LIST, RW),
         (T_WALLS, R),
     ],
 };

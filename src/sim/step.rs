@@ -1,11 +1,14 @@
 //! The step as one list of passes: the encoder records it, `Simulation::step_plan` reports it,
 //! and the docs are written from it.
 //!
-//! In steady state a step is four dispatches (three without rigid bodies), in this order:
+//! In steady state a step is five dispatches (fewer without walls or rigid bodies), in this
+//! order:
 //!   neighbor.build_lists       the neighbour lists, when the last contact pass binned the
 //!                              spheres for a rebuild; otherwise an indirect dispatch of nothing
-//!   contact.pair_forces        grain-grain contacts then the walls within reach, per sphere;
-//!                              the spheres bin themselves here when a rebuild is due
+//!   contact.pair_forces        grain-grain contacts, per sphere; the spheres bin themselves
+//!                              here when a rebuild is due
+//!   contact.wall_forces        the walls' forces on the grains near one (an indirect dispatch
+//!                              over the list the last rebuild made)
 //!   rigid.body_step            members' forces reduced per body; its second half-kick, then the
 //!                              next first half-kick and the move (with bodies)
 //!   integrate.step             each grain's second half-kick, then the next first half-kick and
@@ -20,6 +23,7 @@
 pub enum Pass {
     BuildLists,
     PairForces,
+    WallForces,
     BodyStep,
     Integrate,
     /// not part of the step: a sample record (sample steps only)
@@ -31,6 +35,7 @@ impl Pass {
         match self {
             Pass::BuildLists => "neighbor.build_lists",
             Pass::PairForces => "contact.pair_forces",
+            Pass::WallForces => "contact.wall_forces",
             Pass::BodyStep => "rigid.body_step",
             Pass::Integrate => "integrate.step",
             Pass::Observe => "observe.reduce",
@@ -41,14 +46,19 @@ impl Pass {
     pub fn needs_bodies(self) -> bool {
         matches!(self, Pass::BodyStep)
     }
+
+    /// Passes that only scenes with walls run.
+    pub fn needs_walls(self) -> bool {
+        matches!(self, Pass::WallForces)
+    }
 }
 
 /// Every pass of a step, in order.
-pub const STEP: [Pass; 4] = [Pass::BuildLists, Pass::PairForces, Pass::BodyStep, Pass::Integrate];
+pub const STEP: [Pass; 5] = [Pass::BuildLists, Pass::PairForces, Pass::WallForces, Pass::BodyStep, Pass::Integrate];
 
-/// The passes of a step for a scene with or without bodies.
-pub fn plan(has_bodies: bool) -> Vec<Pass> {
-    STEP.iter().copied().filter(|p| has_bodies || !p.needs_bodies()).collect()
+/// The passes of a step for a scene with or without bodies and walls.
+pub fn plan(has_bodies: bool, has_walls: bool) -> Vec<Pass> {
+    STEP.iter().copied().filter(|p| (has_bodies || !p.needs_bodies()) && (has_walls || !p.needs_walls())).collect()
 }
 
 #[cfg(test)]
@@ -66,7 +76,7 @@ mod tests {
             .collect();
         let labels: Vec<&str> = STEP.iter().map(|p| p.label()).collect();
         assert_eq!(listed, labels);
-        assert_eq!(plan(false).len(), 3);
-        assert_eq!(plan(true).len(), 4);
+        assert_eq!(plan(false, false).len(), 3);
+        assert_eq!(plan(true, true).len(), 5);
     }
 }
