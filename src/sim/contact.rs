@@ -18,17 +18,7 @@ pub const MODEL: [&str; 4] = [wgsl::NORMAL_HERTZ, wgsl::DAMPING_VISCOUS, wgsl::T
 
 pub const PAIR_FORCES: KernelDef = KernelDef {
     name: "contact.pair_forces",
-    modules: &[
-        wgsl::COMMON,
-        wgsl::NORMAL_HERTZ,
-        wgsl::DAMPING_VISCOUS,
-        wgsl::TANGENTIAL_HISTORY,
-        wgsl::CONTACT_MODEL,
-        wgsl::WALLS,
-        wgsl::CONTACT_WALLS,
-        wgsl::NEIGHBOR,
-        wgsl::CONTACT,
-    ],
+    modules: with_contact_model!(wgsl::NEIGHBOR, wgsl::CONTACT),
     entry: "pair_forces",
     uses: &[
         (SIM, R),
@@ -60,15 +50,7 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
 
 pub const WALL_FORCES: KernelDef = KernelDef {
     name: "contact.wall_forces",
-    modules: &[
-        wgsl::COMMON,
-        wgsl::NORMAL_HERTZ,
-        wgsl::DAMPING_VISCOUS,
-        wgsl::TANGENTIAL_HISTORY,
-        wgsl::CONTACT_MODEL,
-        wgsl::WALLS,
-        wgsl::CONTACT_WALLS,
-    ],
+    modules: with_contact_model!(),
     entry: "wall_forces",
     uses: &[
         (SIM, R),

@@ -3,6 +3,23 @@
 //! submission, sampled observables and run-health checks. The host never reads the state
 //! inside the step loop; it reads the status words and the sampled records once per submission.
 
+/// The WGSL modules of the kernels that hold the contact model and the walls' geometry (the
+/// pair pass, the wall pass, the list build), in order, then `$more`.
+macro_rules! with_contact_model {
+    ($($more:expr),*) => {
+        &[
+            $crate::sim::wgsl::COMMON,
+            $crate::sim::wgsl::NORMAL_HERTZ,
+            $crate::sim::wgsl::DAMPING_VISCOUS,
+            $crate::sim::wgsl::TANGENTIAL_HISTORY,
+            $crate::sim::wgsl::CONTACT_MODEL,
+            $crate::sim::wgsl::WALLS,
+            $crate::sim::wgsl::CONTACT_WALLS,
+            $($more),*
+        ]
+    };
+}
+
 pub mod contact;
 pub mod fixed;
 pub mod integrate;

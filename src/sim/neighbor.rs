@@ -16,16 +16,7 @@ use crate::state::State;
 
 pub const BUILD_LISTS: KernelDef = KernelDef {
     name: "neighbor.build_lists",
-    modules: &[
-        wgsl::COMMON,
-        wgsl::NORMAL_HERTZ,
-        wgsl::DAMPING_VISCOUS,
-        wgsl::TANGENTIAL_HISTORY,
-        wgsl::CONTACT_MODEL,
-        wgsl::WALLS,
-        wgsl::CONTACT_WALLS,
-        wgsl::NEIGHBOR,
-    ],
+    modules: with_contact_model!(wgsl::NEIGHBOR),
     entry: "build_lists",
     uses: &[
         (SIM, R),
