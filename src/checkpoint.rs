@@ -15,8 +15,9 @@ use serde::{Deserialize, Serialize};
 use crate::observe::Sample;
 
 pub const MAGIC: &str = "VIBRODEM-CHECKPOINT";
-/// 2: histories and build positions of 12 bytes, the build_args buffer (1: before).
-pub const VERSION: u32 = 2;
+/// 3: grains laid out in cell order (src/sim/order.rs); 2: histories and build positions of
+/// 12 bytes, the build_args buffer (1: before).
+pub const VERSION: u32 = 3;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {

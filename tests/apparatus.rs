@@ -258,3 +258,51 @@ fn a_run_from_a_state_continues_the_packing() {
     eprintln!("restart: largest position difference after 1000 steps {d:.3e} m");
     assert!(d < 1e-8);
 }
+
+#[test]
+fn grains_laid_out_in_cell_order_run_as_when_laid_out_as_listed() {
+    // The same driven packing (lid, vane, histories, tracers) with its grains in GPU memory in
+    // cell order and as listed: at the start the state read back is the same bit for bit (the
+    // orders map back), and after 740 driven steps the grains, the contact histories and the
+    // tracers agree to f32 rounding: only the order of the force sums differs.
+    use vibrodem::scenario::schema::GrainOrderKey;
+    let st = prepared(true);
+    let mut base = from_state(small_apparatus(120, 2.6e-5, 200.0, Some(2e-5)), &st);
+    base.choose_tracers(12);
+    let mut cells = base.clone();
+    cells.grain_order = GrainOrderKey::Cells;
+    let mut listed = base.clone();
+    listed.grain_order = GrainOrderKey::Input;
+    let mut a = continuing(std::slice::from_ref(&cells), &st);
+    let mut b = continuing(std::slice::from_ref(&listed), &st);
+    assert!(!a.laid_out_as_listed(0) && b.laid_out_as_listed(0), "the poured packing is not in cell order");
+    assert_eq!(a.ids(0), b.ids(0));
+    let (sa, sb) = (a.snapshot(&cells, 0, "").unwrap(), b.snapshot(&listed, 0, "").unwrap());
+    assert_eq!((&sa.grains, &sa.pairs, &sa.walls), (&sb.grains, &sb.pairs, &sb.walls), "start states differ");
+    assert!(!sa.pairs.is_empty() && !sa.walls.is_empty());
+    let (ra, rb) = (a.advance(740, 370).unwrap(), b.advance(740, 370).unwrap());
+    let (xa, xb) = (a.read_state().unwrap().remove(0), b.read_state().unwrap().remove(0));
+    let dx = xa.iter().zip(&xb).map(|(p, q)| (0..3).map(|k| (p.x_m[k] - q.x_m[k]).abs()).fold(0.0, f64::max));
+    let dx = dx.fold(0.0, f64::max);
+    let (sa, sb) = (a.snapshot(&cells, 0, "").unwrap(), b.snapshot(&listed, 0, "").unwrap());
+    let ends = |s: &State| s.pairs.iter().map(|p| (p.a, p.b)).collect::<Vec<_>>();
+    assert_eq!(ends(&sa), ends(&sb), "different contacts");
+    let ds =
+        sa.pairs.iter().zip(&sb.pairs).map(|(p, q)| (0..3).map(|k| (p.s_m[k] - q.s_m[k]).abs()).fold(0.0, f32::max));
+    let ds = ds.fold(0.0, f32::max);
+    let s_max = sb.pairs.iter().flat_map(|p| p.s_m).fold(0.0, |m: f32, x| m.max(x.abs()));
+    let (ka, kb) = (ra[0].last().unwrap().get(field::K), rb[0].last().unwrap().get(field::K));
+    // tracer t's recorded x is its grain's (input index cells.tracers[t])
+    let last = ra[0].last().unwrap();
+    let dt = (0..12)
+        .map(|t| {
+            let f = field::tracer(cells.walls.len(), cells.bodies.len(), t);
+            (last.get(f) + last.get(f + 1) - xa[cells.tracers[t] as usize].x_m[0]).abs()
+        })
+        .fold(0.0, f64::max);
+    eprintln!("cell order vs listed after 740 steps: positions {dx:.2e} m, histories {ds:.2e} of {s_max:.2e} m, K {ka:.6e} / {kb:.6e} J, tracers {dt:.2e} m");
+    assert!(dx < 1e-9, "positions differ by {dx:e} m");
+    assert!(ds < 1e-3 * s_max, "histories differ by {ds:e} m");
+    assert!((ka - kb).abs() < 1e-5 * kb);
+    assert!(dt < 1e-9, "a tracer is not its grain: {dt:e} m");
+}

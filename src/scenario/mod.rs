@@ -194,6 +194,8 @@ pub struct Scene {
     pub positions: Positions,
     pub max_neighbors: u32,
     pub rebuild_every_step: bool,
+    /// How the grains are laid out in GPU memory (src/sim/order.rs).
+    pub grain_order: schema::GrainOrderKey,
     pub domain_lo_m: [f64; 3],
     pub domain_hi_m: [f64; 3],
     pub effects: Effects,
@@ -437,6 +439,7 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
         positions: run.positions,
         max_neighbors,
         rebuild_every_step: f.run.rebuild_every_step,
+        grain_order: f.run.grain_order,
         domain_lo_m: f.domain.lo_m,
         domain_hi_m: f.domain.hi_m,
         effects,

@@ -79,6 +79,9 @@ pub struct RunSection {
     /// Rebuild the neighbour list every step (a check of history carrying; slow).
     #[serde(default)]
     pub rebuild_every_step: bool,
+    /// The order of the grains in GPU memory (src/sim/order.rs); outputs are in input order either way.
+    #[serde(default)]
+    pub grain_order: GrainOrderKey,
 }
 
 fn default_sample_every() -> u64 {
@@ -93,6 +96,17 @@ fn default_gravity() -> [f64; 3] {
 fn default_max_overlap() -> f64 {
     0.05
 }
+/// The order of the grains in GPU memory: by grid cell along a Morton curve (neighbours close in
+/// memory), as listed, or (auto) by cell from src/sim/order.rs's CELL_ORDER_FROM grains.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GrainOrderKey {
+    #[default]
+    Auto,
+    Cells,
+    Input,
+}
+
 /// How positions are stored on the GPU (src/sim/fixed.rs).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]

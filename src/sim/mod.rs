@@ -26,6 +26,7 @@ pub mod integrate;
 pub mod mirror;
 pub mod neighbor;
 pub mod observe;
+pub mod order;
 pub mod pack;
 pub mod rigid;
 pub mod step;
@@ -111,7 +112,10 @@ pub struct Simulation<'g> {
     pub unit_m: f64,
     /// Time level of the current state: t = step * dt.
     pub step: u64,
+    /// user ids of each replica, in input order
     ids: Vec<Vec<u64>>,
+    /// where each grain sits in the GPU's arrays (src/sim/order.rs)
+    layout: order::Layout,
     bufs: Vec<wgpu::Buffer>,
     mirror: mirror::Mirror,
     kernels: Kernels,
@@ -169,6 +173,14 @@ impl<'g> Simulation<'g> {
         let n = s0.particles.len() + s0.n_members();
         let r = scenes.len();
         let grid = neighbor::plan_grid(s0);
+        // the grains in space order; everything below sees the scenes and states as laid out
+        let layout = order::Layout::new(scenes, &grid);
+        let laid: Vec<(Scene, Option<State>)> =
+            scenes.iter().enumerate().map(|(r, s)| layout.lay_out(r, s, states.get(r).copied())).collect();
+        let scenes: Vec<Scene> = laid.iter().map(|x| x.0.clone()).collect();
+        let states: Vec<&State> = laid.iter().filter_map(|x| x.1.as_ref()).collect();
+        let (scenes, states) = (&scenes[..], &states[..]);
+        let s0 = &scenes[0];
         let max_nbr = scenes.iter().map(|s| s.max_neighbors).max().unwrap();
         let texels: Vec<u64> = abi::MIRRORS
             .iter()
@@ -182,6 +194,7 @@ impl<'g> Simulation<'g> {
         let spec = specialise(s0, r, n, max_nbr, texel_shift);
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
         let (bufs, ids, props) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let ids = ids.iter().enumerate().map(|(r, v)| layout.to_input(r, v)).collect();
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
         mirror.upload(gpu, slot::T_PROPS, cast_slice(&props))?;
@@ -206,6 +219,7 @@ impl<'g> Simulation<'g> {
             unit_m,
             step: 0,
             ids,
+            layout,
             bufs,
             mirror,
             kernels,
@@ -341,6 +355,12 @@ impl<'g> Simulation<'g> {
         step::plan(self.n_bodies > 0, self.n_walls > 0).iter().map(|p| p.label()).collect()
     }
 
+    /// Whether one replica's grains sit in GPU memory as listed (else in cell order: src/sim/order.rs).
+    pub fn laid_out_as_listed(&self, replica: usize) -> bool {
+        self.layout.is_identity(replica)
+    }
+
+    /// The user ids of one replica's spheres, in input order.
     pub fn ids(&self, replica: usize) -> &[u64] {
         &self.ids[replica]
     }
@@ -503,7 +523,8 @@ impl<'g> Simulation<'g> {
         let word = |w: u32| st[w as usize];
         let flags = word(abi::ST_FLAGS);
         let g = word(abi::ST_FIRST_BAD) as usize;
-        let (r, i) = (g / self.n.max(1), g % self.n.max(1));
+        let (r, l) = (g / self.n.max(1), g % self.n.max(1));
+        let i = if r < self.replicas { self.layout.input_index(r, l) } else { l };
         let id = self.ids.get(r).and_then(|v| v.get(i)).copied().unwrap_or(0);
         let at = format!("grain id {id} (replica {r}) at step {}", word(abi::ST_BAD_STEP));
         let state = self.read_state().ok().and_then(|s| s.get(r).and_then(|v| v.get(i)).copied());
@@ -590,23 +611,33 @@ impl<'g> Simulation<'g> {
         let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[4]);
         let nonzero = |h: [f32; 3]| h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0;
         let mut pairs = Vec::new();
+        // layout positions back to input indices; a pair whose ends swap order keeps a < b
+        // with its displacement negated (s_ba = -s_ab)
+        let input = |l: usize| self.layout.input_index(replica, l) as u32;
         for i in 0..n {
             for k in 0..cnt[i] as usize {
                 let (j, h) = (nbr[i * m + k] as usize, hist[i * m + k]);
                 if i < j && nonzero(h) {
-                    pairs.push(PairHistory { a: i as u32, b: j as u32, s_m: h });
+                    let (a, b) = (input(i), input(j));
+                    pairs.push(if a < b {
+                        PairHistory { a, b, s_m: h }
+                    } else {
+                        PairHistory { a: b, b: a, s_m: h.map(|x| -x) }
+                    });
                 }
             }
         }
+        pairs.sort_by_key(|p| (p.a, p.b));
         let mut walls = Vec::new();
         for i in 0..n {
             for w in 0..nw {
                 let h = whist[i * nw + w];
                 if nonzero(h) {
-                    walls.push(WallHistory { grain: i as u32, wall: w as u32, s_m: h });
+                    walls.push(WallHistory { grain: input(i), wall: w as u32, s_m: h });
                 }
             }
         }
+        walls.sort_by_key(|h| (h.grain, h.wall));
         let grains = scene
             .particles
             .iter()
@@ -761,15 +792,16 @@ impl<'g> Simulation<'g> {
         Ok(t.elapsed().as_secs_f64() / reps as f64)
     }
 
-    /// The neighbour-list length of every sphere of every replica (diagnostics and tests).
+    /// The neighbour-list length of every sphere of every replica, in input order (diagnostics and tests).
     pub fn neighbor_counts(&self) -> Result<Vec<u32>> {
         let bytes = (self.n * self.replicas * 4) as u64;
         let d = self.gpu.read(&[(&self.bufs[slot::NBR_COUNT as usize], 0, bytes)])?;
-        Ok(bytemuck::pod_collect_to_vec(&d[0]))
+        let c: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
+        Ok(c.chunks(self.n.max(1)).enumerate().flat_map(|(r, v)| self.layout.to_input(r, v)).collect())
     }
 
     /// Radius (m), mass (kg; a member's share of its body) and material of every sphere of every
-    /// replica, as the GPU holds them.
+    /// replica, as the GPU holds them, in input order.
     pub fn sphere_props(&self) -> Result<Vec<Vec<(f64, f64, usize)>>> {
         let bytes = (self.n * self.replicas * 16) as u64;
         let d = self.gpu.read(&[(&self.bufs[slot::POS_FRAC as usize], 0, bytes)])?;
@@ -780,7 +812,7 @@ impl<'g> Simulation<'g> {
         for g in 0..self.n * self.replicas {
             out[g / self.n].push((fr[4 * g + 3] as f64, pr[4 * g] as f64, pr[4 * g + 3].to_bits() as usize));
         }
-        Ok(out)
+        Ok(out.iter().enumerate().map(|(r, v)| self.layout.to_input(r, v)).collect())
     }
 
     /// Per replica and sphere: 0 for a free grain, b + 1 for a member of body b (LAMMPS's `mol`).
@@ -792,7 +824,7 @@ impl<'g> Simulation<'g> {
         vec![v; self.replicas]
     }
 
-    /// Reads the whole state of every replica (for dumps, tests and diagnostics only).
+    /// Reads the whole state of every replica, in input order (for dumps, tests and diagnostics only).
     pub fn read_state(&self) -> Result<Vec<Vec<GrainState>>> {
         let bytes = (self.n * self.replicas * 16) as u64;
         let idx = [slot::POS_FRAC, slot::POS_INT, slot::VEL, slot::OMEGA, slot::FORCE, slot::TORQUE];
@@ -811,6 +843,6 @@ impl<'g> Simulation<'g> {
                 tau_n_m: v3(&f[5]),
             });
         }
-        Ok(out)
+        Ok(out.iter().enumerate().map(|(r, v)| self.layout.to_input(r, v)).collect())
     }
 }
