@@ -212,8 +212,9 @@ pub fn large_bed(gpu: &Gpu, n: usize, steps: u64) -> Result<(f64, f64, f64)> {
 /// A dense frictional bed of `n` grains: a face-centred cubic packing (spacing 2.02 R: the
 /// partners of a grain all within the skin, none touching) in a box with a floor vibrated at
 /// A = 0.026 mm, 200 Hz, under gravity; the paper's contact law and time step. The load of a
-/// settled bed (about 12 partners per grain) without the minutes of pouring one.
-pub fn dense_bed(n: usize) -> Result<Scene> {
+/// settled bed (about 12 partners per grain) without the minutes of pouring one. `set`: scenario
+/// overrides (`--set`).
+pub fn dense_bed(n: usize, set: &[String]) -> Result<Scene> {
     let r = 2e-3;
     let a = 2.02 * r * 2f64.sqrt(); // cubic cell of the fcc lattice
     let cells = ((n as f64 / 4.0).cbrt()).ceil() as usize;
@@ -235,7 +236,7 @@ pub fn dense_bed(n: usize) -> Result<Scene> {
         z = height + 0.02,
         e = ext
     );
-    let mut s = scenario::load_str(&text, "<dense bed>", std::path::Path::new("."), &[])?;
+    let mut s = scenario::load_str(&text, "<dense bed>", std::path::Path::new("."), set)?;
     let p0 = s.particles[0].clone();
     let basis = [[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]];
     let mut v = Vec::with_capacity(n);
@@ -254,6 +255,15 @@ pub fn dense_bed(n: usize) -> Result<Scene> {
                 }
             }
         }
+    }
+    // listed in random order, as a poured bed's grains are (their ids follow the list): laying
+    // them out in space order is the engine's job (src/sim/order.rs; run.grain_order)
+    let mut rng = scenario::insert::Rng::new(n as u64);
+    for i in (1..v.len()).rev() {
+        v.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+    }
+    for (k, p) in v.iter_mut().enumerate() {
+        p.id = k as u64 + 1;
     }
     s.particles = v;
     Ok(s)
@@ -285,17 +295,19 @@ pub fn time_row(
 }
 
 /// The GPU suite: dense beds of `sizes` grains, and the paper bed with lid (from `paper_state`)
-/// batched as `replicas` replicas.
+/// batched as `replicas` replicas; `set` overrides the dense beds' keys (the caller's paper bed
+/// has them already).
 pub fn suite(
     gpu: &Gpu,
     sizes: &[usize],
     paper: Option<(&Scene, &crate::state::State)>,
     replicas: &[usize],
     steps: u64,
+    set: &[String],
 ) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     for &n in sizes {
-        let s = dense_bed(n)?;
+        let s = dense_bed(n, set)?;
         match time_row(gpu, &format!("dense bed, {n} grains"), std::slice::from_ref(&s), None, steps) {
             Ok(r) => rows.push(r),
             Err(e) => eprintln!("dense bed of {n} grains: {e:#}"),

@@ -197,7 +197,7 @@ enum Cmd {
         /// State the profiled scenario starts from
         #[arg(long)]
         state: Option<PathBuf>,
-        /// Override scenario keys of the profiled scenario
+        /// Override scenario keys of the profiled scenario (with --sizes: of the dense beds and the paper bed)
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
         /// Instead: time a lattice bed of this many grains (a size test: past 65,535 workgroups)
@@ -487,11 +487,11 @@ fn real_main() -> Result<()> {
             );
             println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
         }
-        Cmd::Bench { steps, sizes, replicas, work, profile: None, large: None, .. } if !sizes.is_empty() => {
+        Cmd::Bench { steps, sizes, replicas, work, set, profile: None, large: None, .. } if !sizes.is_empty() => {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
             let paper = std::path::Path::new("scenarios/paper/lid.toml");
-            let mut scene = scenario::load_file(paper, &[])?;
+            let mut scene = scenario::load_file(paper, &set)?;
             std::fs::create_dir_all(&work)?;
             let state_path = work.join("lid.state");
             if !state_path.exists() {
@@ -500,7 +500,7 @@ fn real_main() -> Result<()> {
             }
             let st = vibrodem::state::State::load(&state_path)?;
             st.apply(&mut scene, &state_path.display().to_string())?;
-            let rows = vibrodem::bench::suite(&gpu, &sizes, Some((&scene, &st)), &replicas, steps)?;
+            let rows = vibrodem::bench::suite(&gpu, &sizes, Some((&scene, &st)), &replicas, steps, &set)?;
             print!("{}", vibrodem::bench::table(&gpu, &rows));
         }
         Cmd::Bench { steps, large: Some(n), .. } => {
