@@ -2,8 +2,9 @@
 //! in insertion order, so a grain's neighbours sit anywhere in memory (the paper bed's median
 //! index distance between touching grains is 776 of 2600: random). Sorting them by grid cell
 //! along a Morton curve puts neighbours in the same cache lines and the same SIMD batches.
-//! The order is fixed when a run is set up (from the positions it starts with); a dense bed
-//! keeps most of it over a run. Everything the user sees stays in input order: the simulation
+//! The order is fixed when a run is set up (from the positions it starts with) and not renewed
+//! during it: grains that wander far from their neighbours lose it (how fast is not measured). `run.grain_order`: auto (cell order from CELL_ORDER_FROM
+//! grains), cells, input. Everything the user sees stays in input order: the simulation
 //! maps indices back on every read (states, dumps, diagnostics) and maps tracers and restored
 //! histories in.
 
@@ -14,8 +15,8 @@ use crate::state::State;
 use super::neighbor::Grid;
 
 /// `run.grain_order = "auto"` lays out beds of at least this many grains in cell order. Measured
-/// on lavapipe (2 cores): beds listed in random order of 20k and 100k grains ran 1.12x faster in
-/// cell order, the 2600-grain paper beds 0.92-1.01x (all in cache there; on a GPU too).
+/// on lavapipe (2 cores), beds listed in random order: 1.08x at 20k grains, 1.06x at 100k, 1.58x at
+/// 400k in cell order; the 2600-grain paper beds 0.92-1.01x (their 1.5 MB of state is in cache).
 pub const CELL_ORDER_FROM: usize = 10_000;
 
 /// Whether `scene`'s grains go in cell order.
@@ -151,7 +152,8 @@ mod tests {
         assert_eq!(cell_key(&g, [1.5, 0.5, 0.5]), 1);
         assert_eq!(cell_key(&g, [0.5, 1.5, 0.5]), 2);
         assert_eq!(cell_key(&g, [0.5, 0.5, 1.5]), 4);
-        assert_eq!(cell_key(&g, [3.5, 2.5, 1.5]), 0b011_110_101);
+        // x = 0b11 to bits 0 and 3, y = 0b10 to bit 4, z = 0b01 to bit 2
+        assert_eq!(cell_key(&g, [3.5, 2.5, 1.5]), 0b11101);
         // outside the grid: clamped like the GPU's binning
         assert_eq!(cell_key(&g, [-5.0, 0.5, 99.0]), cell_key(&g, [0.5, 0.5, 7.5]));
         assert_eq!(spread((1 << 21) - 1), 0x1249_2492_4924_9249);
