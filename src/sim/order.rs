@@ -3,7 +3,9 @@
 //! index distance between touching grains is 776 of 2600: random). Sorting them by grid cell
 //! along a Morton curve puts neighbours in the same cache lines and the same SIMD batches.
 //! The order is fixed when a run is set up (from the positions it starts with) and not renewed
-//! during it: grains that wander far from their neighbours lose it (how fast is not measured). `run.grain_order`: auto (cell order from CELL_ORDER_FROM
+//! during it: grains that wander far from their neighbours lose it. The paper bed driven under
+//! its lid keeps it (benches/order_decay.rs: touching grains a median 10 places apart at the
+//! start, 12 after 0.4 s, 11 for a fresh sort; 792 as listed). `run.grain_order`: auto (cell order from CELL_ORDER_FROM
 //! grains), cells, input. Everything the user sees stays in input order: the simulation
 //! maps indices back on every read (states, dumps, diagnostics) and maps tracers and restored
 //! histories in.
