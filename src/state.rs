@@ -35,6 +35,18 @@ pub struct PairHistory {
     pub s_m: [f32; 3],
 }
 
+impl PairHistory {
+    /// The pair of spheres a and b with the displacement s_m of a relative to b, oriented a < b:
+    /// swapping the ends negates the displacement (s_ba = -s_ab).
+    pub fn oriented(a: u32, b: u32, s_m: [f32; 3]) -> PairHistory {
+        if a < b {
+            PairHistory { a, b, s_m }
+        } else {
+            PairHistory { a: b, b: a, s_m: s_m.map(|x| -x) }
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WallHistory {
     pub grain: u32,

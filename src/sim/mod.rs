@@ -175,10 +175,9 @@ impl<'g> Simulation<'g> {
         let grid = neighbor::plan_grid(s0);
         // the grains in space order; everything below sees the scenes and states as laid out
         let layout = order::Layout::new(scenes, &grid);
-        let laid: Vec<(Scene, Option<State>)> =
-            scenes.iter().enumerate().map(|(r, s)| layout.lay_out(r, s, states.get(r).copied())).collect();
-        let scenes: Vec<Scene> = laid.iter().map(|x| x.0.clone()).collect();
-        let states: Vec<&State> = laid.iter().filter_map(|x| x.1.as_ref()).collect();
+        let (scenes, laid_states): (Vec<Scene>, Vec<Option<State>>) =
+            scenes.iter().enumerate().map(|(r, s)| layout.lay_out(r, s, states.get(r).copied())).unzip();
+        let states: Vec<&State> = laid_states.iter().flatten().collect();
         let (scenes, states) = (&scenes[..], &states[..]);
         let s0 = &scenes[0];
         let max_nbr = scenes.iter().map(|s| s.max_neighbors).max().unwrap();
@@ -611,19 +610,13 @@ impl<'g> Simulation<'g> {
         let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[4]);
         let nonzero = |h: [f32; 3]| h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0;
         let mut pairs = Vec::new();
-        // layout positions back to input indices; a pair whose ends swap order keeps a < b
-        // with its displacement negated (s_ba = -s_ab)
+        // layout positions back to input indices
         let input = |l: usize| self.layout.input_index(replica, l) as u32;
         for i in 0..n {
             for k in 0..cnt[i] as usize {
                 let (j, h) = (nbr[i * m + k] as usize, hist[i * m + k]);
                 if i < j && nonzero(h) {
-                    let (a, b) = (input(i), input(j));
-                    pairs.push(if a < b {
-                        PairHistory { a, b, s_m: h }
-                    } else {
-                        PairHistory { a: b, b: a, s_m: h.map(|x| -x) }
-                    });
+                    pairs.push(PairHistory::oriented(input(i), input(j), h));
                 }
             }
         }

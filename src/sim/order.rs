@@ -12,7 +12,7 @@
 
 use crate::scenario::schema::GrainOrderKey;
 use crate::scenario::Scene;
-use crate::state::State;
+use crate::state::{PairHistory, State};
 
 use super::neighbor::Grid;
 
@@ -127,12 +127,7 @@ impl Layout {
                 st.grains = self.order[r].iter().map(|&i| st.grains[i as usize].clone()).collect();
             }
             for p in &mut st.pairs {
-                let (a, b) = (map(p.a), map(p.b));
-                if a < b {
-                    (p.a, p.b) = (a, b);
-                } else {
-                    (p.a, p.b, p.s_m) = (b, a, p.s_m.map(|x| -x));
-                }
+                *p = PairHistory::oriented(map(p.a), map(p.b), p.s_m);
             }
             for w in &mut st.walls {
                 w.grain = map(w.grain);
