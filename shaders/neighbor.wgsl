@@ -40,8 +40,7 @@ fn bin_sphere(g: u32, r: u32) {
 
 // Builds the sorted list of sphere g from the grid (positions as binned), carries the
 // histories of the old list over by partner, and sets the touch bits of the carried histories.
-// Returns the new list's length.
-fn build_list(g: u32, r: u32) -> u32 {
+fn build_list(g: u32, r: u32) {
     let base = r * N_PER_REPLICA;
     let i = g - base;
     let ri = radius(g);
@@ -148,7 +147,6 @@ fn build_list(g: u32, r: u32) -> u32 {
         }
     }
     nbr_count[g] = count;
-    return count;
 }
 
 // The rebuild's second stage (see the top): one invocation per sphere, all of them binned.
