@@ -16,6 +16,11 @@
 //!   cold_loop   the same K loads in a loop        that no invocation takes / zero-trip loop
 //!               (what code that no lane runs still costs: a SIMD CPU adapter runs it under an
 //!               empty mask; the reason the list build is a kernel of its own)
+//!   own_tex     contiguous vec4, sampled texture  own_rw      the same from a read-write
+//!                                                             storage texture (how a kernel
+//!                                                             reads back what it writes)
+//!   rmw_rw      load and store of one texel of a read-write storage texture
+//!   rmw_h3      load and store of a 3-word record in a buffer (a tangential history)
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -86,6 +91,19 @@ fn main() {
     padded.resize((w * hgt) as usize, [0.0; 4]);
     let view = texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, sampled, Some(bytemuck::cast_slice(&padded)));
     let sview = texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, wgpu::TextureUsages::STORAGE_BINDING, None);
+    let rwview = texture(
+        &gpu,
+        [w, (N * K).div_ceil(w)],
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::STORAGE_BINDING,
+        None,
+    );
+    let h3_b = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: (N * K) as u64 * 12,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
     let nh = (N * K).div_ceil(w);
     let mut np = nbr.clone();
     np.resize((w * nh) as usize, 0);
@@ -98,6 +116,8 @@ fn main() {
 @group(0) @binding(3) var<storage, read_write> outb: array<vec4<f32>>;
 @group(0) @binding(4) var stex: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(5) var ntex: texture_2d<u32>;
+@group(0) @binding(6) var rwtex: texture_storage_2d<rgba32float, read_write>;
+@group(0) @binding(7) var<storage, read_write> h3: array<array<u32, 3>>;
 const N: u32 = {N}u;
 const K: u32 = {K}u;
 fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >> 26u)) % N; }}
@@ -189,6 +209,26 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
   let g = gid.x; if (g >= N) {{ return; }}
   for (var k = 0u; k < K; k++) {{ let j = (g + k * 64u) % N; textureStore(stex, vec2<u32>(j & 4095u, j >> 12u), vec4<f32>(f32(k))); }}
 }}
+@compute @workgroup_size(64) fn own_tex(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = (g + k * 64u) % N; s += textureLoad(tex, vec2<u32>(j & 4095u, j >> 12u), 0); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn own_rw(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = (g + k * 64u) % N; s += textureLoad(rwtex, vec2<u32>(j & 4095u, j >> 12u)); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn rmw_rw(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  for (var k = 0u; k < K; k++) {{ let j = g * K + k; let c = vec2<u32>(j & 4095u, j >> 12u); textureStore(rwtex, c, textureLoad(rwtex, c) + vec4<f32>(1.0)); }}
+}}
+@compute @workgroup_size(64) fn rmw_h3(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  for (var k = 0u; k < K; k++) {{ let j = g * K + k; let h = h3[j]; h3[j] = array<u32, 3>(h[0] + 1u, h[1], h[2]); }}
+}}
 "#
     );
     let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -213,6 +253,10 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
             "cold_none",
             "cold_if",
             "cold_loop",
+            "own_tex",
+            "own_rw",
+            "rmw_rw",
+            "rmw_h3",
         ] {
             let p = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: None,
@@ -235,6 +279,10 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
                 "ntex_tex" => &[2, 3, 5],
                 "store_ssbo" => &[3],
                 "store_tex" => &[4],
+                "own_tex" => &[2, 3],
+                "own_rw" => &[3, 6],
+                "rmw_rw" => &[6],
+                "rmw_h3" => &[7],
                 _ => unreachable!(),
             };
             for &b in uses {
@@ -244,6 +292,8 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
                     2 => wgpu::BindingResource::TextureView(&view),
                     4 => wgpu::BindingResource::TextureView(&sview),
                     5 => wgpu::BindingResource::TextureView(&nview),
+                    6 => wgpu::BindingResource::TextureView(&rwview),
+                    7 => h3_b.as_entire_binding(),
                     _ => out_b.as_entire_binding(),
                 };
                 entries.push(wgpu::BindGroupEntry { binding: b, resource: res });

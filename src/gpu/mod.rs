@@ -41,6 +41,16 @@ fn kind_rank(t: wgpu::DeviceType) -> u8 {
     }
 }
 
+/// The kernels read and write the mirror textures' storage views (abi::MIRRORS) in one pass:
+/// read-write storage textures of 4 x 32-bit texels, an adapter-specific format feature
+/// (Vulkan: STORAGE_IMAGE of these formats, which the Vulkan spec requires).
+fn read_write_mirrors(a: &wgpu::Adapter) -> bool {
+    a.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
+        && [wgpu::TextureFormat::Rgba32Float, wgpu::TextureFormat::Rgba32Sint].iter().all(|&f| {
+            a.get_texture_format_features(f).flags.contains(wgpu::TextureFormatFeatureFlags::STORAGE_READ_WRITE)
+        })
+}
+
 impl Gpu {
     /// Opens a device. `name` (or the environment, see module docs) selects the adapter.
     pub fn new(name: Option<&str>) -> Result<Gpu> {
@@ -55,6 +65,7 @@ impl Gpu {
             a.features().contains(wgpu::Features::IMMEDIATES)
                 && a.limits().max_immediate_size >= IMMEDIATE_BYTES
                 && a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+                && read_write_mirrors(a)
         });
         let wanted = name
             .map(str::to_string)
@@ -83,7 +94,9 @@ impl Gpu {
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("vibrodem"),
-                required_features: wgpu::Features::IMMEDIATES | (adapter.features() & wgpu::Features::TIMESTAMP_QUERY),
+                required_features: wgpu::Features::IMMEDIATES
+                    | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES
+                    | (adapter.features() & wgpu::Features::TIMESTAMP_QUERY),
                 required_limits: limits.clone(),
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,
