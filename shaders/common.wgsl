@@ -53,6 +53,12 @@ fn build_point(g: u32) -> vec3<f32> { let x = x_build[g]; return vec3<f32>(x[0],
 // The texel of sphere g in the mirror textures (abi::MIRRORS): the contact pass reads partners
 // there; whoever writes pos_int, pos_frac, vel or omega stores the same value there too.
 fn texel(g: u32) -> vec2<u32> { return vec2<u32>(g & ((1u << TEXEL_SHIFT) - 1u), g >> TEXEL_SHIFT); }
+// The writers of a mirrored array read their own sphere's value back from its storage texture
+// (read-write): on lavapipe a texel load is a gather, a buffer load a loop over the lanes.
+fn own_pos_int(g: u32) -> vec4<i32> { return textureLoad(s_pos_int, texel(g)); }
+fn own_pos_frac(g: u32) -> vec4<f32> { return textureLoad(s_pos_frac, texel(g)); }
+fn own_vel(g: u32) -> vec4<f32> { return textureLoad(s_vel, texel(g)); }
+fn own_omega(g: u32) -> vec4<f32> { return textureLoad(s_omega, texel(g)); }
 fn put_pos_int(g: u32, v: vec4<i32>) { pos_int[g] = v; textureStore(s_pos_int, texel(g), v); }
 fn put_pos_frac(g: u32, v: vec4<f32>) { pos_frac[g] = v; textureStore(s_pos_frac, texel(g), v); }
 fn put_vel(g: u32, v: vec4<f32>) { vel[g] = v; textureStore(s_vel, texel(g), v); }

@@ -47,13 +47,13 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     if (!second && !first) { return; }
     let pr = textureLoad(t_props, texel(g), 0);   // constant: x mass, z 1/I
     let a = acceleration(g, r, pr.x);
-    var v = vel[g].xyz;
+    var v = own_vel(g).xyz;
     var x = vec3<f32>(0.0);
     if (second) { v = v + half_dt * a; }
     if (first) {
         v = v + half_dt * a;
-        let pf = pos_frac[g];
-        var pi = pos_int[g].xyz;
+        let pf = own_pos_frac(g);
+        var pi = own_pos_int(g).xyz;
         var fr = pf.xyz + sim.dt_s * v;
         if (COMPENSATED) {
             let q = round(fr / sim.unit_m);   // whole units; unit_m is a power of two: exact
@@ -67,7 +67,7 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     put_vel(g, vec4<f32>(v, 0.0));
     if (ROTATION) {
         let dw = half_dt * torque[g].xyz * pr.z;
-        var w = omega[g].xyz;
+        var w = own_omega(g).xyz;
         if (second) { w = w + dw; }
         if (first) { w = w + dw; }
         put_omega(g, vec4<f32>(w, 0.0));

@@ -53,7 +53,7 @@ fn place_member(g: u32, b: Body) -> vec3<f32> {
     let pi = b.pos_int.xyz + vec3<i32>(q);
     let pf = b.pos_frac.xyz + (off - q * sim.unit_m);
     put_pos_int(g, vec4<i32>(pi, 0));
-    put_pos_frac(g, vec4<f32>(pf, pos_frac[g].w));
+    put_pos_frac(g, vec4<f32>(pf, own_pos_frac(g).w));
     member_velocity(g, b);
     return vec3<f32>(pi) * sim.unit_m + pf;
 }

@@ -392,10 +392,10 @@ bindings! {
     T_VEL = 35, "t_vel", "texture_2d<f32>", "vel as a texture";
     T_OMEGA = 36, "t_omega", "texture_2d<f32>", "omega as a texture";
     T_PROPS = 37, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 38, "s_pos_int", "texture_storage_2d<rgba32sint, write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 39, "s_pos_frac", "texture_storage_2d<rgba32float, write>", "";
-    S_VEL = 40, "s_vel", "texture_storage_2d<rgba32float, write>", "";
-    S_OMEGA = 41, "s_omega", "texture_storage_2d<rgba32float, write>", "";
+    S_POS_INT = 38, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 39, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
+    S_VEL = 40, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
+    S_OMEGA = 41, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
     T_WALLS = 42, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
     T_PAIRS = 43, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
 }
@@ -406,7 +406,9 @@ bindings! {
 /// (measured: a vec4 partner load 14.5 ns against 1.3-2.7 ns per lane on this machine's
 /// lavapipe), and on a GPU texel fetches go through the texture cache. The buffer stays the
 /// state (what the host reads, writes and checkpoints); every kernel that writes it stores the
-/// same value into the texture (S_*), and the contact pass reads the texture (T_*).
+/// same value into the texture (S_*), and the contact pass reads the texture (T_*). The storage
+/// views are read-write: the writers read their own sphere back from them too (integrate.step:
+/// a buffer load 13.8 ns per lane on lavapipe, a read-write texel 1.8 ns, benches/loads.rs).
 /// The tables every grain reads per wall and per contact (walls, pairs) are constant during a
 /// run and held as textures the same way; the spheres' properties (t_props, constant too) are
 /// held as a texture only, filled by the host at set-up. (texture slot, storage-texture slot

@@ -197,7 +197,7 @@ pub fn texel_format(b: &abi::Binding) -> wgpu::TextureFormat {
 fn binding_type(b: &abi::Binding, access: Access) -> wgpu::BindingType {
     if b.is_storage_texture() {
         wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::WriteOnly,
+            access: wgpu::StorageTextureAccess::ReadWrite,
             format: texel_format(b),
             view_dimension: wgpu::TextureViewDimension::D2,
         }
