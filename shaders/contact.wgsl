@@ -13,8 +13,8 @@
 // Two loops per 32 partners: the first tests the distance to each (erasing the history of a
 // contact that ended) and keeps a bit per touching one, the second evaluates the contact model
 // over the set bits, in list order. On a SIMD adapter the expensive loop then runs as many times
-// as the busiest lane has contacts, not partners. Writes force/torque (overwriting the previous
-// step's) and per-sphere observables.
+// as the busiest lane has contacts, not partners. Writes force/torque (s_force, s_torque: overwriting
+// the previous step's) and per-sphere observables.
 
 // Separation a - b (m) of a pair in canonical orientation (a = lower index) from the lattice
 // (integer) and fractional parts of the two positions.
@@ -177,9 +177,9 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         }
     }
     if (ENERGY && update) { work[g] = work[g] + wk; }
-    force[g] = vec4<f32>(f, 0.0);
+    textureStore(s_force, texel(g), vec4<f32>(f, 0.0));
     // bodies take their members' torques even when grains do not spin
-    if (ROTATION || N_BODIES > 0u) { torque[g] = vec4<f32>(tau, 0.0); }
+    if (ROTATION || N_BODIES > 0u) { textureStore(s_torque, texel(g), vec4<f32>(tau, 0.0)); }
     pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w);   // w: the walls', cleared by observe
 
     // a rebuild was triggered at this level: bin now (the forces above used the exact old lists)

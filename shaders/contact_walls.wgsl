@@ -109,13 +109,13 @@ fn wall_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     // the grain's pair forces (contact.pair_forces), then each wall's in turn
     // (torques only from friction, and kept where the pair pass keeps them)
     let with_torque = FRICTION && (ROTATION || N_BODIES > 0u);
-    var f = force[g].xyz;
+    var f = textureLoad(s_force, t).xyz;
     var tau = vec3<f32>(0.0);
-    if (with_torque) { tau = torque[g].xyz; }
+    if (with_torque) { tau = textureLoad(s_torque, t).xyz; }
     var wk = vec4<f32>(0.0);
     let new_floor = wall_contacts(g, r, own, wall_mask[g], &f, &tau, &wk);
-    force[g] = vec4<f32>(f, 0.0);
-    if (with_torque) { torque[g] = vec4<f32>(tau, 0.0); }
+    textureStore(s_force, t, vec4<f32>(f, 0.0));
+    if (with_torque) { textureStore(s_torque, t, vec4<f32>(tau, 0.0)); }
     if (ENERGY && has_flag(IMM_UPDATE)) { work[g] = work[g] + wk; }
     if (FLOOR_COUNT) { let po = pair_obs[g]; pair_obs[g] = vec4<f32>(po.xyz, po.w + new_floor); }
 }

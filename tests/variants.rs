@@ -146,7 +146,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
             "no rotation, no bodies",
             Specialisation { rotation: false, n_bodies: 0, ..base.clone() },
             &["contact.pair_forces", "integrate.step"],
-            &["omega", "t_omega", "s_omega", "torque"],
+            &["omega", "t_omega", "s_omega", "s_torque", "t_torque"],
         ),
         (
             "no walls",

@@ -355,49 +355,51 @@ bindings! {
     POS_INT = 2, "pos_int", "array<vec4<i32>>", "xyz: position in integer units of sim.unit_m";
     VEL = 3, "vel", "array<vec4<f32>>", "m/s";
     OMEGA = 4, "omega", "array<vec4<f32>>", "rad/s";
-    FORCE = 5, "force", "array<vec4<f32>>", "N";
-    TORQUE = 6, "torque", "array<vec4<f32>>", "N m";
-    X_BUILD = 7, "x_build", "array<array<f32, 3>>", "position at the last list build (m)";
-    PAIR_OBS = 8, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
+    X_BUILD = 5, "x_build", "array<array<f32, 3>>", "position at the last list build (m)";
+    PAIR_OBS = 6, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
         w: new floor contacts since the last sample";
-    WALL_OBS = 9, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
-    NBR = 10, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
-    NBR_COUNT = 11, "nbr_count", "array<u32>", "";
-    HIST = 12, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
-    TOUCH = 13, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 14, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 15, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 16, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 17, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 18, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 19, "replicas", "array<ReplicaParams>", "";
-    STATUS = 20, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 21, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 22, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 23, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
-    LOCAL = 24, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
-    BODIES = 25, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 26, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    WALL_OBS = 7, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
+    NBR = 8, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
+    NBR_COUNT = 9, "nbr_count", "array<u32>", "";
+    HIST = 10, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
+    TOUCH = 11, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 12, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 13, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 14, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 15, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 16, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 17, "replicas", "array<ReplicaParams>", "";
+    STATUS = 18, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 19, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 20, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 21, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 22, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
+    BODIES = 23, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 24, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 27, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 28, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 29, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    BUILD_ARGS = 30, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
+    TRACERS = 25, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 26, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 27, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    BUILD_ARGS = 28, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
         the contact pass that bins sets them, any other sets x = 0";
-    WALL_LIST = 31, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
+    WALL_LIST = 29, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
         in no particular order): contact.wall_forces runs one invocation each";
-    WALL_ARGS = 32, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
-    T_POS_INT = 33, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 34, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 35, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 36, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 37, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 38, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 39, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
-    S_VEL = 40, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
-    S_OMEGA = 41, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
-    T_WALLS = 42, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 43, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    WALL_ARGS = 30, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
+    T_POS_INT = 31, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 32, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 33, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 34, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 35, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 36, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 37, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
+    S_VEL = 38, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
+    S_OMEGA = 39, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
+    T_WALLS = 40, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 41, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    T_FORCE = 42, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
+    T_TORQUE = 43, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
+    S_FORCE = 44, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
+    S_TORQUE = 45, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
 }
 
 /// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,
@@ -421,6 +423,8 @@ pub const MIRRORS: &[(u32, Option<u32>, Option<u32>)] = &[
     (slot::T_PROPS, None, None),
     (slot::T_WALLS, None, Some(slot::WALLS)),
     (slot::T_PAIRS, None, Some(slot::PAIRS)),
+    (slot::T_FORCE, Some(slot::S_FORCE), None),
+    (slot::T_TORQUE, Some(slot::S_TORQUE), None),
 ];
 
 /// 16-byte texels per Wall and per PairParams in their textures.

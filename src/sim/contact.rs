@@ -24,8 +24,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (SIM, R),
         (POS_FRAC, R),
         (POS_INT, R),
-        (FORCE, RW),
-        (TORQUE, RW),
         (PAIR_OBS, RW),
         (X_BUILD, RW),
         (NBR, R),
@@ -45,6 +43,8 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (T_OMEGA, R),
         (T_PROPS, R),
         (T_PAIRS, R),
+        (S_FORCE, RW),
+        (S_TORQUE, RW),
     ],
 };
 
@@ -54,8 +54,6 @@ pub const WALL_FORCES: KernelDef = KernelDef {
     entry: "wall_forces",
     uses: &[
         (SIM, R),
-        (FORCE, RW),
-        (TORQUE, RW),
         (PAIR_OBS, RW),
         (WALL_OBS, RW),
         (WALL_HIST, RW),
@@ -71,6 +69,8 @@ pub const WALL_FORCES: KernelDef = KernelDef {
         (T_PROPS, R),
         (T_WALLS, R),
         (T_PAIRS, R),
+        (S_FORCE, RW),
+        (S_TORQUE, RW),
     ],
 };
 

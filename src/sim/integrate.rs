@@ -19,8 +19,6 @@ pub const STEP: KernelDef = KernelDef {
         (POS_INT, RW),
         (VEL, RW),
         (OMEGA, RW),
-        (FORCE, R),
-        (TORQUE, R),
         (X_BUILD, R),
         (CELL_HEAD, RW),
         (WALLS, R),
@@ -36,6 +34,8 @@ pub const STEP: KernelDef = KernelDef {
         (S_POS_FRAC, RW),
         (S_VEL, RW),
         (S_OMEGA, RW),
+        (T_FORCE, R),
+        (T_TORQUE, R),
     ],
 };
 

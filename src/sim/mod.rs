@@ -294,8 +294,6 @@ impl<'g> Simulation<'g> {
         put(slot::POS_INT, gpu.storage("pos_int", cast_slice(&sp.pos_int)));
         put(slot::VEL, gpu.storage("vel", cast_slice(&sp.vel)));
         put(slot::OMEGA, gpu.storage("omega", cast_slice(&sp.omega)));
-        put(slot::FORCE, gpu.storage_zeroed("force", total * v4));
-        put(slot::TORQUE, gpu.storage_zeroed("torque", total * v4));
         put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v3));
         put(slot::PAIR_OBS, gpu.storage_zeroed("pair_obs", total * v4));
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
@@ -656,17 +654,27 @@ impl<'g> Simulation<'g> {
     /// uniform and the series buffer; the tables of the scene are saved too,
     /// so that a resumed run does not depend on rebuilding them the same way).
     fn checkpointed() -> impl Iterator<Item = u32> {
-        (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::SERIES)
+        (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::SERIES).chain(Self::texture_state())
+    }
+
+    /// The textures that hold run state without a buffer (force, torque): written by the
+    /// kernels through their storage views, saved by a checkpoint like the buffers.
+    fn texture_state() -> impl Iterator<Item = u32> {
+        abi::MIRRORS.iter().filter(|m| m.1.is_some() && m.2.is_none()).map(|m| m.0)
     }
 
     /// The GPU's state for a checkpoint: (slot, raw bytes) of every checkpointed buffer. The
     /// state must be at a full step (as `advance` leaves it).
     pub fn gpu_state(&self) -> Result<Vec<(u32, Vec<u8>)>> {
-        let slots: Vec<u32> = Self::checkpointed().collect();
+        let slots: Vec<u32> = Self::checkpointed().filter(|&s| s < abi::BUFFER_SLOTS).collect();
         let ranges: Vec<(&wgpu::Buffer, u64, u64)> =
             slots.iter().map(|&s| (&self.bufs[s as usize], 0, self.bufs[s as usize].size())).collect();
         let data = self.gpu.read(&ranges)?;
-        Ok(slots.into_iter().zip(data).collect())
+        let mut out: Vec<(u32, Vec<u8>)> = slots.into_iter().zip(data).collect();
+        for t in Self::texture_state() {
+            out.push((t, self.mirror.read(self.gpu, t)?));
+        }
+        Ok(out)
     }
 
     /// Puts back the state of a checkpoint made by the same scenes: the run continues from time
@@ -677,7 +685,7 @@ impl<'g> Simulation<'g> {
         if want != have {
             bail!("the checkpoint holds buffers {have:?}, this simulation {want:?}: made by another version or scene");
         }
-        for (s, bytes) in bufs {
+        for (s, bytes) in bufs.iter().filter(|b| b.0 < abi::BUFFER_SLOTS) {
             let b = &self.bufs[*s as usize];
             if b.size() != bytes.len() as u64 {
                 bail!(
@@ -690,6 +698,11 @@ impl<'g> Simulation<'g> {
             self.gpu.queue.write_buffer(b, 0, bytes);
         }
         self.mirror.refresh(self.gpu, &self.bufs);
+        for (t, bytes) in bufs.iter().filter(|b| b.0 >= abi::BUFFER_SLOTS) {
+            self.mirror.upload(self.gpu, *t, bytes).map_err(|e| {
+                anyhow!("the checkpoint's texture `{}`: {e}: made by another scene", abi::binding(*t).name)
+            })?;
+        }
         self.step = step;
         self.check_status(&[])?;
         Ok(())
@@ -820,9 +833,12 @@ impl<'g> Simulation<'g> {
     /// Reads the whole state of every replica, in input order (for dumps, tests and diagnostics only).
     pub fn read_state(&self) -> Result<Vec<Vec<GrainState>>> {
         let bytes = (self.n * self.replicas * 16) as u64;
-        let idx = [slot::POS_FRAC, slot::POS_INT, slot::VEL, slot::OMEGA, slot::FORCE, slot::TORQUE];
+        let idx = [slot::POS_FRAC, slot::POS_INT, slot::VEL, slot::OMEGA];
         let ranges: Vec<(&wgpu::Buffer, u64, u64)> = idx.iter().map(|&i| (&self.bufs[i as usize], 0, bytes)).collect();
-        let d = self.gpu.read(&ranges)?;
+        let mut d = self.gpu.read(&ranges)?;
+        // forces and torques are held as textures only
+        d.push(self.mirror.read(self.gpu, slot::T_FORCE)?);
+        d.push(self.mirror.read(self.gpu, slot::T_TORQUE)?);
         let f: Vec<Vec<f32>> = d.iter().map(|x| bytemuck::pod_collect_to_vec(x)).collect();
         let mut out = vec![Vec::with_capacity(self.n); self.replicas];
         for g in 0..self.n * self.replicas {

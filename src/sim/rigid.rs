@@ -17,7 +17,7 @@ pub const BODY_STEP: KernelDef = KernelDef {
     name: "rigid.body_step",
     modules: &[wgsl::COMMON, wgsl::RIGID],
     entry: "body_step",
-    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (FORCE, R), (TORQUE, R), (REPLICAS, R), (BODIES, RW)],
+    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (REPLICAS, R), (BODIES, RW), (T_FORCE, R), (T_TORQUE, R)],
 };
 
 pub const KERNELS: &[&KernelDef] = &[&BODY_STEP];
