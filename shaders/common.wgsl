@@ -50,6 +50,16 @@ fn hist_at(s: u32) -> vec3<u32> { let h = hist[s]; return vec3<u32>(h[0], h[1], 
 fn set_hist(s: u32, h: vec3<u32>) { hist[s] = array<u32, 3>(h.x, h.y, h.z); }
 fn build_point(g: u32) -> vec3<f32> { let x = x_build[g]; return vec3<f32>(x[0], x[1], x[2]); }
 
+// The texel of list slot s (g * MAX_NBR + k) in the list texture (t_nbr / s_nbr): x, y, layer.
+fn nbr_texel(s: u32) -> vec3<u32> {
+    let row = s >> NBR_SHIFT;
+    return vec3<u32>(s & ((1u << NBR_SHIFT) - 1u), row % NBR_ROWS, row / NBR_ROWS);
+}
+// The partner in list slot s: read by the contact pass (sampled), by the build (read-write).
+fn partner_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(t_nbr, t.xy, t.z, 0).x; }
+fn list_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(s_nbr, t.xy, t.z).x; }
+fn set_list(s: u32, j: u32) { let t = nbr_texel(s); textureStore(s_nbr, t.xy, t.z, vec4<u32>(j, 0u, 0u, 0u)); }
+
 // The texel of sphere g in the mirror textures (abi::MIRRORS): the contact pass reads partners
 // there; whoever writes pos_int, pos_frac, vel or omega stores the same value there too.
 fn texel(g: u32) -> vec2<u32> { return vec2<u32>(g & ((1u << TEXEL_SHIFT) - 1u), g >> TEXEL_SHIFT); }

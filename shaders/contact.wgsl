@@ -105,7 +105,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         if (FRICTION) { was = touch[g * MASK_WORDS + k0 / 32u]; }
         var now = 0u;
         for (var k = k0; k < k1; k++) {
-            let j = nbr[list + k];
+            let j = partner_at(list + k);
             let tj = texel(base + j);
             let i_is_a = i < j;
             let part_frac = textureLoad(t_pos_frac, tj, 0);
@@ -124,7 +124,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         while (left != 0u) {
             let k = k0 + firstTrailingBit(left);
             left &= left - 1u;
-            let j = nbr[list + k];
+            let j = partner_at(list + k);
             let tj = texel(base + j);
             let i_is_a = i < j;
             let part_frac = textureLoad(t_pos_frac, tj, 0);

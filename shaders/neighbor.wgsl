@@ -61,7 +61,7 @@ fn build_list(g: u32, r: u32) {
             let h = hist_at(out + k);
             if (any(h != vec3<u32>(0u))) {
                 if (n_carry < CARRY_CAP) {
-                    carry[n_carry] = nbr[out + k];
+                    carry[n_carry] = list_at(out + k);
                     set_hist(out + n_carry, h);
                 }
                 n_carry++;
@@ -95,11 +95,11 @@ fn build_list(g: u32, r: u32) {
                         if (count < MAX_NBR) {
                             // insertion into the sorted list
                             var p = count;
-                            while (p > 0u && nbr[out + p - 1u] > j) {
-                                nbr[out + p] = nbr[out + p - 1u];
+                            while (p > 0u && list_at(out + p - 1u) > j) {
+                                set_list(out + p, list_at(out + p - 1u));
                                 p--;
                             }
-                            nbr[out + p] = j;
+                            set_list(out + p, j);
                         }
                         count++;
                     }
@@ -114,7 +114,7 @@ fn build_list(g: u32, r: u32) {
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;
     }
-    // carry the histories over in place: entry k of the new list (partner nbr[k]) takes history
+    // carry the histories over in place: entry k of the new list (partner list_at(k)) takes history
     // o(k) of the carried ones (partner carry[o]). o is increasing, so copying the entries with
     // o(k) > k in a forward pass, then those with o(k) < k in a backward pass, never overwrites a
     // history still to be read; the entries without one get zero last. (Touching pairs are
@@ -123,21 +123,21 @@ fn build_list(g: u32, r: u32) {
     if (FRICTION) {
         var o = 0u;
         for (var k = 0u; k < count; k++) {
-            let j = nbr[out + k];
+            let j = list_at(out + k);
             while (o < n_carry && carry[o] < j) { o++; }
             if (o < n_carry && carry[o] == j && o > k) { set_hist(out + k, hist_at(out + o)); }
         }
         var ob = n_carry;   // one past the candidate, scanning down
         for (var kk = count; kk > 0u; kk--) {
             let k = kk - 1u;
-            let j = nbr[out + k];
+            let j = list_at(out + k);
             while (ob > 0u && carry[ob - 1u] > j) { ob--; }
             if (ob > 0u && carry[ob - 1u] == j && ob - 1u < k) { set_hist(out + k, hist_at(out + ob - 1u)); }
         }
         for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
         o = 0u;
         for (var k = 0u; k < count; k++) {
-            let j = nbr[out + k];
+            let j = list_at(out + k);
             while (o < n_carry && carry[o] < j) { o++; }
             if (o < n_carry && carry[o] == j) {
                 touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);

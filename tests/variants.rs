@@ -27,6 +27,8 @@ fn every_effect_combination_compiles() {
             n_tracers: if bits & 16 != 0 { 3 } else { 0 },
             max_nbr: 24,
             texel_shift: 8,
+            nbr_shift: 8,
+            nbr_rows: 2,
         };
         for def in sim::all_kernels() {
             pipeline::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
@@ -76,6 +78,37 @@ fn scenes_turn_on_only_the_effects_they_use() {
 }
 
 #[test]
+fn lists_held_in_texture_layers_give_the_same_numbers() {
+    // The neighbour lists' partners live in a 2-D array texture, in layers when one layer of the
+    // adapter's largest texture is too small (130M spheres x 16 slots need two of 32768^2). A
+    // device told that textures are at most 64 texels wide holds the 3 x 400 grains' 19,200
+    // slots in 5 layers of 64 x 64: every number, and the contacts read back, must be those of
+    // the lists in one layer.
+    let s = vibrodem::scenario::load_str(
+        vibrodem::scenario::DEFAULT_SCENARIO,
+        "default",
+        std::path::Path::new("."),
+        &["particles.random.box_hi_m=[0.02, 0.02, 0.032]".to_string(), "particles.random.speed_m_s=0.5".to_string()],
+    )
+    .unwrap();
+    let scenes = vec![s.clone(), s.clone(), s.clone()];
+    let mut small = vibrodem::gpu::Gpu::new(None).unwrap();
+    small.limits.max_texture_dimension_2d = 64;
+    let mut one = Simulation::new(gpu(), &scenes).unwrap();
+    let mut layered = Simulation::new(&small, &scenes).unwrap();
+    assert_eq!((one.spec.nbr_shift, layered.spec.nbr_shift, layered.spec.nbr_rows), (8, 6, 64));
+    assert!(layered.spec.n_per_replica * 3 * layered.spec.max_nbr > 4 * 64 * 64, "more than four layers");
+    let a = one.advance(2000, 100).unwrap();
+    let b = layered.advance(2000, 100).unwrap();
+    let contacts = a[0].last().unwrap().get(vibrodem::observe::field::CONTACTS);
+    assert!(contacts > 20.0, "the bed must be in contact");
+    assert_eq!(a, b);
+    let (sa, sb) = (one.snapshot(&s, 0, "").unwrap(), layered.snapshot(&s, 0, "").unwrap());
+    assert!(sa.pairs.len() > 20, "touching pairs with histories: {}", sa.pairs.len());
+    assert_eq!(sa.pairs, sb.pairs);
+}
+
+#[test]
 fn two_dimensional_dispatch_gives_the_same_numbers() {
     // The default scene's 400 grains poured from a low box (32 mm) at 0.5 m/s, x 3 replicas, in 64-wide workgroups:
     // 19 workgroups. With at most 4 per dimension the passes run as a 4 x 5 grid (the layout that
@@ -122,6 +155,8 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         n_tracers: 5,
         max_nbr: 24,
         texel_shift: 8,
+        nbr_shift: 8,
+        nbr_rows: 4,
     };
     let uses = |name: &str, spec: &Specialisation| -> Vec<&'static str> {
         let def = sim::all_kernels().into_iter().find(|k| k.name == name).unwrap();
@@ -132,6 +167,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
             "no friction",
             Specialisation { friction: false, ..base.clone() },
             &["contact.pair_forces", "contact.wall_forces", "neighbor.build_lists"],
+            // (the lists' partners, t_nbr / s_nbr, are used with or without friction)
             &["hist", "touch", "wall_hist"],
         ),
         // a body still takes its members' torques when grains do not spin

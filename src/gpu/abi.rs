@@ -308,6 +308,8 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("MASK_WORDS", "u32", "1u", "u32 words of touch bits per sphere: ceil(MAX_NBR / 32)"),
     ("WG", "u32", "64u", "workgroup size of the per-sphere kernels"),
     ("TEXEL_SHIFT", "u32", "12u", "mirror textures: texel of entry g is (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT)"),
+    ("NBR_SHIFT", "u32", "8u", "list texture: rows of 2^NBR_SHIFT slots"),
+    ("NBR_ROWS", "u32", "1u", "list texture: rows per layer"),
 ];
 
 /// One binding of group 0.
@@ -359,47 +361,49 @@ bindings! {
     PAIR_OBS = 6, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
         w: new floor contacts since the last sample";
     WALL_OBS = 7, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
-    NBR = 8, "nbr", "array<u32>", "[g * MAX_NBR + k]: partners, sorted by local index";
-    NBR_COUNT = 9, "nbr_count", "array<u32>", "";
-    HIST = 10, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
-    TOUCH = 11, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 12, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 13, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 14, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 15, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 16, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 17, "replicas", "array<ReplicaParams>", "";
-    STATUS = 18, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 19, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 20, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 21, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
-    LOCAL = 22, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
-    BODIES = 23, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 24, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    NBR_COUNT = 8, "nbr_count", "array<u32>", "";
+    HIST = 9, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
+    TOUCH = 10, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 11, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 12, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 13, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 14, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 15, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 16, "replicas", "array<ReplicaParams>", "";
+    STATUS = 17, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 18, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 19, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 20, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 21, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
+    BODIES = 22, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 23, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 25, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 26, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 27, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    BUILD_ARGS = 28, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
+    TRACERS = 24, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 25, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 26, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    BUILD_ARGS = 27, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
         the contact pass that bins sets them, any other sets x = 0";
-    WALL_LIST = 29, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
+    WALL_LIST = 28, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
         in no particular order): contact.wall_forces runs one invocation each";
-    WALL_ARGS = 30, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
-    T_POS_INT = 31, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 32, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 33, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 34, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 35, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 36, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 37, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
-    S_VEL = 38, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
-    S_OMEGA = 39, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
-    T_WALLS = 40, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 41, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
-    T_FORCE = 42, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
-    T_TORQUE = 43, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
-    S_FORCE = 44, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
-    S_TORQUE = 45, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
+    WALL_ARGS = 29, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
+    T_POS_INT = 30, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
+    T_POS_FRAC = 31, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
+    T_VEL = 32, "t_vel", "texture_2d<f32>", "vel as a texture";
+    T_OMEGA = 33, "t_omega", "texture_2d<f32>", "omega as a texture";
+    T_PROPS = 34, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 35, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "the texture of pos_int, written with it";
+    S_POS_FRAC = 36, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
+    S_VEL = 37, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
+    S_OMEGA = 38, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
+    T_WALLS = 39, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 40, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    T_FORCE = 41, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
+    T_TORQUE = 42, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
+    S_FORCE = 43, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
+    S_TORQUE = 44, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
+    T_NBR = 45, "t_nbr", "texture_2d_array<u32>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
+        the lists sorted by partner. A texture only (ListTexture), written through s_nbr";
+    S_NBR = 46, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
 }
 
 /// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,

@@ -50,6 +50,9 @@ pub struct Specialisation {
     pub max_nbr: u32,
     /// log2 of the mirror textures' row length (abi::MIN_TEXEL_SHIFT)
     pub texel_shift: u32,
+    /// the list texture's rows (log2 of their length) and rows per layer (neighbor::ListTexture)
+    pub nbr_shift: u32,
+    pub nbr_rows: u32,
 }
 
 impl Specialisation {
@@ -83,6 +86,8 @@ impl Specialisation {
             ("MASK_WORDS", self.mask_words() as f64),
             ("WG", WG as f64),
             ("TEXEL_SHIFT", self.texel_shift as f64),
+            ("NBR_SHIFT", self.nbr_shift as f64),
+            ("NBR_ROWS", self.nbr_rows as f64),
         ]
     }
 }
@@ -185,7 +190,9 @@ pub fn specialised_bindings(def: &KernelDef, spec: &Specialisation) -> Result<Ve
 
 /// The texture format of a mirror texture binding (its WGSL type names the texel kind).
 pub fn texel_format(b: &abi::Binding) -> wgpu::TextureFormat {
-    if b.ty.contains("i32") || b.ty.contains("sint") {
+    if b.name.ends_with("_nbr") {
+        wgpu::TextureFormat::R32Uint
+    } else if b.ty.contains("i32") || b.ty.contains("sint") {
         wgpu::TextureFormat::Rgba32Sint
     } else if b.ty.contains("u32") || b.ty.contains("uint") {
         wgpu::TextureFormat::Rgba32Uint
@@ -194,20 +201,28 @@ pub fn texel_format(b: &abi::Binding) -> wgpu::TextureFormat {
     }
 }
 
+fn view_dimension(b: &abi::Binding) -> wgpu::TextureViewDimension {
+    if b.ty.contains("2d_array") {
+        wgpu::TextureViewDimension::D2Array
+    } else {
+        wgpu::TextureViewDimension::D2
+    }
+}
+
 fn binding_type(b: &abi::Binding, access: Access) -> wgpu::BindingType {
     if b.is_storage_texture() {
         wgpu::BindingType::StorageTexture {
             access: wgpu::StorageTextureAccess::ReadWrite,
             format: texel_format(b),
-            view_dimension: wgpu::TextureViewDimension::D2,
+            view_dimension: view_dimension(b),
         }
     } else if b.is_texture() {
         let sample_type = match texel_format(b) {
             wgpu::TextureFormat::Rgba32Sint => wgpu::TextureSampleType::Sint,
-            wgpu::TextureFormat::Rgba32Uint => wgpu::TextureSampleType::Uint,
+            wgpu::TextureFormat::Rgba32Uint | wgpu::TextureFormat::R32Uint => wgpu::TextureSampleType::Uint,
             _ => wgpu::TextureSampleType::Float { filterable: false },
         };
-        wgpu::BindingType::Texture { sample_type, view_dimension: wgpu::TextureViewDimension::D2, multisampled: false }
+        wgpu::BindingType::Texture { sample_type, view_dimension: view_dimension(b), multisampled: false }
     } else {
         wgpu::BindingType::Buffer {
             ty: if b.is_uniform() {
@@ -381,6 +396,8 @@ mod tests {
             n_tracers: 0,
             max_nbr: 1,
             texel_shift: 8,
+            nbr_shift: 8,
+            nbr_rows: 1,
         };
         let given: Vec<&str> = spec.constants().iter().map(|c| c.0).collect();
         let declared: Vec<&str> = abi::OVERRIDES.iter().map(|o| o.0).collect();

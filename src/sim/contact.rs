@@ -26,7 +26,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (POS_INT, R),
         (PAIR_OBS, RW),
         (X_BUILD, RW),
-        (NBR, R),
         (NBR_COUNT, R),
         (HIST, RW),
         (TOUCH, RW),
@@ -45,6 +44,7 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (T_PAIRS, R),
         (S_FORCE, RW),
         (S_TORQUE, RW),
+        (T_NBR, R),
     ],
 };
 

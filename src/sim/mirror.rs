@@ -14,7 +14,7 @@ use crate::gpu::Gpu;
 pub struct Mirror {
     /// one texture per abi::MIRRORS entry, with its texel count
     textures: Vec<(wgpu::Texture, u32)>,
-    /// a view per texture slot, in slot order from abi::slot::T_POS_INT
+    /// a view per mirror texture slot, in slot order from abi::slot::T_POS_INT
     pub views: Vec<wgpu::TextureView>,
     /// texels per row
     row: u32,
@@ -61,8 +61,8 @@ impl Mirror {
         }
         let views = abi::BINDINGS
             .iter()
-            .filter(|b| b.is_texture())
-            .map(|b| textures[b.mirror().expect("a mirror slot")].0.create_view(&Default::default()))
+            .filter_map(|b| b.mirror())
+            .map(|k| textures[k].0.create_view(&Default::default()))
             .collect();
         Ok(Mirror { textures, views, row })
     }

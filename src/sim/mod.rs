@@ -118,6 +118,8 @@ pub struct Simulation<'g> {
     layout: order::Layout,
     bufs: Vec<wgpu::Buffer>,
     mirror: mirror::Mirror,
+    /// the lists' partners (t_nbr, s_nbr)
+    lists: neighbor::ListTexture,
     kernels: Kernels,
     force_rebuild: bool,
     series_len: u64,
@@ -129,12 +131,19 @@ pub struct Simulation<'g> {
     body_sizes: Vec<usize>,
 }
 
-/// What [`Simulation::buffers`] makes: the buffers by slot, the user ids of each replica, and
-/// the spheres' properties (for the t_props texture).
-type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<[f32; 4]>);
+/// What [`Simulation::buffers`] makes: the buffers by slot, the user ids of each replica, the
+/// spheres' properties (for the t_props texture) and the first lists' partners (for t_nbr).
+type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<[f32; 4]>, Vec<u32>);
 
 /// The override constants of a run.
-fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, texel_shift: u32) -> Specialisation {
+fn specialise(
+    s0: &Scene,
+    replicas: usize,
+    n: usize,
+    max_nbr: u32,
+    texel_shift: u32,
+    nbr: (u32, u32),
+) -> Specialisation {
     Specialisation {
         rotation: s0.effects.rotation,
         friction: s0.effects.friction,
@@ -151,6 +160,8 @@ fn specialise(s0: &Scene, replicas: usize, n: usize, max_nbr: u32, texel_shift: 
         n_tracers: s0.tracers.len() as u32,
         max_nbr,
         texel_shift,
+        nbr_shift: nbr.0,
+        nbr_rows: nbr.1,
     }
 }
 
@@ -190,14 +201,21 @@ impl<'g> Simulation<'g> {
             })
             .collect();
         let texel_shift = mirror::texel_shift(*texels.iter().max().unwrap(), gpu.limits.max_texture_dimension_2d)?;
-        let spec = specialise(s0, r, n, max_nbr, texel_shift);
+        let slots = (n * r) as u64 * max_nbr as u64;
+        let l = &gpu.limits;
+        let (nbr_shift, nbr_rows, _) =
+            neighbor::list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?;
+        let spec = specialise(s0, r, n, max_nbr, texel_shift, (nbr_shift, nbr_rows));
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
-        let (bufs, ids, props) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let (bufs, ids, props, nbr) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let lists = neighbor::ListTexture::new(gpu, slots, &nbr)?;
         let ids = ids.iter().enumerate().map(|(r, v)| layout.to_input(r, v)).collect();
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
         mirror.upload(gpu, slot::T_PROPS, cast_slice(&props))?;
-        let res = Resources { buffers: &bufs, views: &mirror.views };
+        // texture slots in order: the mirrors', then the list texture's (abi::BINDINGS)
+        let views: Vec<wgpu::TextureView> = mirror.views.iter().chain(&lists.views).cloned().collect();
+        let res = Resources { buffers: &bufs, views: &views };
         let kernels = Kernels {
             integrate: integrate::Integrate::new(gpu, &spec, &res)?,
             neighbor: neighbor::Neighbor::new(gpu, &spec, &res)?,
@@ -221,6 +239,7 @@ impl<'g> Simulation<'g> {
             layout,
             bufs,
             mirror,
+            lists,
             kernels,
             force_rebuild: s0.rebuild_every_step,
             series_len,
@@ -297,7 +316,6 @@ impl<'g> Simulation<'g> {
         put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v3));
         put(slot::PAIR_OBS, gpu.storage_zeroed("pair_obs", total * v4));
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
-        put(slot::NBR, gpu.storage("nbr", cast_slice(&lists.nbr)));
         put(slot::NBR_COUNT, gpu.storage("nbr_count", cast_slice(&lists.count)));
         put(
             slot::HIST,
@@ -344,7 +362,7 @@ impl<'g> Simulation<'g> {
                 );
             }
         }
-        Ok((bufs, sp.ids, sp.props))
+        Ok((bufs, sp.ids, sp.props, lists.nbr))
     }
 
     /// Labels of the passes one ordinary step records, in order (no sample).
@@ -591,7 +609,6 @@ impl<'g> Simulation<'g> {
             (&self.bufs[s as usize], (base * stride * 4) as u64, (count * stride * 4) as u64)
         };
         let d = self.gpu.read(&[
-            words(slot::NBR, n * m, 1),
             words(slot::NBR_COUNT, n, 1),
             words(slot::HIST, n * m, 3),
             words(slot::WALL_HIST, n * nw, 3),
@@ -601,11 +618,11 @@ impl<'g> Simulation<'g> {
                 (self.n_bodies * body_bytes) as u64,
             ),
         ])?;
-        let nbr: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
-        let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[1]);
-        let hist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[2]);
-        let whist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[3]);
-        let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[4]);
+        let nbr = &self.lists.read(self.gpu)?[base * m..(base + n) * m];
+        let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
+        let hist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[1]);
+        let whist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[2]);
+        let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[3]);
         let nonzero = |h: [f32; 3]| h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0;
         let mut pairs = Vec::new();
         // layout positions back to input indices
@@ -657,10 +674,10 @@ impl<'g> Simulation<'g> {
         (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::SERIES).chain(Self::texture_state())
     }
 
-    /// The textures that hold run state without a buffer (force, torque): written by the
-    /// kernels through their storage views, saved by a checkpoint like the buffers.
+    /// The textures that hold run state without a buffer (force, torque, the lists' partners):
+    /// written by the kernels through their storage views, saved by a checkpoint like the buffers.
     fn texture_state() -> impl Iterator<Item = u32> {
-        abi::MIRRORS.iter().filter(|m| m.1.is_some() && m.2.is_none()).map(|m| m.0)
+        abi::MIRRORS.iter().filter(|m| m.1.is_some() && m.2.is_none()).map(|m| m.0).chain([slot::T_NBR])
     }
 
     /// The GPU's state for a checkpoint: (slot, raw bytes) of every checkpointed buffer. The
@@ -672,7 +689,12 @@ impl<'g> Simulation<'g> {
         let data = self.gpu.read(&ranges)?;
         let mut out: Vec<(u32, Vec<u8>)> = slots.into_iter().zip(data).collect();
         for t in Self::texture_state() {
-            out.push((t, self.mirror.read(self.gpu, t)?));
+            let bytes = if t == slot::T_NBR {
+                bytemuck::cast_slice(&self.lists.read(self.gpu)?).to_vec()
+            } else {
+                self.mirror.read(self.gpu, t)?
+            };
+            out.push((t, bytes));
         }
         Ok(out)
     }
@@ -699,7 +721,12 @@ impl<'g> Simulation<'g> {
         }
         self.mirror.refresh(self.gpu, &self.bufs);
         for (t, bytes) in bufs.iter().filter(|b| b.0 >= abi::BUFFER_SLOTS) {
-            self.mirror.upload(self.gpu, *t, bytes).map_err(|e| {
+            let put = if *t == slot::T_NBR {
+                self.lists.write_bytes(self.gpu, bytes)
+            } else {
+                self.mirror.upload(self.gpu, *t, bytes)
+            };
+            put.map_err(|e| {
                 anyhow!("the checkpoint's texture `{}`: {e}: made by another scene", abi::binding(*t).name)
             })?;
         }
@@ -723,6 +750,7 @@ impl<'g> Simulation<'g> {
         let mut m: Vec<(&'static str, u64)> =
             self.bufs.iter().enumerate().map(|(s, b)| (abi::binding(s as u32).name, b.size())).collect();
         m.extend(self.mirror.sizes());
+        m.push(("nbr", self.lists.bytes()));
         m.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
         m
     }

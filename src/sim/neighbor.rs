@@ -8,7 +8,7 @@
 use anyhow::{bail, Result};
 
 use super::wgsl;
-use crate::gpu::abi::{slot::*, Immediates};
+use crate::gpu::abi::{slot::*, Immediates, MIN_TEXEL_SHIFT};
 use crate::gpu::pipeline::{Bound, KernelDef, Resources, Specialisation, R, RW};
 use crate::gpu::Gpu;
 use crate::scenario::Scene;
@@ -24,7 +24,6 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
         (POS_INT, R),
         (X_BUILD, R),
         (WALL_OBS, RW),
-        (NBR, RW),
         (NBR_COUNT, RW),
         (HIST, RW),
         (TOUCH, RW),
@@ -38,6 +37,7 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
         (BUILD_STATE, RW),
         (WALL_LIST, RW),
         (T_WALLS, R),
+        (S_NBR, RW),
     ],
 };
 
@@ -93,6 +93,146 @@ pub const CELLS_PER_SPHERE: f64 = 2.0;
 pub const MIN_CELLS: f64 = 4096.0;
 
 /// Neighbour lists (sorted by partner) with their histories, and wall histories: a restored
+/// The lists' partners as a texture of r32uint texels (abi t_nbr / s_nbr): slot
+/// s = g * MAX_NBR + k at (s % 2^shift, (s >> shift) % rows, (s >> shift) / rows), layers only when one layer
+/// of the adapter's largest texture is too small. The contact pass reads a partner with a texel
+/// fetch (on lavapipe one gather, where a buffer load loops over the SIMD lanes:
+/// benches/loads.rs), the list build writes through the read-write view.
+pub struct ListTexture {
+    tex: wgpu::Texture,
+    /// log2 of the row length, rows per layer, layers
+    pub shift: u32,
+    pub rows: u32,
+    layers: u32,
+    slots: u64,
+    /// the views of abi::slot::T_NBR and S_NBR
+    pub views: [wgpu::TextureView; 2],
+}
+
+/// (log2 of the row length, rows per layer, layers) for `slots` texels: the narrowest row of at
+/// least 2^MIN_TEXEL_SHIFT whose rows fit `max_dim`, else rows of `max_dim` in layers.
+pub fn list_layout(slots: u64, max_dim: u32, max_layers: u32) -> Result<(u32, u32, u32)> {
+    let top = max_dim.max(1).ilog2();
+    let slots = slots.max(1);
+    if let Some(s) = (MIN_TEXEL_SHIFT.min(top)..=top).find(|&s| slots.div_ceil(1u64 << s) <= max_dim as u64) {
+        return Ok((s, slots.div_ceil(1u64 << s) as u32, 1));
+    }
+    let layers = slots.div_ceil(1u64 << top).div_ceil(max_dim as u64);
+    if layers > max_layers as u64 {
+        bail!(
+            "{slots} neighbour-list slots need {layers} layers of {max_dim} x {max_dim} texels, over this adapter's \
+             {max_layers}: use fewer grains or replicas per run, or a smaller run.max_neighbors"
+        );
+    }
+    Ok((top, max_dim, layers as u32))
+}
+
+impl ListTexture {
+    pub fn new(gpu: &Gpu, slots: u64, nbr: &[u32]) -> Result<Self> {
+        let l = &gpu.limits;
+        Self::with_layout(gpu, slots, nbr, list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?)
+    }
+
+    /// As [`ListTexture::new`] with a given (shift, rows per layer, layers) (tests: layers on a
+    /// small bed).
+    pub fn with_layout(gpu: &Gpu, slots: u64, nbr: &[u32], (shift, rows, layers): (u32, u32, u32)) -> Result<Self> {
+        let usage = wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::COPY_DST
+            | wgpu::TextureUsages::COPY_SRC;
+        let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("nbr"),
+            size: wgpu::Extent3d { width: 1 << shift, height: rows, depth_or_array_layers: layers },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Uint,
+            usage,
+            view_formats: &[],
+        });
+        let view = || {
+            tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                ..Default::default()
+            })
+        };
+        let views = [view(), view()];
+        let t = ListTexture { tex, shift, rows, layers, slots, views };
+        t.write(gpu, nbr)?;
+        Ok(t)
+    }
+
+    fn texels(&self) -> u64 {
+        (1u64 << self.shift) * self.rows as u64 * self.layers as u64
+    }
+
+    /// Bytes of GPU memory.
+    pub fn bytes(&self) -> u64 {
+        self.texels() * 4
+    }
+
+    fn extent(&self) -> wgpu::Extent3d {
+        wgpu::Extent3d { width: 1 << self.shift, height: self.rows, depth_or_array_layers: self.layers }
+    }
+
+    fn copy_view(&self) -> wgpu::TexelCopyTextureInfo<'_> {
+        wgpu::TexelCopyTextureInfo {
+            texture: &self.tex,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        }
+    }
+
+    /// Puts `nbr` (one partner per slot, at most `slots`) into the texture; the rest is zero.
+    pub fn write(&self, gpu: &Gpu, nbr: &[u32]) -> Result<()> {
+        if nbr.len() as u64 > self.slots {
+            bail!("{} list slots for a texture of {}", nbr.len(), self.slots);
+        }
+        let mut all = nbr.to_vec();
+        all.resize(self.texels() as usize, 0);
+        let layout = wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(4 << self.shift),
+            rows_per_image: Some(self.rows),
+        };
+        gpu.queue.write_texture(self.copy_view(), bytemuck::cast_slice(&all), layout, self.extent());
+        Ok(())
+    }
+
+    /// As [`ListTexture::write`], from the bytes [`ListTexture::read`] gave (a checkpoint).
+    pub fn write_bytes(&self, gpu: &Gpu, bytes: &[u8]) -> Result<()> {
+        if bytes.len() as u64 != self.slots * 4 {
+            bail!("{} bytes for {} list slots", bytes.len(), self.slots);
+        }
+        self.write(gpu, &bytemuck::pod_collect_to_vec(bytes))
+    }
+
+    /// The partner of every slot (`slots` of them).
+    pub fn read(&self, gpu: &Gpu) -> Result<Vec<u32>> {
+        // rows of at least 2^MIN_TEXEL_SHIFT texels: bytes_per_row is a multiple of 256
+        let staging = gpu.storage_zeroed("nbr readback", self.bytes());
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        enc.copy_texture_to_buffer(
+            self.copy_view(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &staging,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 << self.shift),
+                    rows_per_image: Some(self.rows),
+                },
+            },
+            self.extent(),
+        );
+        gpu.queue.submit(Some(enc.finish()));
+        let got = gpu.read(&[(&staging, 0, self.bytes())])?;
+        let mut v: Vec<u32> = bytemuck::pod_collect_to_vec(&got[0]);
+        v.truncate(self.slots as usize);
+        Ok(v)
+    }
+}
+
 /// state's contacts enter as the "old" lists, so the first build carries them over by partner
 /// like any rebuild.
 pub struct Lists {
@@ -144,6 +284,16 @@ pub fn restored_lists(states: &[&State], replicas: usize, n: usize, max_nbr: usi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn list_slots_fill_rows_then_layers() {
+        // the flat bed: 2600 spheres x 16 slots in rows of 256
+        assert_eq!(list_layout(41_600, 16_384, 2048).unwrap(), (8, 163, 1));
+        // 130M spheres x 16 slots: two layers of 32768 x 32768
+        assert_eq!(list_layout(2_080_000_000, 32_768, 2048).unwrap(), (15, 32_768, 2));
+        assert_eq!(list_layout(1, 16_384, 1).unwrap(), (8, 1, 1));
+        assert!(list_layout(3 * 16_384 * 16_384, 16_384, 2).is_err());
+    }
 
     #[test]
     fn grid_cells_cover_the_domain_and_coarsen_for_huge_domains() {
