@@ -82,16 +82,22 @@ fn lists_held_in_texture_layers_give_the_same_numbers() {
     // The neighbour lists' partners live in a 2-D array texture, in layers when one layer of the
     // adapter's largest texture is too small (130M spheres x 16 slots need two of 32768^2). A
     // device told that textures are at most 64 texels wide holds the 3 x 400 grains' 19,200
-    // slots in 5 layers of 64 x 64: every number, and the contacts read back, must be those of
-    // the lists in one layer.
-    let s = vibrodem::scenario::load_str(
-        vibrodem::scenario::DEFAULT_SCENARIO,
-        "default",
-        std::path::Path::new("."),
-        &["particles.random.box_hi_m=[0.02, 0.02, 0.032]".to_string(), "particles.random.speed_m_s=0.5".to_string()],
-    )
-    .unwrap();
-    let scenes = vec![s.clone(), s.clone(), s.clone()];
+    // slots (three pours at different speeds) in 5 layers of 64 x 64: every number, and the
+    // contacts read back, must be those of the lists in one layer.
+    let poured = |speed_m_s: f64| {
+        vibrodem::scenario::load_str(
+            vibrodem::scenario::DEFAULT_SCENARIO,
+            "default",
+            std::path::Path::new("."),
+            &[
+                "particles.random.box_hi_m=[0.02, 0.02, 0.032]".to_string(),
+                format!("particles.random.speed_m_s={speed_m_s}"),
+            ],
+        )
+        .unwrap()
+    };
+    let scenes = vec![poured(0.5), poured(0.4), poured(0.3)];
+    let s = &scenes[2];
     let mut small = vibrodem::gpu::Gpu::new(None).unwrap();
     small.limits.max_texture_dimension_2d = 64;
     let mut one = Simulation::new(gpu(), &scenes).unwrap();
@@ -103,9 +109,11 @@ fn lists_held_in_texture_layers_give_the_same_numbers() {
     let contacts = a[0].last().unwrap().get(vibrodem::observe::field::CONTACTS);
     assert!(contacts > 20.0, "the bed must be in contact");
     assert_eq!(a, b);
-    let (sa, sb) = (one.snapshot(&s, 0, "").unwrap(), layered.snapshot(&s, 0, "").unwrap());
-    assert!(sa.pairs.len() > 20, "touching pairs with histories: {}", sa.pairs.len());
+    // the last replica's contacts, in the last layers; each replica's pairs are its own
+    let (sa, sb) = (one.snapshot(s, 2, "").unwrap(), layered.snapshot(s, 2, "").unwrap());
+    assert!(sa.pairs.len() > 10, "touching pairs with histories: {}", sa.pairs.len());
     assert_eq!(sa.pairs, sb.pairs);
+    assert_ne!(sa.pairs, one.snapshot(&scenes[0], 0, "").unwrap().pairs);
 }
 
 #[test]

@@ -605,13 +605,15 @@ impl<'g> Simulation<'g> {
         let m = self.spec.max_nbr as usize;
         let nw = self.n_walls;
         let body_bytes = std::mem::size_of::<Body>();
-        let words = |s: u32, count: usize, stride: usize| {
-            (&self.bufs[s as usize], (base * stride * 4) as u64, (count * stride * 4) as u64)
+        // the replica's part of a per-sphere array of `per` records of `words` u32 each
+        let part = |s: u32, per: usize, words: usize| {
+            let bytes = (per * words * 4) as u64;
+            (&self.bufs[s as usize], base as u64 * bytes, n as u64 * bytes)
         };
         let d = self.gpu.read(&[
-            words(slot::NBR_COUNT, n, 1),
-            words(slot::HIST, n * m, 3),
-            words(slot::WALL_HIST, n * nw, 3),
+            part(slot::NBR_COUNT, 1, 1),
+            part(slot::HIST, m, 3),
+            part(slot::WALL_HIST, nw, 3),
             (
                 &self.bufs[slot::BODIES as usize],
                 (replica * self.n_bodies * body_bytes) as u64,
