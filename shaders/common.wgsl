@@ -25,6 +25,14 @@ fn body_of_sphere(g: u32) -> u32 {
 
 fn n_total() -> u32 { return N_PER_REPLICA * N_REPLICAS; }
 
+// The replica of sphere g; the constant 0 for a run of one replica, so that an index built from
+// it alone is a constant (a single load on lavapipe, where a load at a per-lane index is a loop
+// over the lanes).
+fn replica_of(g: u32) -> u32 {
+    if (N_REPLICAS == 1u) { return 0u; }
+    return g / N_PER_REPLICA;
+}
+
 // Position of sphere g, rounded to f32 (cell binning, observables: where absolute precision
 // no longer matters).
 fn position(g: u32) -> vec3<f32> {

@@ -36,7 +36,7 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     if (N_WALLS > 0u && g < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(g); }
     if (g >= n_total()) { return; }
     release_cell(g);
-    let r = g / N_PER_REPLICA;
+    let r = replica_of(g);
     if (is_member(g)) {
         if (N_BODIES > 0u) { member_step(g, r); }
         return;

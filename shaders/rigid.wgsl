@@ -12,7 +12,12 @@
 // accumulates small kicks without rounding loss (measured: plain f32 omega lost 0.2% in 1e5 steps);
 // a member's position is recomputed from it every step, so the clump cannot deform.
 
-fn body_index(r: u32, g: u32) -> u32 { return r * N_BODIES + body_of[member_slot(g)]; }
+// With one body per replica the index is r, and with one replica a constant: every member then
+// loads its body at the same address (one load on lavapipe instead of a loop over the lanes).
+fn body_index(r: u32, g: u32) -> u32 {
+    if (N_BODIES == 1u) { return r; }
+    return r * N_BODIES + body_of[member_slot(g)];
+}
 
 fn body_vz(b: Body) -> f32 { return f32(b.vz_int) * VZ_UNIT + b.vz_frac; }
 fn body_omega(b: Body) -> f32 { return f32(b.omega_int) * OMEGA_UNIT + b.omega_frac; }
@@ -54,7 +59,7 @@ fn place_member(g: u32, b: Body) -> vec3<f32> {
     let pf = b.pos_frac.xyz + (off - q * sim.unit_m);
     put_pos_int(g, vec4<i32>(pi, 0));
     put_pos_frac(g, vec4<f32>(pf, own_pos_frac(g).w));
-    member_velocity(g, b);
+    member_velocity(g, b, off);
     return vec3<f32>(pi) * sim.unit_m + pf;
 }
 
@@ -64,13 +69,14 @@ fn member_step(g: u32, r: u32) {
     if (has_flag(IMM_FIRST)) {
         check_displacement(g, check_domain_at(g, place_member(g, b)));
     } else if (has_flag(IMM_SECOND)) {
-        member_velocity(g, b);
+        member_velocity(g, b, member_offset(g, b));
     }
 }
 
-fn member_velocity(g: u32, b: Body) {
+// The velocity and spin of member g of body b at offset `off` from the body's point.
+fn member_velocity(g: u32, b: Body, off: vec3<f32>) {
     let w = vec3<f32>(0.0, 0.0, body_omega(b));
-    put_vel(g, vec4<f32>(vec3<f32>(0.0, 0.0, body_vz(b)) + cross(w, member_offset(g, b)), 0.0));
+    put_vel(g, vec4<f32>(vec3<f32>(0.0, 0.0, body_vz(b)) + cross(w, off), 0.0));
     put_omega(g, vec4<f32>(w, 0.0));
 }
 
