@@ -1,6 +1,6 @@
 // Velocity Verlet for translation and rotation (LAMMPS fix nve/sphere, PHYSICS.md §2), for the
-// free grains; body members are placed from their body, which rigid.body_step has just moved
-// (rigid.wgsl member_step).
+// free grains; body members are placed from their body, which rigid.body_step has just moved,
+// by rigid.place_members (rigid.wgsl).
 //
 // One pass does what the step needs between two contact passes: the second half-kick of the step
 // whose forces were just computed (IMM_SECOND), and the first half-kick and drift of the next
@@ -29,18 +29,24 @@ fn store_wall_motion(k: u32) {
     wall_now[2u * k + 1u] = vec4<f32>(ws.vel, 0.0);
 }
 
+// The grain invocation q advances: the free grains of each replica in turn. Body members are
+// placed by rigid.place_members, so that neither pass runs the other's code under its mask (on
+// a SIMD CPU adapter code that no lane takes still costs).
+fn grain_of(q: u32) -> u32 {
+    if (N_BODIES == 0u) { return q; }
+    let n = max(N_GRAINS, 1u);   // a scene of bodies alone: never reached, but must compile
+    return (q / n) * N_PER_REPLICA + q % n;
+}
+
 @compute @workgroup_size(WG)
 fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
         @builtin(local_invocation_index) lid: u32) {
-    let g = sphere_index(wid, nwg, lid);
-    if (N_WALLS > 0u && g < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(g); }
-    if (g >= n_total()) { return; }
+    let q = sphere_index(wid, nwg, lid);
+    if (N_WALLS > 0u && q < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(q); }
+    if (q >= N_GRAINS * N_REPLICAS) { return; }
+    let g = grain_of(q);
     release_cell(g);
     let r = replica_of(g);
-    if (is_member(g)) {
-        if (N_BODIES > 0u) { member_step(g, r); }
-        return;
-    }
     let half_dt = 0.5 * sim.dt_s;
     let second = has_flag(IMM_SECOND);
     let first = has_flag(IMM_FIRST);

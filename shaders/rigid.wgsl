@@ -4,7 +4,7 @@
 //   IMM_SECOND: the members' contact forces reduced in a fixed-order tree to the body's force
 //     and torque, then the second half-kick;
 //   IMM_FIRST: the first half-kick and the move.
-// integrate.step, the next dispatch, then places every member (member_step, one invocation per
+// place_members, the next dispatch, then places every member (member_step, one invocation per
 // member, in parallel: on a CPU adapter a workgroup runs on one core) at body point + R(angle)
 // offset, with the body's velocity there. Members take part in contacts like grains (m_eff
 // uses the body's mass), but not in walls.
@@ -113,6 +113,18 @@ fn body_first_half(b: ptr<function, Body>, r: u32) {
         (*b).angle_turns = (*b).angle_turns + bitcast<u32>(i32(q));
         (*b).angle_frac_turns = fr - q * TURN_UNIT;
     }
+}
+
+// One invocation per member of every replica (after body_step): its place and velocity.
+@compute @workgroup_size(WG)
+fn place_members(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+                 @builtin(local_invocation_index) lid: u32) {
+    let q = sphere_index(wid, nwg, lid);
+    let m = max(N_PER_REPLICA - N_GRAINS, 1u);   // no members: never dispatched, but must compile
+    if (q >= (N_PER_REPLICA - N_GRAINS) * N_REPLICAS) { return; }
+    let g = (q / m) * N_PER_REPLICA + N_GRAINS + q % m;
+    release_cell(g);
+    member_step(g, replica_of(g));
 }
 
 const RED_B: u32 = 256u;

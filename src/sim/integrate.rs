@@ -11,7 +11,7 @@ use crate::gpu::Gpu;
 
 pub const STEP: KernelDef = KernelDef {
     name: "integrate.step",
-    modules: &[wgsl::COMMON, wgsl::WALLS, wgsl::RIGID, wgsl::INTEGRATE],
+    modules: &[wgsl::COMMON, wgsl::WALLS, wgsl::INTEGRATE],
     entry: "step",
     uses: &[
         (SIM, R),
@@ -27,9 +27,6 @@ pub const STEP: KernelDef = KernelDef {
         (WALL_NOW, RW),
         (BUILD_STATE, RW),
         (T_PROPS, R),
-        (BODY_OF, R),
-        (LOCAL, R),
-        (BODIES, R),
         (S_POS_INT, RW),
         (S_POS_FRAC, RW),
         (S_VEL, RW),
@@ -50,7 +47,7 @@ impl Integrate {
         Ok(Integrate { step: Bound::new(gpu, &STEP, spec, res)? })
     }
 
-    /// One invocation per sphere: what `imm.flags` asks (IMM_SECOND, IMM_FIRST, IMM_WALLS).
+    /// One invocation per free grain: what `imm.flags` asks (IMM_SECOND, IMM_FIRST, IMM_WALLS).
     pub fn step(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: [u32; 2]) {
         self.step.dispatch(pass, imm, groups);
     }

@@ -381,7 +381,12 @@ impl<'g> Simulation<'g> {
     }
 
     fn grain_groups(&self) -> [u32; 2] {
-        grid_for((self.n * self.replicas) as u64, self.dispatch_limit)
+        self.groups(self.n)
+    }
+
+    /// Workgroups covering `per_replica` invocations in every replica.
+    fn groups(&self, per_replica: usize) -> [u32; 2] {
+        grid_for((per_replica * self.replicas) as u64, self.dispatch_limit)
     }
 
     fn imm(&self, level: u64, flags: u32) -> Immediates {
@@ -396,7 +401,8 @@ impl<'g> Simulation<'g> {
             Pass::PairForces => k.contact.pair_forces(pass, imm, self.grain_groups()),
             Pass::WallForces => k.contact.wall_forces(pass, imm, &self.bufs[slot::WALL_ARGS as usize]),
             Pass::BodyStep => k.rigid.body_step(pass, imm),
-            Pass::Integrate => k.integrate.step(pass, imm, self.grain_groups()),
+            Pass::PlaceMembers => k.rigid.place_members(pass, imm, self.groups(self.n - self.n_grains)),
+            Pass::Integrate => k.integrate.step(pass, imm, self.groups(self.n_grains)),
             Pass::Observe => k.observe.reduce(pass, imm),
         }
     }
@@ -410,6 +416,7 @@ impl<'g> Simulation<'g> {
         let halves = |v: &mut Vec<(Pass, Immediates)>, imm: Immediates| {
             if bodies {
                 v.push((Pass::BodyStep, imm));
+                v.push((Pass::PlaceMembers, imm));
             }
             v.push((Pass::Integrate, imm));
         };

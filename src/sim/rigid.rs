@@ -20,7 +20,31 @@ pub const BODY_STEP: KernelDef = KernelDef {
     uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (REPLICAS, R), (BODIES, RW), (T_FORCE, R), (T_TORQUE, R)],
 };
 
-pub const KERNELS: &[&KernelDef] = &[&BODY_STEP];
+pub const PLACE_MEMBERS: KernelDef = KernelDef {
+    name: "rigid.place_members",
+    modules: &[wgsl::COMMON, wgsl::RIGID],
+    entry: "place_members",
+    uses: &[
+        (SIM, R),
+        (POS_FRAC, RW),
+        (POS_INT, RW),
+        (VEL, RW),
+        (OMEGA, RW),
+        (X_BUILD, R),
+        (CELL_HEAD, RW),
+        (STATUS, RW),
+        (BUILD_STATE, RW),
+        (BODY_OF, R),
+        (LOCAL, R),
+        (BODIES, R),
+        (S_POS_INT, RW),
+        (S_POS_FRAC, RW),
+        (S_VEL, RW),
+        (S_OMEGA, RW),
+    ],
+};
+
+pub const KERNELS: &[&KernelDef] = &[&BODY_STEP, &PLACE_MEMBERS];
 
 fn dof_code(d: Dof) -> u32 {
     match d {
@@ -103,13 +127,18 @@ pub fn body_state(sb: &scenario::Body, gb: &Body, unit_m: f64) -> BodyState {
 
 pub struct Rigid {
     body_step: Bound,
+    place_members: Bound,
     /// bodies in all replicas
     bodies: u32,
 }
 
 impl Rigid {
     pub fn new(gpu: &Gpu, spec: &Specialisation, res: &Resources) -> Result<Self> {
-        Ok(Rigid { body_step: Bound::new(gpu, &BODY_STEP, spec, res)?, bodies: spec.n_bodies * spec.n_replicas })
+        Ok(Rigid {
+            body_step: Bound::new(gpu, &BODY_STEP, spec, res)?,
+            place_members: Bound::new(gpu, &PLACE_MEMBERS, spec, res)?,
+            bodies: spec.n_bodies * spec.n_replicas,
+        })
     }
 
     /// One workgroup per body: what `imm.flags` asks (IMM_SECOND, IMM_FIRST; neither: only the
@@ -117,6 +146,14 @@ impl Rigid {
     pub fn body_step(&self, pass: &mut wgpu::ComputePass, imm: &Immediates) {
         if self.bodies > 0 {
             self.body_step.dispatch(pass, imm, [self.bodies, 1]);
+        }
+    }
+
+    /// One invocation per member (`groups` cover the members of every replica): each placed
+    /// from its body as `imm.flags` asks (IMM_FIRST: place and velocity, IMM_SECOND: velocity).
+    pub fn place_members(&self, pass: &mut wgpu::ComputePass, imm: &Immediates, groups: [u32; 2]) {
+        if self.bodies > 0 {
+            self.place_members.dispatch(pass, imm, groups);
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The step as one list of passes: the encoder records it, `Simulation::step_plan` reports it,
 //! and the docs are written from it.
 //!
-//! In steady state a step is five dispatches (fewer without walls or rigid bodies), in this
+//! In steady state a step is six dispatches (fewer without walls or rigid bodies), in this
 //! order:
 //!   neighbor.build_lists       the neighbour lists, when the last contact pass binned the
 //!                              spheres for a rebuild; otherwise an indirect dispatch of nothing
@@ -11,9 +11,9 @@
 //!                              over the list the last rebuild made)
 //!   rigid.body_step            members' forces reduced per body; its second half-kick, then the
 //!                              next first half-kick and the move (with bodies)
-//!   integrate.step             each grain's second half-kick, then the next first half-kick and
-//!                              drift; each member placed from its body; the walls' motion of the
-//!                              next level; the rebuild trigger
+//!   rigid.place_members        each member placed from its body, with its velocity (with bodies)
+//!   integrate.step             each free grain's second half-kick, then the next first half-kick
+//!                              and drift; the walls' motion of the next level; the rebuild trigger
 //! The two kicks are split (IMM_SECOND, then IMM_FIRST) around observe.reduce on sample steps
 //! and at the ends of `advance`, where the velocities must be those of a full step. The host
 //! never reads the state inside this loop.
@@ -25,6 +25,7 @@ pub enum Pass {
     PairForces,
     WallForces,
     BodyStep,
+    PlaceMembers,
     Integrate,
     /// not part of the step: a sample record (sample steps only)
     Observe,
@@ -37,6 +38,7 @@ impl Pass {
             Pass::PairForces => "contact.pair_forces",
             Pass::WallForces => "contact.wall_forces",
             Pass::BodyStep => "rigid.body_step",
+            Pass::PlaceMembers => "rigid.place_members",
             Pass::Integrate => "integrate.step",
             Pass::Observe => "observe.reduce",
         }
@@ -44,7 +46,7 @@ impl Pass {
 
     /// Passes that only scenes with rigid bodies run.
     pub fn needs_bodies(self) -> bool {
-        matches!(self, Pass::BodyStep)
+        matches!(self, Pass::BodyStep | Pass::PlaceMembers)
     }
 
     /// Passes that only scenes with walls run.
@@ -54,7 +56,8 @@ impl Pass {
 }
 
 /// Every pass of a step, in order.
-pub const STEP: [Pass; 5] = [Pass::BuildLists, Pass::PairForces, Pass::WallForces, Pass::BodyStep, Pass::Integrate];
+pub const STEP: [Pass; 6] =
+    [Pass::BuildLists, Pass::PairForces, Pass::WallForces, Pass::BodyStep, Pass::PlaceMembers, Pass::Integrate];
 
 /// The passes of a step for a scene with or without bodies and walls.
 pub fn plan(has_bodies: bool, has_walls: bool) -> Vec<Pass> {
@@ -77,6 +80,6 @@ mod tests {
         let labels: Vec<&str> = STEP.iter().map(|p| p.label()).collect();
         assert_eq!(listed, labels);
         assert_eq!(plan(false, false).len(), 3);
-        assert_eq!(plan(true, true).len(), 5);
+        assert_eq!(plan(true, true).len(), 6);
     }
 }
