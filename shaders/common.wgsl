@@ -35,22 +35,21 @@ fn replica_of(g: u32) -> u32 {
 
 // Position of sphere g, rounded to f32 (cell binning, observables: where absolute precision
 // no longer matters).
+// (These read the sampled textures: for the kernels that do not write the positions.)
 fn position(g: u32) -> vec3<f32> {
-    return vec3<f32>(pos_int[g].xyz) * sim.unit_m + pos_frac[g].xyz;
+    let t = texel(g);
+    return vec3<f32>(textureLoad(t_pos_int, t, 0).xyz) * sim.unit_m + textureLoad(t_pos_frac, t, 0).xyz;
 }
 
-// Separation x_a - x_b: the integer difference is exact, so the result keeps the precision of
-// the separation itself, not of the absolute coordinates.
-fn separation(a: u32, b: u32) -> vec3<f32> {
-    return vec3<f32>(pos_int[a].xyz - pos_int[b].xyz) * sim.unit_m + (pos_frac[a].xyz - pos_frac[b].xyz);
-}
-
-// x_g - p for a point given like a position (integer units + remainder), e.g. a wall's rest point.
+// x_g - p for a point given like a position (integer units + remainder), e.g. a wall's rest
+// point: the integer difference is exact, so the result keeps the precision of the offset
+// itself, not of the absolute coordinates.
 fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(pos_int[g].xyz - p_int) * sim.unit_m + (pos_frac[g].xyz - p_frac);
+    let t = texel(g);
+    return vec3<f32>(textureLoad(t_pos_int, t, 0).xyz - p_int) * sim.unit_m + (textureLoad(t_pos_frac, t, 0).xyz - p_frac);
 }
 
-fn radius(g: u32) -> f32 { return pos_frac[g].w; }
+fn radius(g: u32) -> f32 { return textureLoad(t_pos_frac, texel(g), 0).w; }
 
 // Records of three words (12 B, no padding word): the tangential histories of the list slots
 // and the positions at the last list build.
@@ -68,19 +67,19 @@ fn partner_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(t_nbr, t
 fn list_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(s_nbr, t.xy, t.z).x; }
 fn set_list(s: u32, j: u32) { let t = nbr_texel(s); textureStore(s_nbr, t.xy, t.z, vec4<u32>(j, 0u, 0u, 0u)); }
 
-// The texel of sphere g in the mirror textures (abi::MIRRORS): the contact pass reads partners
-// there; whoever writes pos_int, pos_frac, vel or omega stores the same value there too.
+// The texel of sphere g in the per-sphere textures (abi::MIRRORS).
 fn texel(g: u32) -> vec2<u32> { return vec2<u32>(g & ((1u << TEXEL_SHIFT) - 1u), g >> TEXEL_SHIFT); }
-// The writers of a mirrored array read their own sphere's value back from its storage texture
-// (read-write): on lavapipe a texel load is a gather, a buffer load a loop over the lanes.
+// The writers of the state (integrate.step, rigid.place_members) read and write their own
+// sphere through the read-write storage views: on lavapipe a texel load is a gather, a buffer
+// load a loop over the lanes.
 fn own_pos_int(g: u32) -> vec4<i32> { return textureLoad(s_pos_int, texel(g)); }
 fn own_pos_frac(g: u32) -> vec4<f32> { return textureLoad(s_pos_frac, texel(g)); }
 fn own_vel(g: u32) -> vec4<f32> { return textureLoad(s_vel, texel(g)); }
 fn own_omega(g: u32) -> vec4<f32> { return textureLoad(s_omega, texel(g)); }
-fn put_pos_int(g: u32, v: vec4<i32>) { pos_int[g] = v; textureStore(s_pos_int, texel(g), v); }
-fn put_pos_frac(g: u32, v: vec4<f32>) { pos_frac[g] = v; textureStore(s_pos_frac, texel(g), v); }
-fn put_vel(g: u32, v: vec4<f32>) { vel[g] = v; textureStore(s_vel, texel(g), v); }
-fn put_omega(g: u32, v: vec4<f32>) { omega[g] = v; textureStore(s_omega, texel(g), v); }
+fn put_pos_int(g: u32, v: vec4<i32>) { textureStore(s_pos_int, texel(g), v); }
+fn put_pos_frac(g: u32, v: vec4<f32>) { textureStore(s_pos_frac, texel(g), v); }
+fn put_vel(g: u32, v: vec4<f32>) { textureStore(s_vel, texel(g), v); }
+fn put_omega(g: u32, v: vec4<f32>) { textureStore(s_omega, texel(g), v); }
 
 fn flag(bits: u32, g: u32) {
     atomicOr(&status[ST_FLAGS], bits);

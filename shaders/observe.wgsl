@@ -47,8 +47,8 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         let g = base + i;
         let pr = textureLoad(t_props, texel(g), 0);
         let m = pr.x;
-        let v = vel[g].xyz;
-        let w = omega[g].xyz;
+        let v = textureLoad(t_vel, texel(g), 0).xyz;
+        let w = textureLoad(t_omega, texel(g), 0).xyz;
         let inv_i = pr.z;
         let po = pair_obs[g];
         acc[F_CONTACTS] += po.x;
@@ -107,11 +107,13 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         for (var t = 0u; N_TRACERS > 0u && t < N_TRACERS; t++) {   // (likewise)
             let g = base + tracers[r * N_TRACERS + t];
             let o = out + FIELDS_BASE + 3u * N_WALLS + BODY_FIELDS * N_BODIES + TRACER_FIELDS * t;
+            let pi = textureLoad(t_pos_int, texel(g), 0);
+            let pf = textureLoad(t_pos_frac, texel(g), 0);
             for (var c = 0u; c < 2u; c++) {
-                let q = pos_int[g][c];
+                let q = pi[c];
                 let qh = i32(f32(q));
                 let hi = f32(qh) * sim.unit_m;
-                let lo = f32(q - qh) * sim.unit_m + pos_frac[g][c];
+                let lo = f32(q - qh) * sim.unit_m + pf[c];
                 series[o + 2u * c] = hi;
                 series[o + 2u * c + 1u] = lo;
             }

@@ -143,7 +143,7 @@ fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_i
         for (var m = lid; m < b.count; m += RED_B) {
             let g = base + b.first + m;
             let f = textureLoad(t_force, texel(g), 0).xyz;
-            let arm = vec3<f32>(pos_int[g].xyz - b.pos_int.xyz) * sim.unit_m + (pos_frac[g].xyz - b.pos_frac.xyz);
+            let arm = offset_from(g, b.pos_int.xyz, b.pos_frac.xyz);
             acc += vec4<f32>(f, cross(arm, f).z + textureLoad(t_torque, texel(g), 0).z);
         }
         red_b[lid] = acc;

@@ -94,18 +94,19 @@ fn lid_and_bed_weigh_on_floor_and_wall() {
 
 #[test]
 fn mirror_textures_hold_what_their_buffers_hold() {
-    // The contact pass reads positions, velocities, spins, properties, walls and pairs from
-    // textures (abi::MIRRORS) that every writer of those buffers keeps equal to them: after
+    // The walls' and pairs' tables are textures copied from their buffers (abi::MIRRORS): after
     // steps with fused and split kicks (grains, lid members, two replicas) and after a
-    // checkpoint is put back, each texture holds its buffer's bytes exactly. The properties
-    // are held as a texture only: they stay what set-up put there.
+    // checkpoint is put back, each holds its buffer's bytes exactly. The state (positions,
+    // velocities, spins, forces, the lists) lives in textures only: a checkpoint put back gives
+    // every buffer and texture it saved, byte for byte. The properties stay what set-up put
+    // there.
     let gpu = gpu();
     let a = scene(&lidded_bed(40));
     let b = scene_with(&lidded_bed(40), &["run.seed=5"]);
     let mut sim = Simulation::new(gpu, &[a, b]).unwrap();
     let check = |sim: &Simulation, when: &str| {
         let got = sim.mirror_contents().unwrap();
-        assert_eq!(got.len(), 6, "textures with a buffer: positions (2), velocities, spins, walls, pairs");
+        assert_eq!(got.len(), 2, "textures with a buffer: walls, pairs");
         for (name, tex, buf) in got {
             assert!(!tex.is_empty(), "{name}");
             assert!(tex == buf, "{when}: texture `{name}` differs from its buffer");
@@ -118,7 +119,9 @@ fn mirror_textures_hold_what_their_buffers_hold() {
     check(&sim, "after 3000 steps");
     let (step, saved) = (sim.step, sim.gpu_state().unwrap());
     sim.advance(500, 1000).unwrap();
+    assert!(sim.gpu_state().unwrap() != saved, "500 more steps change the state");
     sim.set_gpu_state(step, &saved).unwrap();
     check(&sim, "after a checkpoint was put back");
+    assert!(sim.gpu_state().unwrap() == saved, "the checkpoint put back is what was saved");
     assert_eq!(sim.sphere_props().unwrap(), props, "the properties' texture changed");
 }

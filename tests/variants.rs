@@ -184,13 +184,13 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
             Specialisation { rotation: false, ..base.clone() },
             // integrate.step still gives members their body's spin (dumps show it)
             &["contact.pair_forces"],
-            &["omega", "t_omega"],
+            &["t_omega"],
         ),
         (
             "no rotation, no bodies",
             Specialisation { rotation: false, n_bodies: 0, ..base.clone() },
             &["contact.pair_forces", "integrate.step"],
-            &["omega", "t_omega", "s_omega", "s_torque", "t_torque"],
+            &["t_omega", "s_omega", "s_torque", "t_torque"],
         ),
         (
             "no walls",

@@ -353,77 +353,72 @@ macro_rules! bindings {
 
 bindings! {
     SIM = 0, "sim", "SimParams", "";
-    POS_FRAC = 1, "pos_frac", "array<vec4<f32>>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
-    POS_INT = 2, "pos_int", "array<vec4<i32>>", "xyz: position in integer units of sim.unit_m";
-    VEL = 3, "vel", "array<vec4<f32>>", "m/s";
-    OMEGA = 4, "omega", "array<vec4<f32>>", "rad/s";
-    X_BUILD = 5, "x_build", "array<array<f32, 3>>", "position at the last list build (m)";
-    PAIR_OBS = 6, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
+    X_BUILD = 1, "x_build", "array<array<f32, 3>>", "position at the last list build (m)";
+    PAIR_OBS = 2, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
         w: new floor contacts since the last sample";
-    WALL_OBS = 7, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
-    NBR_COUNT = 8, "nbr_count", "array<u32>", "";
-    HIST = 9, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
-    TOUCH = 10, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 11, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 12, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 13, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 14, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 15, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 16, "replicas", "array<ReplicaParams>", "";
-    STATUS = 17, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 18, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 19, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 20, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
-    LOCAL = 21, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
-    BODIES = 22, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 23, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    WALL_OBS = 3, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
+    NBR_COUNT = 4, "nbr_count", "array<u32>", "";
+    HIST = 5, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
+    TOUCH = 6, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 7, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 8, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 9, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 10, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 11, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 12, "replicas", "array<ReplicaParams>", "";
+    STATUS = 13, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 14, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 15, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 16, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 17, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
+    BODIES = 18, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 19, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 24, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 25, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 26, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    BUILD_ARGS = 27, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
+    TRACERS = 20, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 21, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 22, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    BUILD_ARGS = 23, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
         the contact pass that bins sets them, any other sets x = 0";
-    WALL_LIST = 28, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
+    WALL_LIST = 24, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
         in no particular order): contact.wall_forces runs one invocation each";
-    WALL_ARGS = 29, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
-    T_POS_INT = 30, "t_pos_int", "texture_2d<i32>", "pos_int, read as a texture (texel(g)): see MIRRORS";
-    T_POS_FRAC = 31, "t_pos_frac", "texture_2d<f32>", "pos_frac as a texture";
-    T_VEL = 32, "t_vel", "texture_2d<f32>", "vel as a texture";
-    T_OMEGA = 33, "t_omega", "texture_2d<f32>", "omega as a texture";
-    T_PROPS = 34, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 35, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "the texture of pos_int, written with it";
-    S_POS_FRAC = 36, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
-    S_VEL = 37, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
-    S_OMEGA = 38, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
-    T_WALLS = 39, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 40, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
-    T_FORCE = 41, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
-    T_TORQUE = 42, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
-    S_FORCE = 43, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
-    S_TORQUE = 44, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
-    T_NBR = 45, "t_nbr", "texture_2d_array<u32>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
+    WALL_ARGS = 25, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
+    T_POS_INT = 26, "t_pos_int", "texture_2d<i32>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
+    T_POS_FRAC = 27, "t_pos_frac", "texture_2d<f32>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
+    T_VEL = 28, "t_vel", "texture_2d<f32>", "velocity (m/s)";
+    T_OMEGA = 29, "t_omega", "texture_2d<f32>", "spin (rad/s)";
+    T_PROPS = 30, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 31, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "t_pos_int's storage view: the writers' (integrate.step, rigid.place_members)";
+    S_POS_FRAC = 32, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
+    S_VEL = 33, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
+    S_OMEGA = 34, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
+    T_WALLS = 35, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 36, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    T_FORCE = 37, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
+    T_TORQUE = 38, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
+    S_FORCE = 39, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
+    S_TORQUE = 40, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
+    T_NBR = 41, "t_nbr", "texture_2d_array<u32>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
         the lists sorted by partner. A texture only (ListTexture), written through s_nbr";
-    S_NBR = 46, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
+    S_NBR = 42, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
 }
 
-/// Per-sphere arrays that partners read are also held as textures (texel (g % 2^TEXEL_SHIFT,
-/// g >> TEXEL_SHIFT)): on a SIMD CPU adapter (lavapipe) a scattered storage-buffer load is a
-/// loop over the lanes with a bounds check per lane and component, a texel fetch one gather
-/// (measured: a vec4 partner load 14.5 ns against 1.3-2.7 ns per lane on this machine's
-/// lavapipe), and on a GPU texel fetches go through the texture cache. The buffer stays the
-/// state (what the host reads, writes and checkpoints); every kernel that writes it stores the
-/// same value into the texture (S_*), and the contact pass reads the texture (T_*). The storage
-/// views are read-write: the writers read their own sphere back from them too (integrate.step:
-/// a buffer load 13.8 ns per lane on lavapipe, a read-write texel 1.8 ns, benches/loads.rs).
-/// The tables every grain reads per wall and per contact (walls, pairs) are constant during a
-/// run and held as textures the same way; the spheres' properties (t_props, constant too) are
-/// held as a texture only, filled by the host at set-up. (texture slot, storage-texture slot
-/// or none for constant data, buffer slot or none)
+/// The per-sphere state and the tables every grain reads are held as textures (texel
+/// (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT)): on a SIMD CPU adapter (lavapipe) a storage-buffer
+/// load is a loop over the lanes with a bounds check per lane and component, a texel fetch one
+/// gather (benches/loads.rs: a vec4 from a buffer 13.8-17.8 ns per lane, from a texture
+/// 1.8-2.8 ns), and on a GPU texel fetches go through the texture cache. Positions, velocities,
+/// spins, forces and torques live in textures only: the kernels that write them do so through
+/// the read-write storage views (S_*), which they also read their own sphere back from; every
+/// other kernel samples them (T_*); the host reads, writes and checkpoints the textures. The
+/// tables every grain reads per wall and per contact (walls, pairs) are constant during a run
+/// and are textures copied from their buffers (the buffers are what checkpoints hold); the
+/// spheres' properties (t_props, constant too) are filled by the host at set-up. (texture slot,
+/// storage-texture slot or none for constant data, buffer slot or none)
 pub const MIRRORS: &[(u32, Option<u32>, Option<u32>)] = &[
-    (slot::T_POS_INT, Some(slot::S_POS_INT), Some(slot::POS_INT)),
-    (slot::T_POS_FRAC, Some(slot::S_POS_FRAC), Some(slot::POS_FRAC)),
-    (slot::T_VEL, Some(slot::S_VEL), Some(slot::VEL)),
-    (slot::T_OMEGA, Some(slot::S_OMEGA), Some(slot::OMEGA)),
+    (slot::T_POS_INT, Some(slot::S_POS_INT), None),
+    (slot::T_POS_FRAC, Some(slot::S_POS_FRAC), None),
+    (slot::T_VEL, Some(slot::S_VEL), None),
+    (slot::T_OMEGA, Some(slot::S_OMEGA), None),
     (slot::T_PROPS, None, None),
     (slot::T_WALLS, None, Some(slot::WALLS)),
     (slot::T_PAIRS, None, Some(slot::PAIRS)),

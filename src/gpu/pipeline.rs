@@ -404,20 +404,20 @@ mod tests {
         assert_eq!(given, declared);
     }
 
-    const PROBE: &str = "@compute @workgroup_size(1) fn probe() { vel[0] = pos_frac[0]; }\n\
-                         @compute @workgroup_size(1) fn other() { pos_frac[0] = vel[0]; }";
+    const PROBE: &str = "@compute @workgroup_size(1) fn probe() { work[0] = pair_obs[0]; }\n\
+                         @compute @workgroup_size(1) fn other() { pair_obs[0] = work[0]; }";
 
     #[test]
     fn declarations_are_checked_against_use() {
         use abi::slot::*;
-        let ok = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses: &[(POS_FRAC, R), (VEL, RW)] };
+        let ok = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses: &[(PAIR_OBS, R), (WORK, RW)] };
         let m = checked_module(&ok).unwrap();
         assert_eq!(m.entry_points.len(), 1);
         let cases: [(&[(u32, Access)], &str); 4] = [
-            (&[(VEL, RW)], "without declaring"),
-            (&[(POS_FRAC, R), (VEL, R)], "declared read-only"),
-            (&[(POS_FRAC, RW), (VEL, RW)], "declared read-write"),
-            (&[(POS_FRAC, R), (VEL, RW), (OMEGA, R)], "never uses"),
+            (&[(WORK, RW)], "without declaring"),
+            (&[(PAIR_OBS, R), (WORK, R)], "declared read-only"),
+            (&[(PAIR_OBS, RW), (WORK, RW)], "declared read-write"),
+            (&[(PAIR_OBS, R), (WORK, RW), (WALL_OBS, R)], "never uses"),
         ];
         for (uses, why) in cases {
             let def = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses };

@@ -22,8 +22,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
     entry: "pair_forces",
     uses: &[
         (SIM, R),
-        (POS_FRAC, R),
-        (POS_INT, R),
         (PAIR_OBS, RW),
         (X_BUILD, RW),
         (NBR_COUNT, R),

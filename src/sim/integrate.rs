@@ -15,10 +15,6 @@ pub const STEP: KernelDef = KernelDef {
     entry: "step",
     uses: &[
         (SIM, R),
-        (POS_FRAC, RW),
-        (POS_INT, RW),
-        (VEL, RW),
-        (OMEGA, RW),
         (X_BUILD, R),
         (CELL_HEAD, RW),
         (WALLS, R),

@@ -1,7 +1,8 @@
-//! The mirror textures (abi::MIRRORS): per-sphere arrays that the contact pass reads for every
-//! partner, held a second time as textures. The buffers stay the state; integrate.step and
-//! rigid.body_step store every value they write into the texture too, and the host refreshes
-//! the textures from the buffers whenever it writes the buffers (set-up, checkpoint restore).
+//! The per-sphere textures (abi::MIRRORS): positions, velocities, spins, forces and torques
+//! live here only (the kernels that write them use the read-write storage views, every other
+//! kernel samples them; the host uploads, reads and checkpoints them), the spheres' properties
+//! are filled at set-up, and the walls' and pairs' tables are copies of their buffers, refreshed
+//! whenever the host writes those (set-up, checkpoint restore).
 //! Texel of sphere g: (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT), TEXEL_SHIFT chosen per run
 //! ([`texel_shift`]).
 

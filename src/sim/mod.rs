@@ -132,8 +132,9 @@ pub struct Simulation<'g> {
 }
 
 /// What [`Simulation::buffers`] makes: the buffers by slot, the user ids of each replica, the
-/// spheres' properties (for the t_props texture) and the first lists' partners (for t_nbr).
-type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<[f32; 4]>, Vec<u32>);
+/// per-sphere textures' first contents (texture slot, bytes: positions, velocities, spins,
+/// properties) and the first lists' partners (for t_nbr).
+type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<(u32, Vec<u8>)>, Vec<u32>);
 
 /// The override constants of a run.
 fn specialise(
@@ -207,12 +208,14 @@ impl<'g> Simulation<'g> {
             neighbor::list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?;
         let spec = specialise(s0, r, n, max_nbr, texel_shift, (nbr_shift, nbr_rows));
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
-        let (bufs, ids, props, nbr) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let (bufs, ids, textures, nbr) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let lists = neighbor::ListTexture::new(gpu, slots, &nbr)?;
         let ids = ids.iter().enumerate().map(|(r, v)| layout.to_input(r, v)).collect();
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
-        mirror.upload(gpu, slot::T_PROPS, cast_slice(&props))?;
+        for (t, bytes) in &textures {
+            mirror.upload(gpu, *t, bytes)?;
+        }
         // texture slots in order: the mirrors', then the list texture's (abi::BINDINGS)
         let views: Vec<wgpu::TextureView> = mirror.views.iter().chain(&lists.views).cloned().collect();
         let res = Resources { buffers: &bufs, views: &views };
@@ -309,10 +312,6 @@ impl<'g> Simulation<'g> {
         let mut bufs: Vec<Option<wgpu::Buffer>> = (0..abi::BUFFER_SLOTS).map(|_| None).collect();
         let mut put = |slot: u32, buf: wgpu::Buffer| bufs[slot as usize] = Some(buf);
         put(slot::SIM, gpu.uniform("sim", bytemuck::bytes_of(&params)));
-        put(slot::POS_FRAC, gpu.storage("pos_frac", cast_slice(&sp.pos_frac)));
-        put(slot::POS_INT, gpu.storage("pos_int", cast_slice(&sp.pos_int)));
-        put(slot::VEL, gpu.storage("vel", cast_slice(&sp.vel)));
-        put(slot::OMEGA, gpu.storage("omega", cast_slice(&sp.omega)));
         put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v3));
         put(slot::PAIR_OBS, gpu.storage_zeroed("pair_obs", total * v4));
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
@@ -362,7 +361,14 @@ impl<'g> Simulation<'g> {
                 );
             }
         }
-        Ok((bufs, sp.ids, sp.props, lists.nbr))
+        let textures = vec![
+            (slot::T_POS_FRAC, cast_slice(&sp.pos_frac).to_vec()),
+            (slot::T_POS_INT, cast_slice(&sp.pos_int).to_vec()),
+            (slot::T_VEL, cast_slice(&sp.vel).to_vec()),
+            (slot::T_OMEGA, cast_slice(&sp.omega).to_vec()),
+            (slot::T_PROPS, cast_slice(&sp.props).to_vec()),
+        ];
+        Ok((bufs, sp.ids, textures, lists.nbr))
     }
 
     /// Labels of the passes one ordinary step records, in order (no sample).
@@ -846,9 +852,7 @@ impl<'g> Simulation<'g> {
     /// Radius (m), mass (kg; a member's share of its body) and material of every sphere of every
     /// replica, as the GPU holds them, in input order.
     pub fn sphere_props(&self) -> Result<Vec<Vec<(f64, f64, usize)>>> {
-        let bytes = (self.n * self.replicas * 16) as u64;
-        let d = self.gpu.read(&[(&self.bufs[slot::POS_FRAC as usize], 0, bytes)])?;
-        let fr: Vec<f32> = bytemuck::pod_collect_to_vec(&d[0]);
+        let fr: Vec<f32> = bytemuck::pod_collect_to_vec(&self.mirror.read(self.gpu, slot::T_POS_FRAC)?);
         let pr = self.mirror.read(self.gpu, slot::T_PROPS)?;
         let pr: Vec<f32> = bytemuck::pod_collect_to_vec(&pr);
         let mut out = vec![Vec::with_capacity(self.n); self.replicas];
@@ -869,13 +873,8 @@ impl<'g> Simulation<'g> {
 
     /// Reads the whole state of every replica, in input order (for dumps, tests and diagnostics only).
     pub fn read_state(&self) -> Result<Vec<Vec<GrainState>>> {
-        let bytes = (self.n * self.replicas * 16) as u64;
-        let idx = [slot::POS_FRAC, slot::POS_INT, slot::VEL, slot::OMEGA];
-        let ranges: Vec<(&wgpu::Buffer, u64, u64)> = idx.iter().map(|&i| (&self.bufs[i as usize], 0, bytes)).collect();
-        let mut d = self.gpu.read(&ranges)?;
-        // forces and torques are held as textures only
-        d.push(self.mirror.read(self.gpu, slot::T_FORCE)?);
-        d.push(self.mirror.read(self.gpu, slot::T_TORQUE)?);
+        let idx = [slot::T_POS_FRAC, slot::T_POS_INT, slot::T_VEL, slot::T_OMEGA, slot::T_FORCE, slot::T_TORQUE];
+        let d: Vec<Vec<u8>> = idx.iter().map(|&t| self.mirror.read(self.gpu, t)).collect::<Result<_>>()?;
         let f: Vec<Vec<f32>> = d.iter().map(|x| bytemuck::pod_collect_to_vec(x)).collect();
         let mut out = vec![Vec::with_capacity(self.n); self.replicas];
         for g in 0..self.n * self.replicas {

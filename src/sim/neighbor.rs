@@ -20,8 +20,6 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
     entry: "build_lists",
     uses: &[
         (SIM, R),
-        (POS_FRAC, R),
-        (POS_INT, R),
         (X_BUILD, R),
         (WALL_OBS, RW),
         (NBR_COUNT, RW),
@@ -36,6 +34,8 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
         (WALL_NOW, R),
         (BUILD_STATE, RW),
         (WALL_LIST, RW),
+        (T_POS_INT, R),
+        (T_POS_FRAC, R),
         (T_WALLS, R),
         (S_NBR, RW),
     ],

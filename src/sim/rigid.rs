@@ -17,7 +17,7 @@ pub const BODY_STEP: KernelDef = KernelDef {
     name: "rigid.body_step",
     modules: &[wgsl::COMMON, wgsl::RIGID],
     entry: "body_step",
-    uses: &[(SIM, R), (POS_FRAC, R), (POS_INT, R), (REPLICAS, R), (BODIES, RW), (T_FORCE, R), (T_TORQUE, R)],
+    uses: &[(SIM, R), (REPLICAS, R), (BODIES, RW), (T_POS_INT, R), (T_POS_FRAC, R), (T_FORCE, R), (T_TORQUE, R)],
 };
 
 pub const PLACE_MEMBERS: KernelDef = KernelDef {
@@ -26,10 +26,6 @@ pub const PLACE_MEMBERS: KernelDef = KernelDef {
     entry: "place_members",
     uses: &[
         (SIM, R),
-        (POS_FRAC, RW),
-        (POS_INT, RW),
-        (VEL, RW),
-        (OMEGA, RW),
         (X_BUILD, R),
         (CELL_HEAD, RW),
         (STATUS, RW),
