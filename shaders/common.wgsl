@@ -136,8 +136,9 @@ fn check_displacement(g: u32, x: vec3<f32>) {
     if (dd > half_skin * half_skin) { flag(FLAG_STALE, g); }
 }
 
-// After a rebuild the sphere's cell of the grid is emptied (by the integrate pass that follows
-// the contact pass that built its lists), ready for the next binning.
+// After a rebuild the sphere's cell of the grid is emptied (by the integrate.step or
+// rigid.place_members that follows the contact pass that built its lists), ready for the next
+// binning.
 fn release_cell(g: u32) {
     let bs = build_state[g];
     if (bs.x == STAGE_BUILT) {

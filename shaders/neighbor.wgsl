@@ -1,7 +1,7 @@
 // Neighbour search: a uniform cell grid (a linked list per cell: cell_head, cell_next; no
 // capacity per cell) and Verlet lists with a skin, rebuilt on the GPU: the host never learns
 // when. When a grain of a level has moved beyond trigger_m since the last build (integrate.step
-// or rigid.body_step raise the level's trigger word), the rebuild runs through the next passes
+// or rigid.place_members raise the level's trigger word), the rebuild runs through the next passes
 // of the step:
 //   contact pass of that level: every sphere bins itself into the grid (pushed onto its cell's
 //     list by an atomic exchange) and records where (x_build) -- the forces of that level still

@@ -63,7 +63,7 @@ fn place_member(g: u32, b: Body) -> vec3<f32> {
     return vec3<f32>(pi) * sim.unit_m + pf;
 }
 
-// integrate.step's work for member g of replica r, after body_step moved its body.
+// rigid.place_members' work for member g of replica r, after body_step moved its body.
 fn member_step(g: u32, r: u32) {
     let b = bodies[body_index(r, g)];
     if (has_flag(IMM_FIRST)) {

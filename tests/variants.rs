@@ -182,7 +182,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no rotation",
             Specialisation { rotation: false, ..base.clone() },
-            // integrate.step still gives members their body's spin (dumps show it)
+            // rigid.place_members still gives members their body's spin (dumps show it)
             &["contact.pair_forces"],
             &["t_omega"],
         ),
@@ -202,8 +202,8 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         (
             "no bodies",
             Specialisation { n_bodies: 0, ..base.clone() },
-            // integrate.step and contact.pair_forces tell members by index (N_GRAINS): they read
-            // nothing of the bodies
+            // contact.pair_forces tells members by index (N_GRAINS), integrate.step runs over
+            // the free grains: they read nothing of the bodies with or without them
             &["neighbor.build_lists", "observe.reduce"],
             &["body_of", "bodies", "local"],
         ),

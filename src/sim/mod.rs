@@ -204,12 +204,11 @@ impl<'g> Simulation<'g> {
         let texel_shift = mirror::texel_shift(*texels.iter().max().unwrap(), gpu.limits.max_texture_dimension_2d)?;
         let slots = (n * r) as u64 * max_nbr as u64;
         let l = &gpu.limits;
-        let (nbr_shift, nbr_rows, _) =
-            neighbor::list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?;
-        let spec = specialise(s0, r, n, max_nbr, texel_shift, (nbr_shift, nbr_rows));
+        let list_layout = neighbor::list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?;
+        let spec = specialise(s0, r, n, max_nbr, texel_shift, (list_layout.0, list_layout.1));
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
         let (bufs, ids, textures, nbr) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
-        let lists = neighbor::ListTexture::new(gpu, slots, &nbr)?;
+        let lists = neighbor::ListTexture::new(gpu, slots, &nbr, list_layout)?;
         let ids = ids.iter().enumerate().map(|(r, v)| layout.to_input(r, v)).collect();
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
@@ -408,7 +407,8 @@ impl<'g> Simulation<'g> {
             Pass::WallForces => k.contact.wall_forces(pass, imm, &self.bufs[slot::WALL_ARGS as usize]),
             Pass::BodyStep => k.rigid.body_step(pass, imm),
             Pass::PlaceMembers => k.rigid.place_members(pass, imm, self.groups(self.n - self.n_grains)),
-            Pass::Integrate => k.integrate.step(pass, imm, self.groups(self.n_grains)),
+            // the first N_WALLS invocations of each replica also store its walls' motion
+            Pass::Integrate => k.integrate.step(pass, imm, self.groups(self.n_grains.max(self.n_walls))),
             Pass::Observe => k.observe.reduce(pass, imm),
         }
     }

@@ -92,7 +92,6 @@ pub fn plan_grid(s: &Scene) -> Grid {
 pub const CELLS_PER_SPHERE: f64 = 2.0;
 pub const MIN_CELLS: f64 = 4096.0;
 
-/// Neighbour lists (sorted by partner) with their histories, and wall histories: a restored
 /// The lists' partners as a texture of r32uint texels (abi t_nbr / s_nbr): slot
 /// s = g * MAX_NBR + k at (s % 2^shift, (s >> shift) % rows, (s >> shift) / rows), layers only when one layer
 /// of the adapter's largest texture is too small. The contact pass reads a partner with a texel
@@ -110,11 +109,15 @@ pub struct ListTexture {
 }
 
 /// (log2 of the row length, rows per layer, layers) for `slots` texels: the narrowest row of at
-/// least 2^MIN_TEXEL_SHIFT whose rows fit `max_dim`, else rows of `max_dim` in layers.
+/// least 2^MIN_TEXEL_SHIFT whose rows fit `max_dim`, else rows of `max_dim` in layers. Rows are
+/// at least 64 texels (256 B: the row alignment of a copy to a buffer).
 pub fn list_layout(slots: u64, max_dim: u32, max_layers: u32) -> Result<(u32, u32, u32)> {
     let top = max_dim.max(1).ilog2();
+    if top < 6 {
+        bail!("textures of at most {max_dim} texels a side: the lists need rows of 64");
+    }
     let slots = slots.max(1);
-    if let Some(s) = (MIN_TEXEL_SHIFT.min(top)..=top).find(|&s| slots.div_ceil(1u64 << s) <= max_dim as u64) {
+    if let Some(s) = (MIN_TEXEL_SHIFT.min(top).max(6)..=top).find(|&s| slots.div_ceil(1u64 << s) <= max_dim as u64) {
         return Ok((s, slots.div_ceil(1u64 << s) as u32, 1));
     }
     let layers = slots.div_ceil(1u64 << top).div_ceil(max_dim as u64);
@@ -128,14 +131,9 @@ pub fn list_layout(slots: u64, max_dim: u32, max_layers: u32) -> Result<(u32, u3
 }
 
 impl ListTexture {
-    pub fn new(gpu: &Gpu, slots: u64, nbr: &[u32]) -> Result<Self> {
-        let l = &gpu.limits;
-        Self::with_layout(gpu, slots, nbr, list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?)
-    }
-
-    /// As [`ListTexture::new`] with a given (shift, rows per layer, layers) (tests: layers on a
-    /// small bed).
-    pub fn with_layout(gpu: &Gpu, slots: u64, nbr: &[u32], (shift, rows, layers): (u32, u32, u32)) -> Result<Self> {
+    /// `layout`: (shift, rows per layer, layers), from [`list_layout`] (the kernels' NBR_SHIFT and
+    /// NBR_ROWS are the same).
+    pub fn new(gpu: &Gpu, slots: u64, nbr: &[u32], (shift, rows, layers): (u32, u32, u32)) -> Result<Self> {
         let usage = wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::COPY_DST
@@ -233,6 +231,7 @@ impl ListTexture {
     }
 }
 
+/// Neighbour lists (sorted by partner) with their histories, and wall histories: a restored
 /// state's contacts enter as the "old" lists, so the first build carries them over by partner
 /// like any rebuild.
 pub struct Lists {
@@ -293,6 +292,9 @@ mod tests {
         assert_eq!(list_layout(2_080_000_000, 32_768, 2048).unwrap(), (15, 32_768, 2));
         assert_eq!(list_layout(1, 16_384, 1).unwrap(), (8, 1, 1));
         assert!(list_layout(3 * 16_384 * 16_384, 16_384, 2).is_err());
+        // rows of at least 64 texels (256 B, a copy's row alignment)
+        assert_eq!(list_layout(100, 64, 1).unwrap(), (6, 2, 1));
+        assert!(list_layout(100, 32, 8).is_err());
     }
 
     #[test]
