@@ -117,6 +117,31 @@ fn lists_held_in_texture_layers_give_the_same_numbers() {
 }
 
 #[test]
+fn replicas_with_fewer_grains_than_walls_all_feel_their_walls_move() {
+    // integrate.step runs one invocation per free grain, and its first R * N_WALLS invocations
+    // also store the walls' motion of the level: 80 replicas of one grain in the default box (5
+    // walls, the floor vibrating) need 400 of them, more than the 80 grains' two workgroups.
+    // Every replica is the same scene: each must give replica 0's numbers, bit for bit.
+    let s = vibrodem::scenario::load_str(
+        vibrodem::scenario::DEFAULT_SCENARIO,
+        "default",
+        std::path::Path::new("."),
+        &["particles.random.count=1".to_string(), "particles.random.box_hi_m=[0.02, 0.02, 0.006]".to_string()],
+    )
+    .unwrap();
+    assert_eq!(s.walls.len(), 5);
+    let scenes = vec![s; 80];
+    let mut sim = Simulation::new(gpu(), &scenes).unwrap();
+    let got = sim.advance(4000, 500).unwrap();
+    let floor = vibrodem::observe::field::FLOOR_COLLISIONS;
+    let hits: f64 = got[0].iter().map(|x| x.get(floor)).sum();
+    assert!(hits > 0.0, "the grain must reach the vibrating floor");
+    for (r, g) in got.iter().enumerate() {
+        assert_eq!(g, &got[0], "replica {r} differs from replica 0");
+    }
+}
+
+#[test]
 fn two_dimensional_dispatch_gives_the_same_numbers() {
     // The default scene's 400 grains poured from a low box (32 mm) at 0.5 m/s, x 3 replicas, in 64-wide workgroups:
     // 19 workgroups. With at most 4 per dimension the passes run as a 4 x 5 grid (the layout that
