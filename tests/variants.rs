@@ -85,16 +85,8 @@ fn lists_held_in_texture_layers_give_the_same_numbers() {
     // slots (three pours at different speeds) in 5 layers of 64 x 64: every number, and the
     // contacts read back, must be those of the lists in one layer.
     let poured = |speed_m_s: f64| {
-        vibrodem::scenario::load_str(
-            vibrodem::scenario::DEFAULT_SCENARIO,
-            "default",
-            std::path::Path::new("."),
-            &[
-                "particles.random.box_hi_m=[0.02, 0.02, 0.032]".to_string(),
-                format!("particles.random.speed_m_s={speed_m_s}"),
-            ],
-        )
-        .unwrap()
+        let speed = format!("particles.random.speed_m_s={speed_m_s}");
+        scene_with(vibrodem::scenario::DEFAULT_SCENARIO, &["particles.random.box_hi_m=[0.02, 0.02, 0.032]", &speed])
     };
     let scenes = vec![poured(0.5), poured(0.4), poured(0.3)];
     let s = &scenes[2];
@@ -122,13 +114,10 @@ fn replicas_with_fewer_grains_than_walls_all_feel_their_walls_move() {
     // also store the walls' motion of the level: 80 replicas of one grain in the default box (5
     // walls, the floor vibrating) need 400 of them, more than the 80 grains' two workgroups.
     // Every replica is the same scene: each must give replica 0's numbers, bit for bit.
-    let s = vibrodem::scenario::load_str(
+    let s = scene_with(
         vibrodem::scenario::DEFAULT_SCENARIO,
-        "default",
-        std::path::Path::new("."),
-        &["particles.random.count=1".to_string(), "particles.random.box_hi_m=[0.02, 0.02, 0.006]".to_string()],
-    )
-    .unwrap();
+        &["particles.random.count=1", "particles.random.box_hi_m=[0.02, 0.02, 0.006]"],
+    );
     assert_eq!(s.walls.len(), 5);
     let scenes = vec![s; 80];
     let mut sim = Simulation::new(gpu(), &scenes).unwrap();
@@ -148,13 +137,10 @@ fn two_dimensional_dispatch_gives_the_same_numbers() {
     // spheres x replicas past 4,194,240 need on a 65,535 limit); every number must be the
     // one-dimensional run's.
     let gpu = gpu();
-    let s = vibrodem::scenario::load_str(
+    let s = scene_with(
         vibrodem::scenario::DEFAULT_SCENARIO,
-        "default",
-        std::path::Path::new("."),
-        &["particles.random.box_hi_m=[0.02, 0.02, 0.032]".to_string(), "particles.random.speed_m_s=0.5".to_string()],
-    )
-    .unwrap();
+        &["particles.random.box_hi_m=[0.02, 0.02, 0.032]", "particles.random.speed_m_s=0.5"],
+    );
     let scenes = vec![s.clone(), s.clone(), s];
     let mut one = Simulation::new(gpu, &scenes).unwrap();
     let mut two = Simulation::new(gpu, &scenes).unwrap();
