@@ -51,11 +51,11 @@ fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
 
 fn radius(g: u32) -> f32 { return textureLoad(t_pos_frac, texel(g), 0).w; }
 
-// Records of three words (12 B, no padding word): the tangential histories of the list slots
-// and the positions at the last list build.
+// Records of three words (12 B, no padding word): the tangential histories of the list slots.
 fn hist_at(s: u32) -> vec3<u32> { let h = hist[s]; return vec3<u32>(h[0], h[1], h[2]); }
 fn set_hist(s: u32, h: vec3<u32>) { hist[s] = array<u32, 3>(h.x, h.y, h.z); }
-fn build_point(g: u32) -> vec3<f32> { let x = x_build[g]; return vec3<f32>(x[0], x[1], x[2]); }
+// Where sphere g was at the last list build (m), sampled (the binning writes it through s_xbuild).
+fn build_point(g: u32) -> vec3<f32> { return textureLoad(t_xbuild, texel(g), 0).xyz; }
 
 // The texel of list slot s (g * MAX_NBR + k) in the list texture (t_nbr / s_nbr): x, y, layer.
 fn nbr_texel(s: u32) -> vec3<u32> {
@@ -140,6 +140,8 @@ fn check_displacement(g: u32, x: vec3<f32>) {
 // rigid.place_members that follows the contact pass that built its lists), ready for the next
 // binning.
 fn release_cell(g: u32) {
+    // a uniform load in every step without a build, rather than one per sphere
+    if (atomicLoad(&status[ST_RELEASE]) == 0u) { return; }
     let bs = build_state[g];
     if (bs.x == STAGE_BUILT) {
         atomicStore(&cell_head[bs.y], CELL_EMPTY);

@@ -29,8 +29,9 @@ fn pair_separation(own_int: vec3<i32>, own_frac: vec3<f32>, part_int: vec3<i32>,
 
 // Sphere g goes into the grid in this pass: a rebuild was triggered at this level (or the pass
 // only bins), and its lists are not the ones built at the last level.
+// (The uniform test first: the per-sphere load only in a step that bins.)
 fn bins_now(g: u32) -> bool {
-    return build_state[g].x == STAGE_IDLE && (has_flag(IMM_BIN_ONLY) || atomicLoad(&status[trigger_word(imm.step)]) != 0u);
+    return (has_flag(IMM_BIN_ONLY) || atomicLoad(&status[trigger_word(imm.step)]) != 0u) && build_state[g].x == STAGE_IDLE;
 }
 
 @compute @workgroup_size(WG)
@@ -40,6 +41,9 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     if (g == 0u) {
         // the trigger word of the next level is raised by the next integrate pass: clear it now
         atomicStore(&status[trigger_word(imm.step + 1u)], 0u);
+        // a build before this pass: the passes after it empty the cells (release_cell)
+        atomicStore(&status[ST_RELEASE], atomicLoad(&status[ST_BUILT]));
+        atomicStore(&status[ST_BUILT], 0u);
         // every sphere is at the same stage: sphere 0 binning now means all build next
         let bins0 = bins_now(0u);
         build_args[0] = select(0u, nwg.x, bins0);
@@ -118,7 +122,8 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
                 set_hist(list + k, vec3<u32>(0u));   // contact over: history erased
             }
         }
-        if (FRICTION) { touch[g * MASK_WORDS + k0 / 32u] = now; }
+        // (stored only when it changed: most steps no contact begins or ends)
+        if (FRICTION && now != was) { touch[g * MASK_WORDS + k0 / 32u] = now; }
 
         var left = now;
         while (left != 0u) {

@@ -4,7 +4,7 @@
 // or rigid.place_members raise the level's trigger word), the rebuild runs through the next passes
 // of the step:
 //   contact pass of that level: every sphere bins itself into the grid (pushed onto its cell's
-//     list by an atomic exchange) and records where (x_build) -- the forces of that level still
+//     list by an atomic exchange) and records where (s_xbuild) -- the forces of that level still
 //     use the old, exact lists; it sets the workgroups of the next build_lists (build_args);
 //   build_lists, before the contact pass of the next level: every sphere builds its sorted list
 //     from the grid, carries each contact's history over by partner, and finds the walls within
@@ -32,7 +32,7 @@ fn cell_index(r: u32, c: vec3<i32>) -> u32 {
 // Puts sphere g into the grid at its present position and marks it for the next build.
 fn bin_sphere(g: u32, r: u32) {
     let x = position(g);
-    x_build[g] = array<f32, 3>(x.x, x.y, x.z);
+    textureStore(s_xbuild, texel(g), vec4<f32>(x, 0.0));
     let c = cell_index(r, cell_coord(x));
     cell_next[g] = atomicExchange(&cell_head[c], g - r * N_PER_REPLICA);
     build_state[g] = vec2<u32>(STAGE_BINNED, c);
@@ -164,5 +164,8 @@ fn build_lists(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         if (mask != 0u) { wall_list[atomicAdd(&status[ST_WALL_COUNTING], 1u)] = g; }
     }
     build_state[g].x = STAGE_BUILT;
-    if (g == 0u) { atomicAdd(&status[ST_N_REBUILDS], 1u); }
+    if (g == 0u) {
+        atomicAdd(&status[ST_N_REBUILDS], 1u);
+        atomicStore(&status[ST_BUILT], 1u);
+    }
 }

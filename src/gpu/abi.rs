@@ -214,7 +214,12 @@ gpu_consts! { STATUS_CONSTS;
     ST_WALL_GRAINS = 8;
     /// status word: grains the list build in progress has put into wall_list
     ST_WALL_COUNTING = 9;
-    STATUS_WORDS = 10;
+    /// status word: neighbor.build_lists ran since the last contact pass (which moves it to ST_RELEASE)
+    ST_BUILT = 10;
+    /// status word: the lists were built before the last contact pass, so the next integrate.step
+    /// and rigid.place_members empty the spheres' cells (without it they load nothing per sphere)
+    ST_RELEASE = 11;
+    STATUS_WORDS = 12;
     /// a grain left the domain, or a position became non-finite
     FLAG_DOMAIN = 1;
     FLAG_OVERLAP = 2;
@@ -353,53 +358,54 @@ macro_rules! bindings {
 
 bindings! {
     SIM = 0, "sim", "SimParams", "";
-    X_BUILD = 1, "x_build", "array<array<f32, 3>>", "position at the last list build (m)";
-    PAIR_OBS = 2, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
+    PAIR_OBS = 1, "pair_obs", "array<vec4<f32>>", "x: contacts with higher partners, y: largest overlap (m), z: half the pairs' elastic energy (J), \
         w: new floor contacts since the last sample";
-    WALL_OBS = 3, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
-    NBR_COUNT = 4, "nbr_count", "array<u32>", "";
-    HIST = 5, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
-    TOUCH = 6, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 7, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 8, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 9, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 10, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 11, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 12, "replicas", "array<ReplicaParams>", "";
-    STATUS = 13, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 14, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 15, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 16, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
-    LOCAL = 17, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
-    BODIES = 18, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 19, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
+    WALL_OBS = 2, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
+    NBR_COUNT = 3, "nbr_count", "array<u32>", "";
+    HIST = 4, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
+    TOUCH = 5, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 6, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 7, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 8, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 9, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 10, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 11, "replicas", "array<ReplicaParams>", "";
+    STATUS = 12, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 13, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 14, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 15, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 16, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
+    BODIES = 17, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    WORK = 18, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
         z tangential forces, w of which Coulomb sliding";
-    TRACERS = 20, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 21, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 22, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    BUILD_ARGS = 23, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
+    TRACERS = 19, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 20, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 21, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    BUILD_ARGS = 22, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
         the contact pass that bins sets them, any other sets x = 0";
-    WALL_LIST = 24, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
+    WALL_LIST = 23, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
         in no particular order): contact.wall_forces runs one invocation each";
-    WALL_ARGS = 25, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
-    T_POS_INT = 26, "t_pos_int", "texture_2d<i32>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
-    T_POS_FRAC = 27, "t_pos_frac", "texture_2d<f32>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
-    T_VEL = 28, "t_vel", "texture_2d<f32>", "velocity (m/s)";
-    T_OMEGA = 29, "t_omega", "texture_2d<f32>", "spin (rad/s)";
-    T_PROPS = 30, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 31, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "t_pos_int's storage view: the writers' (integrate.step, rigid.place_members)";
-    S_POS_FRAC = 32, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
-    S_VEL = 33, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
-    S_OMEGA = 34, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
-    T_WALLS = 35, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 36, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
-    T_FORCE = 37, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
-    T_TORQUE = 38, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
-    S_FORCE = 39, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
-    S_TORQUE = 40, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
-    T_NBR = 41, "t_nbr", "texture_2d_array<u32>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
+    WALL_ARGS = 24, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
+    T_POS_INT = 25, "t_pos_int", "texture_2d<i32>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
+    T_POS_FRAC = 26, "t_pos_frac", "texture_2d<f32>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
+    T_VEL = 27, "t_vel", "texture_2d<f32>", "velocity (m/s)";
+    T_OMEGA = 28, "t_omega", "texture_2d<f32>", "spin (rad/s)";
+    T_PROPS = 29, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 30, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "t_pos_int's storage view: the writers' (integrate.step, rigid.place_members)";
+    S_POS_FRAC = 31, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
+    S_VEL = 32, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
+    S_OMEGA = 33, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
+    T_WALLS = 34, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 35, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    T_FORCE = 36, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
+    T_TORQUE = 37, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
+    S_FORCE = 38, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
+    S_TORQUE = 39, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
+    T_XBUILD = 40, "t_xbuild", "texture_2d<f32>", "xyz: position at the last list build (m); a texture only, written through s_xbuild by the binning";
+    S_XBUILD = 41, "s_xbuild", "texture_storage_2d<rgba32float, read_write>", "";
+    T_NBR = 42, "t_nbr", "texture_2d_array<u32>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
         the lists sorted by partner. A texture only (ListTexture), written through s_nbr";
-    S_NBR = 42, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
+    S_NBR = 43, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
 }
 
 /// The per-sphere state and the tables every grain reads are held as textures (texel
@@ -424,6 +430,7 @@ pub const MIRRORS: &[(u32, Option<u32>, Option<u32>)] = &[
     (slot::T_PAIRS, None, Some(slot::PAIRS)),
     (slot::T_FORCE, Some(slot::S_FORCE), None),
     (slot::T_TORQUE, Some(slot::S_TORQUE), None),
+    (slot::T_XBUILD, Some(slot::S_XBUILD), None),
 ];
 
 /// 16-byte texels per Wall and per PairParams in their textures.

@@ -23,7 +23,6 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
     uses: &[
         (SIM, R),
         (PAIR_OBS, RW),
-        (X_BUILD, RW),
         (NBR_COUNT, R),
         (HIST, RW),
         (TOUCH, RW),
@@ -42,6 +41,7 @@ pub const PAIR_FORCES: KernelDef = KernelDef {
         (T_PAIRS, R),
         (S_FORCE, RW),
         (S_TORQUE, RW),
+        (S_XBUILD, RW),
         (T_NBR, R),
     ],
 };

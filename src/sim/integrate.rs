@@ -15,7 +15,6 @@ pub const STEP: KernelDef = KernelDef {
     entry: "step",
     uses: &[
         (SIM, R),
-        (X_BUILD, R),
         (CELL_HEAD, RW),
         (WALLS, R),
         (REPLICAS, R),
@@ -23,6 +22,7 @@ pub const STEP: KernelDef = KernelDef {
         (WALL_NOW, RW),
         (BUILD_STATE, RW),
         (T_PROPS, R),
+        (T_XBUILD, R),
         (S_POS_INT, RW),
         (S_POS_FRAC, RW),
         (S_VEL, RW),

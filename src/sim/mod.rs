@@ -311,7 +311,6 @@ impl<'g> Simulation<'g> {
         let mut bufs: Vec<Option<wgpu::Buffer>> = (0..abi::BUFFER_SLOTS).map(|_| None).collect();
         let mut put = |slot: u32, buf: wgpu::Buffer| bufs[slot as usize] = Some(buf);
         put(slot::SIM, gpu.uniform("sim", bytemuck::bytes_of(&params)));
-        put(slot::X_BUILD, gpu.storage_zeroed("x_build", total * v3));
         put(slot::PAIR_OBS, gpu.storage_zeroed("pair_obs", total * v4));
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
         put(slot::NBR_COUNT, gpu.storage("nbr_count", cast_slice(&lists.count)));

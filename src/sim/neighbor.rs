@@ -20,7 +20,6 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
     entry: "build_lists",
     uses: &[
         (SIM, R),
-        (X_BUILD, R),
         (WALL_OBS, RW),
         (NBR_COUNT, RW),
         (HIST, RW),
@@ -36,6 +35,7 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
         (WALL_LIST, RW),
         (T_POS_INT, R),
         (T_POS_FRAC, R),
+        (T_XBUILD, R),
         (T_WALLS, R),
         (S_NBR, RW),
     ],
