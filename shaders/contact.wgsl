@@ -185,7 +185,8 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     textureStore(s_force, texel(g), vec4<f32>(f, 0.0));
     // bodies take their members' torques even when grains do not spin
     if (ROTATION || N_BODIES > 0u) { textureStore(s_torque, texel(g), vec4<f32>(tau, 0.0)); }
-    pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w);   // w: the walls', cleared by observe
+    // only where observe.reduce will read them (w: the walls', cleared by observe)
+    if (has_flag(IMM_OBSERVED)) { pair_obs[g] = vec4<f32>(n_upper, max_xi, energy, pair_obs[g].w); }
 
     // a rebuild was triggered at this level: bin now (the forces above used the exact old lists)
     if (bins) { bin_sphere(g, r); }

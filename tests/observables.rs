@@ -341,3 +341,22 @@ fn plots_of_a_sweep_are_drawn() {
     }
     eprintln!("{} figures drawn", files.len());
 }
+
+#[test]
+fn samples_do_not_depend_on_how_the_run_is_cut() {
+    // A sample reads what the passes of its level left (the pair observables are stored only on
+    // the levels that are sampled, the last level of each submission and when priming): a poured
+    // bed advanced 6000 steps in one call, sampled every 750 (mid-submission: submissions are
+    // 512 steps), must give the samples of the same run advanced 750 steps at a time.
+    let s = scene_with(
+        vibrodem::scenario::DEFAULT_SCENARIO,
+        &["particles.random.box_hi_m=[0.02, 0.02, 0.032]", "particles.random.speed_m_s=0.5"],
+    );
+    let whole = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap().advance(6000, 750).unwrap();
+    let mut cut = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
+    let pieces: Vec<_> = (0..8).flat_map(|_| cut.advance(750, 750).unwrap().remove(0)).collect();
+    assert_eq!(whole[0].len(), 8);
+    let touching = whole[0].iter().filter(|a| a.get(field::CONTACTS) > 10.0).count();
+    assert!(touching >= 4, "the bed must be in contact in most samples");
+    assert_eq!(whole[0], pieces);
+}

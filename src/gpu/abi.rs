@@ -194,6 +194,10 @@ gpu_consts! { IMM_CONSTS;
     IMM_WALLS = 16;
     /// Immediates.flags: contact.pair_forces only bins its sphere (priming)
     IMM_BIN_ONLY = 32;
+    /// Immediates.flags: contact.pair_forces stores its per-sphere observables (pair_obs xyz),
+    /// which only observe.reduce reads: set on the sampled levels, the last level of each
+    /// submission (Simulation::sample_now) and when priming; other steps skip the store
+    IMM_OBSERVED = 64;
 }
 
 gpu_consts! { STATUS_CONSTS;

@@ -430,12 +430,15 @@ impl<'g> Simulation<'g> {
         let mut slot = 0;
         for s in first..end {
             let level = s + 1;
+            let sample = sampled.get(slot) == Some(&level);
+            // the pair observables are stored where a sample (or sample_now, after the last
+            // level) reads them
+            let observed = if sample || level == end { abi::IMM_OBSERVED } else { 0 };
             v.push((Pass::BuildLists, self.imm(level, up)));
-            v.push((Pass::PairForces, self.imm(level, up)));
+            v.push((Pass::PairForces, self.imm(level, up | observed)));
             if self.n_walls > 0 {
                 v.push((Pass::WallForces, self.imm(level, up)));
             }
-            let sample = sampled.get(slot) == Some(&level);
             if level < end && !sample {
                 // the second half of this step fused with the first half of the next
                 halves(&mut v, self.imm(level + 1, up | abi::IMM_SECOND | abi::IMM_FIRST));
@@ -463,7 +466,7 @@ impl<'g> Simulation<'g> {
             sim.encode(pass, Pass::Integrate, &sim.imm(level, abi::IMM_WALLS));
             sim.encode(pass, Pass::PairForces, &sim.imm(level, abi::IMM_BIN_ONLY));
             sim.encode(pass, Pass::BuildLists, &sim.imm(level, 0));
-            sim.encode(pass, Pass::PairForces, &sim.imm(level, 0));
+            sim.encode(pass, Pass::PairForces, &sim.imm(level, abi::IMM_OBSERVED));
             sim.encode(pass, Pass::WallForces, &sim.imm(level, 0));
             sim.encode(pass, Pass::BodyStep, &sim.imm(level, 0));
         });
