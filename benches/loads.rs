@@ -7,6 +7,9 @@
 //!   idx_only    partner index from a buffer, nothing else     hash_only   index computed
 //!   ssbo        index and partner vec4 from buffers           hash_ssbo   computed index, buffer
 //!   texl        index from a buffer, partner from a texture   hash_tex    computed index, texture
+//!                                                             hash_rtex   the same from a
+//!                                                             read-only storage texture (no
+//!                                                             mip level: how the kernels read)
 //!   ntex_tex    index and partner from textures               own_ssbo    contiguous vec4, buffer
 //!   store_ssbo  vec4 stores to a buffer                       store_tex   to a storage texture
 //!   priv_arr    computed index; the even ones kept in an indexed private array at the running
@@ -90,6 +93,10 @@ fn main() {
     let mut padded = pos.clone();
     padded.resize((w * hgt) as usize, [0.0; 4]);
     let view = texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, sampled, Some(bytemuck::cast_slice(&padded)));
+    // the same data behind a storage binding, read with the storage-image path (no level)
+    let storage_read = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_DST;
+    let rview =
+        texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, storage_read, Some(bytemuck::cast_slice(&padded)));
     let sview = texture(&gpu, [w, hgt], wgpu::TextureFormat::Rgba32Float, wgpu::TextureUsages::STORAGE_BINDING, None);
     let rwview = texture(
         &gpu,
@@ -118,6 +125,7 @@ fn main() {
 @group(0) @binding(5) var ntex: texture_2d<u32>;
 @group(0) @binding(6) var rwtex: texture_storage_2d<rgba32float, read_write>;
 @group(0) @binding(7) var<storage, read_write> h3: array<array<u32, 3>>;
+@group(0) @binding(8) var rtex: texture_storage_2d<rgba32float, read>;
 const N: u32 = {N}u;
 const K: u32 = {K}u;
 fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >> 26u)) % N; }}
@@ -155,6 +163,12 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
   let g = gid.x; if (g >= N) {{ return; }}
   var s = vec4<f32>(0.0);
   for (var k = 0u; k < K; k++) {{ let j = hidx(g, k); s += textureLoad(tex, vec2<u32>(j & 4095u, j >> 12u), 0); }}
+  outb[g] = s;
+}}
+@compute @workgroup_size(64) fn hash_rtex(@builtin(global_invocation_id) gid: vec3<u32>) {{
+  let g = gid.x; if (g >= N) {{ return; }}
+  var s = vec4<f32>(0.0);
+  for (var k = 0u; k < K; k++) {{ let j = hidx(g, k); s += textureLoad(rtex, vec2<u32>(j & 4095u, j >> 12u)); }}
   outb[g] = s;
 }}
 @compute @workgroup_size(64) fn own_ssbo(@builtin(global_invocation_id) gid: vec3<u32>) {{
@@ -245,6 +259,7 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
             "hash_only",
             "hash_ssbo",
             "hash_tex",
+            "hash_rtex",
             "own_ssbo",
             "ntex_tex",
             "store_ssbo",
@@ -276,6 +291,7 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
                 "hash_only" | "priv_arr" => &[3],
                 "hash_ssbo" | "own_ssbo" | "cold_none" | "cold_if" | "cold_loop" => &[1, 3],
                 "hash_tex" => &[2, 3],
+                "hash_rtex" => &[3, 8],
                 "ntex_tex" => &[2, 3, 5],
                 "store_ssbo" => &[3],
                 "store_tex" => &[4],
@@ -294,6 +310,7 @@ fn hidx(g: u32, k: u32) -> u32 {{ return (g + ((g * 2654435761u + k * 40503u) >>
                     5 => wgpu::BindingResource::TextureView(&nview),
                     6 => wgpu::BindingResource::TextureView(&rwview),
                     7 => h3_b.as_entire_binding(),
+                    8 => wgpu::BindingResource::TextureView(&rview),
                     _ => out_b.as_entire_binding(),
                 };
                 entries.push(wgpu::BindGroupEntry { binding: b, resource: res });

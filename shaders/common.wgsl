@@ -35,10 +35,10 @@ fn replica_of(g: u32) -> u32 {
 
 // Position of sphere g, rounded to f32 (cell binning, observables: where absolute precision
 // no longer matters).
-// (These read the sampled textures: for the kernels that do not write the positions.)
+// (These read the read-only views: for the kernels that do not write the positions.)
 fn position(g: u32) -> vec3<f32> {
     let t = texel(g);
-    return vec3<f32>(textureLoad(t_pos_int, t, 0).xyz) * sim.unit_m + textureLoad(t_pos_frac, t, 0).xyz;
+    return vec3<f32>(textureLoad(t_pos_int, t).xyz) * sim.unit_m + textureLoad(t_pos_frac, t).xyz;
 }
 
 // x_g - p for a point given like a position (integer units + remainder), e.g. a wall's rest
@@ -46,24 +46,24 @@ fn position(g: u32) -> vec3<f32> {
 // itself, not of the absolute coordinates.
 fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
     let t = texel(g);
-    return vec3<f32>(textureLoad(t_pos_int, t, 0).xyz - p_int) * sim.unit_m + (textureLoad(t_pos_frac, t, 0).xyz - p_frac);
+    return vec3<f32>(textureLoad(t_pos_int, t).xyz - p_int) * sim.unit_m + (textureLoad(t_pos_frac, t).xyz - p_frac);
 }
 
-fn radius(g: u32) -> f32 { return textureLoad(t_pos_frac, texel(g), 0).w; }
+fn radius(g: u32) -> f32 { return textureLoad(t_pos_frac, texel(g)).w; }
 
 // Records of three words (12 B, no padding word): the tangential histories of the list slots.
 fn hist_at(s: u32) -> vec3<u32> { let h = hist[s]; return vec3<u32>(h[0], h[1], h[2]); }
 fn set_hist(s: u32, h: vec3<u32>) { hist[s] = array<u32, 3>(h.x, h.y, h.z); }
-// Where sphere g was at the last list build (m), sampled (the binning writes it through s_xbuild).
-fn build_point(g: u32) -> vec3<f32> { return textureLoad(t_xbuild, texel(g), 0).xyz; }
+// Where sphere g was at the last list build (m), from the read-only view (the binning writes it through s_xbuild).
+fn build_point(g: u32) -> vec3<f32> { return textureLoad(t_xbuild, texel(g)).xyz; }
 
 // The texel of list slot s (g * MAX_NBR + k) in the list texture (t_nbr / s_nbr): x, y, layer.
 fn nbr_texel(s: u32) -> vec3<u32> {
     let row = s >> NBR_SHIFT;
     return vec3<u32>(s & ((1u << NBR_SHIFT) - 1u), row % NBR_ROWS, row / NBR_ROWS);
 }
-// The partner in list slot s: read by the contact pass (sampled), by the build (read-write).
-fn partner_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(t_nbr, t.xy, t.z, 0).x; }
+// The partner in list slot s: read by the contact pass (read-only view), by the build (read-write).
+fn partner_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(t_nbr, t.xy, t.z).x; }
 fn list_at(s: u32) -> u32 { let t = nbr_texel(s); return textureLoad(s_nbr, t.xy, t.z).x; }
 fn set_list(s: u32, j: u32) { let t = nbr_texel(s); textureStore(s_nbr, t.xy, t.z, vec4<u32>(j, 0u, 0u, 0u)); }
 
@@ -89,8 +89,8 @@ fn flag(bits: u32, g: u32) {
 
 // Entry k of the pair table, from its texture (bits of the PairParams fields in order).
 fn pair_entry(k: u32) -> PairParams {
-    let a = bitcast<vec4<f32>>(textureLoad(t_pairs, texel(k * PAIR_TEXELS), 0));
-    let b = bitcast<vec4<f32>>(textureLoad(t_pairs, texel(k * PAIR_TEXELS + 1u), 0));
+    let a = bitcast<vec4<f32>>(textureLoad(t_pairs, texel(k * PAIR_TEXELS)));
+    let b = bitcast<vec4<f32>>(textureLoad(t_pairs, texel(k * PAIR_TEXELS + 1u)));
     return PairParams(a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w);
 }
 
@@ -101,13 +101,13 @@ fn pair_params(r: u32, a: u32, b: u32) -> PairParams {
 // Wall k (r * N_WALLS + w), from its texture (bits of the Wall fields in order).
 fn wall_at(k: u32) -> Wall {
     let b = k * WALL_TEXELS;
-    let t5 = textureLoad(t_walls, texel(b + 5u), 0);
-    let t6 = bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 6u), 0));
-    return Wall(bitcast<vec4<i32>>(textureLoad(t_walls, texel(b), 0)),
-                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 1u), 0)),
-                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 2u), 0)),
-                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 3u), 0)),
-                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 4u), 0)),
+    let t5 = textureLoad(t_walls, texel(b + 5u));
+    let t6 = bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 6u)));
+    return Wall(bitcast<vec4<i32>>(textureLoad(t_walls, texel(b))),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 1u))),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 2u))),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 3u))),
+                bitcast<vec4<f32>>(textureLoad(t_walls, texel(b + 4u))),
                 t5.x, t5.y, t5.z, t5.w, t6.x, t6.y, t6.z, t6.w);
 }
 

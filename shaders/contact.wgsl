@@ -79,16 +79,16 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     let update = has_flag(IMM_UPDATE);
     // this sphere's data, read once (from the mirror textures, as the partners' below)
     let own_t = texel(g);
-    let own_int = textureLoad(t_pos_int, own_t, 0).xyz;
-    let own_pf = textureLoad(t_pos_frac, own_t, 0);
+    let own_int = textureLoad(t_pos_int, own_t).xyz;
+    let own_pf = textureLoad(t_pos_frac, own_t);
     let own_frac = own_pf.xyz;
     let own_r = own_pf.w;
-    let own_props = textureLoad(t_props, own_t, 0);
+    let own_props = textureLoad(t_props, own_t);
     let own_m = own_props.y;
     let own_type = bitcast<u32>(own_props.w);
-    let own_v = textureLoad(t_vel, own_t, 0).xyz;
+    let own_v = textureLoad(t_vel, own_t).xyz;
     var own_w = vec3<f32>(0.0);
-    if (ROTATION) { own_w = textureLoad(t_omega, own_t, 0).xyz; }
+    if (ROTATION) { own_w = textureLoad(t_omega, own_t).xyz; }
     let list = g * MAX_NBR;
 
     // one pair table for all when there is one material
@@ -112,8 +112,8 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             let j = partner_at(list + k);
             let tj = texel(base + j);
             let i_is_a = i < j;
-            let part_frac = textureLoad(t_pos_frac, tj, 0);
-            let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj, 0).xyz, part_frac.xyz, i_is_a);
+            let part_frac = textureLoad(t_pos_frac, tj);
+            let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj).xyz, part_frac.xyz, i_is_a);
             let rsum = select(part_frac.w, own_r, i_is_a) + select(own_r, part_frac.w, i_is_a);
             let bit = 1u << (k - k0);
             if (dot(d, d) < rsum * rsum) {
@@ -132,19 +132,19 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             let j = partner_at(list + k);
             let tj = texel(base + j);
             let i_is_a = i < j;
-            let part_frac = textureLoad(t_pos_frac, tj, 0);
+            let part_frac = textureLoad(t_pos_frac, tj);
             // the same expression as in the test above: the same bits
-            let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj, 0).xyz, part_frac.xyz, i_is_a);
+            let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj).xyz, part_frac.xyz, i_is_a);
             let part_r = part_frac.w;
             let ra = select(part_r, own_r, i_is_a);
             let rb = select(own_r, part_r, i_is_a);
             let rsum = ra + rb;
             let dist = sqrt(dot(d, d));
-            let part_props = textureLoad(t_props, tj, 0);
+            let part_props = textureLoad(t_props, tj);
             let part_m = part_props.y;
             let ma = select(part_m, own_m, i_is_a);
             let mb = select(own_m, part_m, i_is_a);
-            let part_v = textureLoad(t_vel, tj, 0).xyz;
+            let part_v = textureLoad(t_vel, tj).xyz;
             var c: Contact;
             c.n = d / dist;
             c.xi = rsum - dist;
@@ -153,7 +153,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             c.vr = select(part_v, own_v, i_is_a) - select(own_v, part_v, i_is_a);
             c.w_sum = vec3<f32>(0.0);
             if (ROTATION) {
-                let part_w = textureLoad(t_omega, tj, 0).xyz;
+                let part_w = textureLoad(t_omega, tj).xyz;
                 c.w_sum = ra * select(part_w, own_w, i_is_a) + rb * select(own_w, part_w, i_is_a);
             }
             var pp = pp_one;

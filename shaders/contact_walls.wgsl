@@ -100,12 +100,12 @@ fn wall_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     let g = wall_list[q];
     let r = g / N_PER_REPLICA;
     let t = texel(g);
-    let pf = textureLoad(t_pos_frac, t, 0);
-    let props = textureLoad(t_props, t, 0);
+    let pf = textureLoad(t_pos_frac, t);
+    let props = textureLoad(t_props, t);
     var w = vec3<f32>(0.0);
-    if (ROTATION) { w = textureLoad(t_omega, t, 0).xyz; }
-    let own = Own(textureLoad(t_pos_int, t, 0).xyz, pf.xyz, pf.w, props.y, bitcast<u32>(props.w),
-                  textureLoad(t_vel, t, 0).xyz, w);
+    if (ROTATION) { w = textureLoad(t_omega, t).xyz; }
+    let own = Own(textureLoad(t_pos_int, t).xyz, pf.xyz, pf.w, props.y, bitcast<u32>(props.w),
+                  textureLoad(t_vel, t).xyz, w);
     // the grain's pair forces (contact.pair_forces), then each wall's in turn
     // (torques only from friction, and kept where the pair pass keeps them)
     let with_torque = FRICTION && (ROTATION || N_BODIES > 0u);

@@ -17,7 +17,7 @@
 // Without COMPENSATED the integer part stays 0 and the remainder is a plain f32 position.
 
 fn acceleration(g: u32, r: u32, mass_kg: f32) -> vec3<f32> {
-    var a = textureLoad(t_force, texel(g), 0).xyz / mass_kg;
+    var a = textureLoad(t_force, texel(g)).xyz / mass_kg;
     if (GRAVITY) { a = a + replicas[r].gravity.xyz; }
     return a;
 }
@@ -51,7 +51,7 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     let second = has_flag(IMM_SECOND);
     let first = has_flag(IMM_FIRST);
     if (!second && !first) { return; }
-    let pr = textureLoad(t_props, texel(g), 0);   // constant: x mass, z 1/I
+    let pr = textureLoad(t_props, texel(g));   // constant: x mass, z 1/I
     let a = acceleration(g, r, pr.x);
     var v = own_vel(g).xyz;
     var x = vec3<f32>(0.0);
@@ -72,7 +72,7 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     }
     put_vel(g, vec4<f32>(v, 0.0));
     if (ROTATION) {
-        let dw = half_dt * textureLoad(t_torque, texel(g), 0).xyz * pr.z;
+        let dw = half_dt * textureLoad(t_torque, texel(g)).xyz * pr.z;
         var w = own_omega(g).xyz;
         if (second) { w = w + dw; }
         if (first) { w = w + dw; }

@@ -45,10 +45,10 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
     var acc: array<f32, FIELDS_BASE>;
     for (var i = lid; i < N_PER_REPLICA; i += RED) {
         let g = base + i;
-        let pr = textureLoad(t_props, texel(g), 0);
+        let pr = textureLoad(t_props, texel(g));
         let m = pr.x;
-        let v = textureLoad(t_vel, texel(g), 0).xyz;
-        let w = textureLoad(t_omega, texel(g), 0).xyz;
+        let v = textureLoad(t_vel, texel(g)).xyz;
+        let w = textureLoad(t_omega, texel(g)).xyz;
         let inv_i = pr.z;
         let po = pair_obs[g];
         acc[F_CONTACTS] += po.x;
@@ -107,8 +107,8 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         for (var t = 0u; N_TRACERS > 0u && t < N_TRACERS; t++) {   // (likewise)
             let g = base + tracers[r * N_TRACERS + t];
             let o = out + FIELDS_BASE + 3u * N_WALLS + BODY_FIELDS * N_BODIES + TRACER_FIELDS * t;
-            let pi = textureLoad(t_pos_int, texel(g), 0);
-            let pf = textureLoad(t_pos_frac, texel(g), 0);
+            let pi = textureLoad(t_pos_int, texel(g));
+            let pf = textureLoad(t_pos_frac, texel(g));
             for (var c = 0u; c < 2u; c++) {
                 let q = pi[c];
                 let qh = i32(f32(q));

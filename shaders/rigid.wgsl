@@ -142,9 +142,9 @@ fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_i
         var acc = vec4<f32>(0.0);
         for (var m = lid; m < b.count; m += RED_B) {
             let g = base + b.first + m;
-            let f = textureLoad(t_force, texel(g), 0).xyz;
+            let f = textureLoad(t_force, texel(g)).xyz;
             let arm = offset_from(g, b.pos_int.xyz, b.pos_frac.xyz);
-            acc += vec4<f32>(f, cross(arm, f).z + textureLoad(t_torque, texel(g), 0).z);
+            acc += vec4<f32>(f, cross(arm, f).z + textureLoad(t_torque, texel(g)).z);
         }
         red_b[lid] = acc;
         workgroupBarrier();

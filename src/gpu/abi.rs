@@ -331,14 +331,14 @@ pub struct Binding {
 }
 
 impl Binding {
-    /// A texture view (sampled or storage), not a buffer.
+    /// A texture view (read-only or read-write storage), not a buffer.
     pub fn is_texture(&self) -> bool {
         self.ty.starts_with("texture")
     }
     pub fn is_storage_texture(&self) -> bool {
         self.ty.starts_with("texture_storage")
     }
-    /// The entry of MIRRORS this texture slot (sampled or storage) belongs to.
+    /// The entry of MIRRORS this texture slot (read-only or read-write) belongs to.
     pub fn mirror(&self) -> Option<usize> {
         MIRRORS.iter().position(|m| m.0 == self.slot || m.1 == Some(self.slot))
     }
@@ -390,39 +390,42 @@ bindings! {
     WALL_LIST = 23, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
         in no particular order): contact.wall_forces runs one invocation each";
     WALL_ARGS = 24, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
-    T_POS_INT = 25, "t_pos_int", "texture_2d<i32>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
-    T_POS_FRAC = 26, "t_pos_frac", "texture_2d<f32>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
-    T_VEL = 27, "t_vel", "texture_2d<f32>", "velocity (m/s)";
-    T_OMEGA = 28, "t_omega", "texture_2d<f32>", "spin (rad/s)";
-    T_PROPS = 29, "t_props", "texture_2d<f32>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    T_POS_INT = 25, "t_pos_int", "texture_storage_2d<rgba32sint, read>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
+    T_POS_FRAC = 26, "t_pos_frac", "texture_storage_2d<rgba32float, read>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
+    T_VEL = 27, "t_vel", "texture_storage_2d<rgba32float, read>", "velocity (m/s)";
+    T_OMEGA = 28, "t_omega", "texture_storage_2d<rgba32float, read>", "spin (rad/s)";
+    T_PROPS = 29, "t_props", "texture_storage_2d<rgba32float, read>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
     S_POS_INT = 30, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "t_pos_int's storage view: the writers' (integrate.step, rigid.place_members)";
     S_POS_FRAC = 31, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
     S_VEL = 32, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
     S_OMEGA = 33, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
-    T_WALLS = 34, "t_walls", "texture_2d<u32>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 35, "t_pairs", "texture_2d<u32>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
-    T_FORCE = 36, "t_force", "texture_2d<f32>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
-    T_TORQUE = 37, "t_torque", "texture_2d<f32>", "N m, a texture only, written through s_torque";
+    T_WALLS = 34, "t_walls", "texture_storage_2d<rgba32uint, read>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 35, "t_pairs", "texture_storage_2d<rgba32uint, read>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    T_FORCE = 36, "t_force", "texture_storage_2d<rgba32float, read>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
+    T_TORQUE = 37, "t_torque", "texture_storage_2d<rgba32float, read>", "N m, a texture only, written through s_torque";
     S_FORCE = 38, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
     S_TORQUE = 39, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
-    T_XBUILD = 40, "t_xbuild", "texture_2d<f32>", "xyz: position at the last list build (m); a texture only, written through s_xbuild by the binning";
+    T_XBUILD = 40, "t_xbuild", "texture_storage_2d<rgba32float, read>", "xyz: position at the last list build (m); a texture only, written through s_xbuild by the binning";
     S_XBUILD = 41, "s_xbuild", "texture_storage_2d<rgba32float, read_write>", "";
-    T_NBR = 42, "t_nbr", "texture_2d_array<u32>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
+    T_NBR = 42, "t_nbr", "texture_storage_2d_array<r32uint, read>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
         the lists sorted by partner. A texture only (ListTexture), written through s_nbr";
     S_NBR = 43, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
 }
 
 /// The per-sphere state and the tables every grain reads are held as textures (texel
 /// (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT)): on a SIMD CPU adapter (lavapipe) a storage-buffer
-/// load is a loop over the lanes with a bounds check per lane and component, a texel fetch one
-/// gather (benches/loads.rs: a vec4 from a buffer 13.8-17.8 ns per lane, from a texture
-/// 1.8-2.8 ns), and on a GPU texel fetches go through the texture cache. Positions, velocities,
-/// spins, forces and torques live in textures only: the kernels that write them do so through
-/// the read-write storage views (S_*), which they also read their own sphere back from; every
-/// other kernel samples them (T_*); the host reads, writes and checkpoints the textures. The
-/// tables every grain reads per wall and per contact (walls, pairs) are constant during a run
-/// and are textures copied from their buffers (the buffers are what checkpoints hold); the
-/// spheres' properties (t_props, constant too) are filled by the host at set-up. (texture slot,
+/// load is a loop over the lanes with a bounds check per lane and component, a texel load one
+/// gather (benches/loads.rs: a vec4 from a buffer 13.6-17.8 ns per lane, from a texture
+/// 1.0-2.8 ns), and on a GPU texel loads go through the texture cache. Every kernel reads them
+/// through read-only storage views (T_*), not sampled ones: a load from a storage image has no
+/// mip level, where lavapipe looks a sampled fetch's level up per lane (benches/loads.rs
+/// hash_rtex 1.0 ns against hash_tex 1.9, with the index's 0.5). Positions, velocities, spins,
+/// forces, torques and the positions at the last list build live in textures only: the kernels
+/// that write them do so through the read-write storage views (S_*), which they also read their
+/// own sphere back from; the host reads, writes and checkpoints the textures. The tables every
+/// grain reads per wall and per contact (walls, pairs) are constant during a run and are
+/// textures copied from their buffers (the buffers are what checkpoints hold); the spheres'
+/// properties (t_props, constant too) are filled by the host at set-up. (texture slot,
 /// storage-texture slot or none for constant data, buffer slot or none)
 pub const MIRRORS: &[(u32, Option<u32>, Option<u32>)] = &[
     (slot::T_POS_INT, Some(slot::S_POS_INT), None),

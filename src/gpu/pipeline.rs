@@ -211,11 +211,13 @@ fn view_dimension(b: &abi::Binding) -> wgpu::TextureViewDimension {
 
 fn binding_type(b: &abi::Binding, access: Access) -> wgpu::BindingType {
     if b.is_storage_texture() {
-        wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::ReadWrite,
-            format: texel_format(b),
-            view_dimension: view_dimension(b),
-        }
+        // the T_* views are read-only storage (no level, unlike a sampled fetch); S_* read-write
+        let access = if b.ty.ends_with(", read>") {
+            wgpu::StorageTextureAccess::ReadOnly
+        } else {
+            wgpu::StorageTextureAccess::ReadWrite
+        };
+        wgpu::BindingType::StorageTexture { access, format: texel_format(b), view_dimension: view_dimension(b) }
     } else if b.is_texture() {
         let sample_type = match texel_format(b) {
             wgpu::TextureFormat::Rgba32Sint => wgpu::TextureSampleType::Sint,

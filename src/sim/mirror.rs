@@ -1,6 +1,7 @@
-//! The per-sphere textures (abi::MIRRORS): positions, velocities, spins, forces and torques
-//! live here only (the kernels that write them use the read-write storage views, every other
-//! kernel samples them; the host uploads, reads and checkpoints them), the spheres' properties
+//! The per-sphere textures (abi::MIRRORS): positions, velocities, spins, forces, torques and
+//! the positions at the last list build live here only (the kernels that write them use the
+//! read-write storage views, every other kernel the read-only ones; the host uploads, reads and
+//! checkpoints them), the spheres' properties
 //! are filled at set-up, and the walls' and pairs' tables are copies of their buffers, refreshed
 //! whenever the host writes those (set-up, checkpoint restore).
 //! Texel of sphere g: (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT), TEXEL_SHIFT chosen per run
@@ -40,7 +41,7 @@ impl Mirror {
     pub fn new(gpu: &Gpu, texels: &[u64], shift: u32) -> Result<Self> {
         let row = 1u32 << shift;
         let mut textures = Vec::new();
-        for (&(t, s, _), &n) in abi::MIRRORS.iter().zip(texels) {
+        for (&(t, _, _), &n) in abi::MIRRORS.iter().zip(texels) {
             let b = abi::binding(t);
             let width = n.clamp(1, row as u64) as u32;
             let rows = n.div_ceil(row as u64).max(1);
@@ -52,11 +53,8 @@ impl Mirror {
                     gpu.limits.max_texture_dimension_2d
                 );
             }
-            let mut usage =
-                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC;
-            if s.is_some() {
-                usage |= wgpu::TextureUsages::STORAGE_BINDING;
-            }
+            let usage =
+                wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC;
             let tex = gpu.texture_2d(b.name, [width, rows as u32], texel_format(b), usage);
             textures.push((tex, n as u32));
         }
