@@ -51,9 +51,19 @@ fn offset_from(g: u32, p_int: vec3<i32>, p_frac: vec3<f32>) -> vec3<f32> {
 
 fn radius(g: u32) -> f32 { return textureLoad(t_pos_frac, texel(g)).w; }
 
-// Records of three words (12 B, no padding word): the tangential histories of the list slots.
-fn hist_at(s: u32) -> vec3<u32> { let h = hist[s]; return vec3<u32>(h[0], h[1], h[2]); }
-fn set_hist(s: u32, h: vec3<u32>) { hist[s] = array<u32, 3>(h.x, h.y, h.z); }
+// The tangential history of list slot s: three r32uint texels (12 B, no padding word), one in
+// each component's stack of the list texture's layers (s_hist).
+fn hist_at(s: u32) -> vec3<u32> {
+    let t = nbr_texel(s);
+    return vec3<u32>(textureLoad(s_hist, t.xy, t.z).x, textureLoad(s_hist, t.xy, t.z + NBR_LAYERS).x,
+                     textureLoad(s_hist, t.xy, t.z + 2u * NBR_LAYERS).x);
+}
+fn set_hist(s: u32, h: vec3<u32>) {
+    let t = nbr_texel(s);
+    textureStore(s_hist, t.xy, t.z, vec4<u32>(h.x));
+    textureStore(s_hist, t.xy, t.z + NBR_LAYERS, vec4<u32>(h.y));
+    textureStore(s_hist, t.xy, t.z + 2u * NBR_LAYERS, vec4<u32>(h.z));
+}
 // Where sphere g was at the last list build (m), from the read-only view (the binning writes it through s_xbuild).
 fn build_point(g: u32) -> vec3<f32> { return textureLoad(t_xbuild, texel(g)).xyz; }
 

@@ -181,7 +181,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
         }
     }
-    if (ENERGY && update) { work[g] = work[g] + wk; }
+    if (ENERGY && update) { let tw = texel(g); textureStore(s_work, tw, textureLoad(s_work, tw) + wk); }
     textureStore(s_force, texel(g), vec4<f32>(f, 0.0));
     // bodies take their members' torques even when grains do not spin
     if (ROTATION || N_BODIES > 0u) { textureStore(s_torque, texel(g), vec4<f32>(tau, 0.0)); }

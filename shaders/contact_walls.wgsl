@@ -119,6 +119,6 @@ fn wall_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     // the accumulators are read and written only where something is added (a grain near a wall
     // but off it adds zeros; the loads of the lanes that skip cost little on a SIMD adapter), which
     // leaves every bit as it was: x + 0 == x, and a cleared +0 plus -0 stays +0
-    if (ENERGY && has_flag(IMM_UPDATE) && any(wk != vec4<f32>(0.0))) { work[g] = work[g] + wk; }
+    if (ENERGY && has_flag(IMM_UPDATE) && any(wk != vec4<f32>(0.0))) { textureStore(s_work, t, textureLoad(s_work, t) + wk); }
     if (FLOOR_COUNT && new_floor != 0.0) { let po = pair_obs[g]; pair_obs[g] = vec4<f32>(po.xyz, po.w + new_floor); }
 }

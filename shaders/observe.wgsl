@@ -57,8 +57,8 @@ fn reduce(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) 
         acc[F_FLOOR_COLLISIONS] += po.w;
         pair_obs[g].w = 0.0;
         if (ENERGY) {
-            let wk = work[g];
-            work[g] = vec4<f32>(0.0);
+            let wk = textureLoad(s_work, texel(g));
+            textureStore(s_work, texel(g), vec4<f32>(0.0));
             acc[F_E_IN] += wk.x;
             acc[F_E_DAMP_N] += wk.y;
             acc[F_E_TANGENTIAL] += wk.z;

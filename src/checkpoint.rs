@@ -15,12 +15,13 @@ use serde::{Deserialize, Serialize};
 use crate::observe::Sample;
 
 pub const MAGIC: &str = "VIBRODEM-CHECKPOINT";
+/// 8: the tangential histories and the energy accounts in textures (binding slots renumbered);
 /// 7: the build positions in a texture (t_xbuild; binding slots renumbered), two more status
 /// words; 6: positions, velocities and spins in textures only; 5: the lists' partners in a texture
 /// (t_nbr); 4: force and torque held as textures (binding slots renumbered); 3: grains laid
 /// out in cell order (src/sim/order.rs); 2: histories and build positions of 12 bytes, the
 /// build_args buffer (1: before).
-pub const VERSION: u32 = 7;
+pub const VERSION: u32 = 8;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {

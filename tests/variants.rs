@@ -29,6 +29,7 @@ fn every_effect_combination_compiles() {
             texel_shift: 8,
             nbr_shift: 8,
             nbr_rows: 2,
+            nbr_layers: 1,
         };
         for def in sim::all_kernels() {
             pipeline::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
@@ -176,6 +177,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         texel_shift: 8,
         nbr_shift: 8,
         nbr_rows: 4,
+        nbr_layers: 1,
     };
     let uses = |name: &str, spec: &Specialisation| -> Vec<&'static str> {
         let def = sim::all_kernels().into_iter().find(|k| k.name == name).unwrap();
@@ -187,7 +189,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
             Specialisation { friction: false, ..base.clone() },
             &["contact.pair_forces", "contact.wall_forces", "neighbor.build_lists"],
             // (the lists' partners, t_nbr / s_nbr, are used with or without friction)
-            &["hist", "touch", "wall_hist"],
+            &["s_hist", "touch", "wall_hist"],
         ),
         // a body still takes its members' torques when grains do not spin
         (
@@ -222,7 +224,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
             "no energy budget",
             Specialisation { energy: false, ..base.clone() },
             &["contact.pair_forces", "contact.wall_forces", "observe.reduce"],
-            &["work"],
+            &["s_work"],
         ),
         ("no tracers", Specialisation { n_tracers: 0, ..base.clone() }, &["observe.reduce"], &["tracers"]),
     ];

@@ -319,6 +319,7 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("TEXEL_SHIFT", "u32", "12u", "mirror textures: texel of entry g is (g % 2^TEXEL_SHIFT, g >> TEXEL_SHIFT)"),
     ("NBR_SHIFT", "u32", "8u", "list texture: rows of 2^NBR_SHIFT slots"),
     ("NBR_ROWS", "u32", "1u", "list texture: rows per layer"),
+    ("NBR_LAYERS", "u32", "1u", "list texture: layers (the history texture holds one such stack per component)"),
 ];
 
 /// One binding of group 0.
@@ -366,50 +367,53 @@ bindings! {
         w: new floor contacts since the last sample";
     WALL_OBS = 2, "wall_obs", "array<vec4<f32>>", "[g * N_WALLS + w]: xyz force of the wall on the grain (N), w: elastic energy (J)";
     NBR_COUNT = 3, "nbr_count", "array<u32>", "";
-    HIST = 4, "hist", "array<array<u32, 3>>", "[g * MAX_NBR + k]: bits of the tangential history s (m, f32) of the (lower, higher) pair";
-    TOUCH = 5, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
-    WALL_HIST = 6, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
-    CELL_HEAD = 7, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
-    CELL_NEXT = 8, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
-    PAIRS = 9, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
-    WALLS = 10, "walls", "array<Wall>", "[r * N_WALLS + w]";
-    REPLICAS = 11, "replicas", "array<ReplicaParams>", "";
-    STATUS = 12, "status", "array<atomic<u32>>", "ST_* words";
-    WALL_MASK = 13, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
-    SERIES = 14, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
-    BODY_OF = 15, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
-    LOCAL = 16, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
-    BODIES = 17, "bodies", "array<Body>", "[r * N_BODIES + b]";
-    WORK = 18, "work", "array<vec4<f32>>", "per grain, J since the last sample: x injected by moving walls, y normal damping, \
-        z tangential forces, w of which Coulomb sliding";
-    TRACERS = 19, "tracers", "array<u32>", "local indices of the tracer grains";
-    WALL_NOW = 20, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
-    BUILD_STATE = 21, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
-    BUILD_ARGS = 22, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
+    TOUCH = 4, "touch", "array<u32>", "[g * MASK_WORDS + k / 32], bit k % 32: the history of slot k may be non-zero";
+    WALL_HIST = 5, "wall_hist", "array<array<f32, 3>>", "[g * N_WALLS + w]: tangential history (m)";
+    CELL_HEAD = 6, "cell_head", "array<atomic<u32>>", "per cell: the last sphere binned into it (local index), or CELL_EMPTY";
+    CELL_NEXT = 7, "cell_next", "array<u32>", "per sphere: the sphere binned before it into its cell (local index), or CELL_EMPTY";
+    PAIRS = 8, "pairs", "array<PairParams>", "[r * N_TYPES^2 + a * N_TYPES + b]";
+    WALLS = 9, "walls", "array<Wall>", "[r * N_WALLS + w]";
+    REPLICAS = 10, "replicas", "array<ReplicaParams>", "";
+    STATUS = 11, "status", "array<atomic<u32>>", "ST_* words";
+    WALL_MASK = 12, "wall_mask", "array<u32>", "per grain: bit w set when wall w may be touched before the next rebuild";
+    SERIES = 13, "series", "array<f32>", "sampled records, (sample * N_REPLICAS + r) * stride";
+    BODY_OF = 14, "body_of", "array<u32>", "per member (member_slot): its body's index in its replica";
+    LOCAL = 15, "local", "array<vec4<f32>>", "per member (member_slot): offset from its body's point at angle 0 (m)";
+    BODIES = 16, "bodies", "array<Body>", "[r * N_BODIES + b]";
+    TRACERS = 17, "tracers", "array<u32>", "local indices of the tracer grains";
+    WALL_NOW = 18, "wall_now", "array<vec4<f32>>", "[2 (r * N_WALLS + w)]: the wall's displacement (m), then its velocity (m/s), at this level";
+    BUILD_STATE = 19, "build_state", "array<vec2<u32>>", "per sphere: STAGE_*, and the cell it was binned into";
+    BUILD_ARGS = 20, "build_args", "array<u32>", "workgroups (x, y, z) of the next neighbor.build_lists, an indirect dispatch: \
         the contact pass that bins sets them, any other sets x = 0";
-    WALL_LIST = 23, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
+    WALL_LIST = 21, "wall_list", "array<u32>", "the grains that may touch a wall before the next rebuild (ST_WALL_GRAINS of them, \
         in no particular order): contact.wall_forces runs one invocation each";
-    WALL_ARGS = 24, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
-    T_POS_INT = 25, "t_pos_int", "texture_storage_2d<rgba32sint, read>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
-    T_POS_FRAC = 26, "t_pos_frac", "texture_storage_2d<rgba32float, read>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
-    T_VEL = 27, "t_vel", "texture_storage_2d<rgba32float, read>", "velocity (m/s)";
-    T_OMEGA = 28, "t_omega", "texture_storage_2d<rgba32float, read>", "spin (rad/s)";
-    T_PROPS = 29, "t_props", "texture_storage_2d<rgba32float, read>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
-    S_POS_INT = 30, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "t_pos_int's storage view: the writers' (integrate.step, rigid.place_members)";
-    S_POS_FRAC = 31, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
-    S_VEL = 32, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
-    S_OMEGA = 33, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
-    T_WALLS = 34, "t_walls", "texture_storage_2d<rgba32uint, read>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
-    T_PAIRS = 35, "t_pairs", "texture_storage_2d<rgba32uint, read>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
-    T_FORCE = 36, "t_force", "texture_storage_2d<rgba32float, read>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
-    T_TORQUE = 37, "t_torque", "texture_storage_2d<rgba32float, read>", "N m, a texture only, written through s_torque";
-    S_FORCE = 38, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
-    S_TORQUE = 39, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
-    T_XBUILD = 40, "t_xbuild", "texture_storage_2d<rgba32float, read>", "xyz: position at the last list build (m); a texture only, written through s_xbuild by the binning";
-    S_XBUILD = 41, "s_xbuild", "texture_storage_2d<rgba32float, read_write>", "";
+    WALL_ARGS = 22, "wall_args", "array<u32>", "workgroups (x, y, z) of contact.wall_forces, an indirect dispatch: set by every contact pass";
+    T_POS_INT = 23, "t_pos_int", "texture_storage_2d<rgba32sint, read>", "texel(g), xyz: position in integer units of sim.unit_m (see MIRRORS)";
+    T_POS_FRAC = 24, "t_pos_frac", "texture_storage_2d<rgba32float, read>", "xyz: position remainder (m), w: radius (m); position = pos_int * unit_m + pos_frac.xyz";
+    T_VEL = 25, "t_vel", "texture_storage_2d<rgba32float, read>", "velocity (m/s)";
+    T_OMEGA = 26, "t_omega", "texture_storage_2d<rgba32float, read>", "spin (rad/s)";
+    T_PROPS = 27, "t_props", "texture_storage_2d<rgba32float, read>", "x: mass (kg), y: mass in m_eff (kg; the body's for a member), z: 1/I (1/(kg m^2)), w: type (bits); a texture only (MIRRORS)";
+    S_POS_INT = 28, "s_pos_int", "texture_storage_2d<rgba32sint, read_write>", "t_pos_int's storage view: the writers' (integrate.step, rigid.place_members)";
+    S_POS_FRAC = 29, "s_pos_frac", "texture_storage_2d<rgba32float, read_write>", "";
+    S_VEL = 30, "s_vel", "texture_storage_2d<rgba32float, read_write>", "";
+    S_OMEGA = 31, "s_omega", "texture_storage_2d<rgba32float, read_write>", "";
+    T_WALLS = 32, "t_walls", "texture_storage_2d<rgba32uint, read>", "walls as a texture: WALL_TEXELS texels (bits) per wall, see wall_at";
+    T_PAIRS = 33, "t_pairs", "texture_storage_2d<rgba32uint, read>", "pairs as a texture: PAIR_TEXELS texels (bits) per entry, see pair_params";
+    T_FORCE = 34, "t_force", "texture_storage_2d<rgba32float, read>", "N: the force on each sphere, a texture only (MIRRORS), written through s_force";
+    T_TORQUE = 35, "t_torque", "texture_storage_2d<rgba32float, read>", "N m, a texture only, written through s_torque";
+    S_FORCE = 36, "s_force", "texture_storage_2d<rgba32float, read_write>", "";
+    S_TORQUE = 37, "s_torque", "texture_storage_2d<rgba32float, read_write>", "";
+    T_XBUILD = 38, "t_xbuild", "texture_storage_2d<rgba32float, read>", "xyz: position at the last list build (m); a texture only, written through s_xbuild by the binning";
+    S_XBUILD = 39, "s_xbuild", "texture_storage_2d<rgba32float, read_write>", "";
+    T_WORK = 40, "t_work", "texture_storage_2d<rgba32float, read>", "per grain, J since the last sample: x injected by moving walls, \
+        y normal damping, z tangential forces, w of which Coulomb sliding; a texture only, written through s_work";
+    S_WORK = 41, "s_work", "texture_storage_2d<rgba32float, read_write>", "";
     T_NBR = 42, "t_nbr", "texture_storage_2d_array<r32uint, read>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
         the lists sorted by partner. A texture only (ListTexture), written through s_nbr";
     S_NBR = 43, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
+    S_HIST = 44, "s_hist", "texture_storage_2d_array<r32uint, read_write>", "list slot s's tangential history (bits of s, m, f32, \
+        of the (lower, higher) pair): component c at nbr_texel(s) with c * NBR_LAYERS added to the layer (a stack of the list \
+        texture's layers per component; a texture only, ListTexture)";
 }
 
 /// The per-sphere state and the tables every grain reads are held as textures (texel
@@ -420,7 +424,8 @@ bindings! {
 /// through read-only storage views (T_*), not sampled ones: a load from a storage image has no
 /// mip level, where lavapipe looks a sampled fetch's level up per lane (benches/loads.rs
 /// hash_rtex 1.0 ns against hash_tex 1.9, with the index's 0.5). Positions, velocities, spins,
-/// forces, torques and the positions at the last list build live in textures only: the kernels
+/// forces, torques, the positions at the last list build and the energy accounts (t_work) live
+/// in textures only (as do the lists' partners and histories: neighbor::ListTexture): the kernels
 /// that write them do so through the read-write storage views (S_*), which they also read their
 /// own sphere back from; the host reads, writes and checkpoints the textures. The tables every
 /// grain reads per wall and per contact (walls, pairs) are constant during a run and are
@@ -438,6 +443,7 @@ pub const MIRRORS: &[(u32, Option<u32>, Option<u32>)] = &[
     (slot::T_FORCE, Some(slot::S_FORCE), None),
     (slot::T_TORQUE, Some(slot::S_TORQUE), None),
     (slot::T_XBUILD, Some(slot::S_XBUILD), None),
+    (slot::T_WORK, Some(slot::S_WORK), None),
 ];
 
 /// 16-byte texels per Wall and per PairParams in their textures.

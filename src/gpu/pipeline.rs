@@ -53,6 +53,7 @@ pub struct Specialisation {
     /// the list texture's rows (log2 of their length) and rows per layer (neighbor::ListTexture)
     pub nbr_shift: u32,
     pub nbr_rows: u32,
+    pub nbr_layers: u32,
 }
 
 impl Specialisation {
@@ -88,6 +89,7 @@ impl Specialisation {
             ("TEXEL_SHIFT", self.texel_shift as f64),
             ("NBR_SHIFT", self.nbr_shift as f64),
             ("NBR_ROWS", self.nbr_rows as f64),
+            ("NBR_LAYERS", self.nbr_layers as f64),
         ]
     }
 }
@@ -190,7 +192,7 @@ pub fn specialised_bindings(def: &KernelDef, spec: &Specialisation) -> Result<Ve
 
 /// The texture format of a mirror texture binding (its WGSL type names the texel kind).
 pub fn texel_format(b: &abi::Binding) -> wgpu::TextureFormat {
-    if b.name.ends_with("_nbr") {
+    if b.ty.contains("r32uint") {
         wgpu::TextureFormat::R32Uint
     } else if b.ty.contains("i32") || b.ty.contains("sint") {
         wgpu::TextureFormat::Rgba32Sint
@@ -400,26 +402,27 @@ mod tests {
             texel_shift: 8,
             nbr_shift: 8,
             nbr_rows: 1,
+            nbr_layers: 1,
         };
         let given: Vec<&str> = spec.constants().iter().map(|c| c.0).collect();
         let declared: Vec<&str> = abi::OVERRIDES.iter().map(|o| o.0).collect();
         assert_eq!(given, declared);
     }
 
-    const PROBE: &str = "@compute @workgroup_size(1) fn probe() { work[0] = pair_obs[0]; }\n\
-                         @compute @workgroup_size(1) fn other() { pair_obs[0] = work[0]; }";
+    const PROBE: &str = "@compute @workgroup_size(1) fn probe() { wall_obs[0] = pair_obs[0]; }\n\
+                         @compute @workgroup_size(1) fn other() { pair_obs[0] = wall_obs[0]; }";
 
     #[test]
     fn declarations_are_checked_against_use() {
         use abi::slot::*;
-        let ok = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses: &[(PAIR_OBS, R), (WORK, RW)] };
+        let ok = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses: &[(PAIR_OBS, R), (WALL_OBS, RW)] };
         let m = checked_module(&ok).unwrap();
         assert_eq!(m.entry_points.len(), 1);
         let cases: [(&[(u32, Access)], &str); 4] = [
-            (&[(WORK, RW)], "without declaring"),
-            (&[(PAIR_OBS, R), (WORK, R)], "declared read-only"),
-            (&[(PAIR_OBS, RW), (WORK, RW)], "declared read-write"),
-            (&[(PAIR_OBS, R), (WORK, RW), (WALL_OBS, R)], "never uses"),
+            (&[(WALL_OBS, RW)], "without declaring"),
+            (&[(PAIR_OBS, R), (WALL_OBS, R)], "declared read-only"),
+            (&[(PAIR_OBS, RW), (WALL_OBS, RW)], "declared read-write"),
+            (&[(PAIR_OBS, R), (WALL_OBS, RW), (NBR_COUNT, R)], "never uses"),
         ];
         for (uses, why) in cases {
             let def = KernelDef { name: "probe", modules: &[PROBE], entry: "probe", uses };

@@ -120,6 +120,8 @@ pub struct Simulation<'g> {
     mirror: mirror::Mirror,
     /// the lists' partners (t_nbr, s_nbr)
     lists: neighbor::ListTexture,
+    /// the tangential histories (s_hist)
+    hist: neighbor::ListTexture,
     kernels: Kernels,
     force_rebuild: bool,
     series_len: u64,
@@ -134,7 +136,7 @@ pub struct Simulation<'g> {
 /// What [`Simulation::buffers`] makes: the buffers by slot, the user ids of each replica, the
 /// per-sphere textures' first contents (texture slot, bytes: positions, velocities, spins,
 /// properties) and the first lists' partners (for t_nbr).
-type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<(u32, Vec<u8>)>, Vec<u32>);
+type Allocated = (Vec<wgpu::Buffer>, Vec<Vec<u64>>, Vec<(u32, Vec<u8>)>, Vec<u32>, Vec<u32>);
 
 /// The override constants of a run.
 fn specialise(
@@ -143,7 +145,7 @@ fn specialise(
     n: usize,
     max_nbr: u32,
     texel_shift: u32,
-    nbr: (u32, u32),
+    nbr: (u32, u32, u32),
 ) -> Specialisation {
     Specialisation {
         rotation: s0.effects.rotation,
@@ -163,6 +165,7 @@ fn specialise(
         texel_shift,
         nbr_shift: nbr.0,
         nbr_rows: nbr.1,
+        nbr_layers: nbr.2,
     }
 }
 
@@ -205,10 +208,15 @@ impl<'g> Simulation<'g> {
         let slots = (n * r) as u64 * max_nbr as u64;
         let l = &gpu.limits;
         let list_layout = neighbor::list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?;
-        let spec = specialise(s0, r, n, max_nbr, texel_shift, (list_layout.0, list_layout.1));
+        let spec = specialise(s0, r, n, max_nbr, texel_shift, list_layout);
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
-        let (bufs, ids, textures, nbr) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
+        let (bufs, ids, textures, nbr, hist) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let lists = neighbor::ListTexture::new(gpu, slots, &nbr, list_layout)?;
+        // histories only where there is friction (else one slot, which no kernel touches)
+        let hist_layout =
+            if spec.friction { list_layout } else { neighbor::list_layout(1, l.max_texture_dimension_2d, 1)? };
+        let hist_slots = if spec.friction { slots } else { 1 };
+        let hist = neighbor::ListTexture::stacked(gpu, "hist", hist_slots, 3, 1, &hist, hist_layout)?;
         let ids = ids.iter().enumerate().map(|(r, v)| layout.to_input(r, v)).collect();
         let mirror = mirror::Mirror::new(gpu, &texels, texel_shift)?;
         mirror.refresh(gpu, &bufs);
@@ -216,7 +224,8 @@ impl<'g> Simulation<'g> {
             mirror.upload(gpu, *t, bytes)?;
         }
         // texture slots in order: the mirrors', then the list texture's (abi::BINDINGS)
-        let views: Vec<wgpu::TextureView> = mirror.views.iter().chain(&lists.views).cloned().collect();
+        let views: Vec<wgpu::TextureView> =
+            mirror.views.iter().chain(&lists.views).chain(&hist.views).cloned().collect();
         let res = Resources { buffers: &bufs, views: &views };
         let kernels = Kernels {
             integrate: integrate::Integrate::new(gpu, &spec, &res)?,
@@ -242,6 +251,7 @@ impl<'g> Simulation<'g> {
             bufs,
             mirror,
             lists,
+            hist,
             kernels,
             force_rebuild: s0.rebuild_every_step,
             series_len,
@@ -297,10 +307,6 @@ impl<'g> Simulation<'g> {
         };
         let total = (n * r) as u64;
         let v4 = 16u64;
-        let v3 = 12u64;
-        let nbr_slots = total * spec.max_nbr as u64;
-        // histories only where there is friction
-        let hist_slots = if spec.friction { nbr_slots } else { 1 };
         let cell_slots = cells as u64 * r as u64;
         let series_len = SAMPLES_PER_SUBMIT * r as u64 * Self::stride_of(spec) as u64;
         let mut status = vec![0u32; abi::STATUS_WORDS as usize];
@@ -314,14 +320,6 @@ impl<'g> Simulation<'g> {
         put(slot::PAIR_OBS, gpu.storage_zeroed("pair_obs", total * v4));
         put(slot::WALL_OBS, gpu.storage_zeroed("wall_obs", total * nw as u64 * v4));
         put(slot::NBR_COUNT, gpu.storage("nbr_count", cast_slice(&lists.count)));
-        put(
-            slot::HIST,
-            if spec.friction {
-                gpu.storage("hist", cast_slice(&lists.hist))
-            } else {
-                gpu.storage_zeroed("hist", hist_slots * v3)
-            },
-        );
         put(
             slot::TOUCH,
             gpu.storage_zeroed("touch", if spec.friction { total * spec.mask_words() as u64 * 4 } else { 4 }),
@@ -339,7 +337,6 @@ impl<'g> Simulation<'g> {
         put(slot::BODY_OF, gpu.storage("body_of", cast_slice(&sp.body_of)));
         put(slot::LOCAL, gpu.storage("local", cast_slice(&sp.local)));
         put(slot::BODIES, gpu.storage("bodies", cast_slice(&bodies)));
-        put(slot::WORK, gpu.storage_zeroed("work", total * v4));
         put(slot::TRACERS, gpu.storage("tracers", cast_slice(&tracers)));
         put(slot::WALL_NOW, gpu.storage_zeroed("wall_now", r as u64 * nw as u64 * 2 * v4));
         put(slot::BUILD_STATE, gpu.storage_zeroed("build_state", total * 8));
@@ -366,7 +363,13 @@ impl<'g> Simulation<'g> {
             (slot::T_OMEGA, cast_slice(&sp.omega).to_vec()),
             (slot::T_PROPS, cast_slice(&sp.props).to_vec()),
         ];
-        Ok((bufs, sp.ids, textures, lists.nbr))
+        // the histories component after component (the history texture's stacks)
+        let hist = if spec.friction {
+            (0..3).flat_map(|c| lists.hist.iter().map(move |h| h[c].to_bits())).collect()
+        } else {
+            vec![0u32; 3]
+        };
+        Ok((bufs, sp.ids, textures, lists.nbr, hist))
     }
 
     /// Labels of the passes one ordinary step records, in order (no sample).
@@ -612,6 +615,16 @@ impl<'g> Simulation<'g> {
         )))
     }
 
+    /// The tangential history of every list slot of every replica (zero without friction).
+    fn histories(&self) -> Result<Vec<[f32; 3]>> {
+        let slots = self.n * self.replicas * self.spec.max_nbr as usize;
+        if !self.spec.friction {
+            return Ok(vec![[0.0; 3]; slots]);
+        }
+        let bits = self.hist.read(self.gpu)?;
+        Ok((0..slots).map(|s| [0, 1, 2].map(|c| f32::from_bits(bits[c * slots + s]))).collect())
+    }
+
     /// The state of one replica as a [`State`] (grains, bodies, contact histories).
     pub fn snapshot(&self, scene: &Scene, replica: usize, info: &str) -> Result<State> {
         let st = self.read_state()?;
@@ -627,7 +640,6 @@ impl<'g> Simulation<'g> {
         };
         let d = self.gpu.read(&[
             part(slot::NBR_COUNT, 1, 1),
-            part(slot::HIST, m, 3),
             part(slot::WALL_HIST, nw, 3),
             (
                 &self.bufs[slot::BODIES as usize],
@@ -637,16 +649,16 @@ impl<'g> Simulation<'g> {
         ])?;
         let nbr = &self.lists.read(self.gpu)?[base * m..(base + n) * m];
         let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
-        let hist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[1]);
-        let whist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[2]);
-        let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[3]);
+        let hist = self.histories()?;
+        let whist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[1]);
+        let bodies: Vec<Body> = bytemuck::pod_collect_to_vec(&d[2]);
         let nonzero = |h: [f32; 3]| h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0;
         let mut pairs = Vec::new();
         // layout positions back to input indices
         let input = |l: usize| self.layout.input_index(replica, l) as u32;
         for i in 0..n {
             for k in 0..cnt[i] as usize {
-                let (j, h) = (nbr[i * m + k] as usize, hist[i * m + k]);
+                let (j, h) = (nbr[i * m + k] as usize, hist[(base + i) * m + k]);
                 if i < j && nonzero(h) {
                     pairs.push(PairHistory::oriented(input(i), input(j), h));
                 }
@@ -691,10 +703,11 @@ impl<'g> Simulation<'g> {
         (0..abi::BUFFER_SLOTS).filter(|&s| s != slot::SIM && s != slot::SERIES).chain(Self::texture_state())
     }
 
-    /// The textures that hold run state without a buffer (force, torque, the lists' partners):
+    /// The textures that hold run state without a buffer (force, torque, energy accounts, the
+    /// lists' partners and histories):
     /// written by the kernels through their storage views, saved by a checkpoint like the buffers.
     fn texture_state() -> impl Iterator<Item = u32> {
-        abi::MIRRORS.iter().filter(|m| m.1.is_some() && m.2.is_none()).map(|m| m.0).chain([slot::T_NBR])
+        abi::MIRRORS.iter().filter(|m| m.1.is_some() && m.2.is_none()).map(|m| m.0).chain([slot::T_NBR, slot::S_HIST])
     }
 
     /// The GPU's state for a checkpoint: (slot, raw bytes) of every checkpointed buffer. The
@@ -708,6 +721,8 @@ impl<'g> Simulation<'g> {
         for t in Self::texture_state() {
             let bytes = if t == slot::T_NBR {
                 bytemuck::cast_slice(&self.lists.read(self.gpu)?).to_vec()
+            } else if t == slot::S_HIST {
+                bytemuck::cast_slice(&self.hist.read(self.gpu)?).to_vec()
             } else {
                 self.mirror.read(self.gpu, t)?
             };
@@ -740,6 +755,8 @@ impl<'g> Simulation<'g> {
         for (t, bytes) in bufs.iter().filter(|b| b.0 >= abi::BUFFER_SLOTS) {
             let put = if *t == slot::T_NBR {
                 self.lists.write_bytes(self.gpu, bytes)
+            } else if *t == slot::S_HIST {
+                self.hist.write_bytes(self.gpu, bytes)
             } else {
                 self.mirror.upload(self.gpu, *t, bytes)
             };
@@ -768,6 +785,7 @@ impl<'g> Simulation<'g> {
             self.bufs.iter().enumerate().map(|(s, b)| (abi::binding(s as u32).name, b.size())).collect();
         m.extend(self.mirror.sizes());
         m.push(("nbr", self.lists.bytes()));
+        m.push(("hist", self.hist.bytes()));
         m.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
         m
     }

@@ -22,7 +22,7 @@ pub const BUILD_LISTS: KernelDef = KernelDef {
         (SIM, R),
         (WALL_OBS, RW),
         (NBR_COUNT, RW),
-        (HIST, RW),
+        (S_HIST, RW),
         (TOUCH, RW),
         (WALL_HIST, RW),
         (CELL_HEAD, RW),
@@ -92,11 +92,15 @@ pub fn plan_grid(s: &Scene) -> Grid {
 pub const CELLS_PER_SPHERE: f64 = 2.0;
 pub const MIN_CELLS: f64 = 4096.0;
 
-/// The lists' partners as a texture of r32uint texels (abi t_nbr / s_nbr): slot
+/// The lists' partners as a texture of r32uint texels (abi t_nbr / s_nbr), and their tangential
+/// histories as three such stacks of layers, one per component (abi s_hist): slot
 /// s = g * MAX_NBR + k at (s % 2^shift, (s >> shift) % rows, (s >> shift) / rows), layers only when one layer
 /// of the adapter's largest texture is too small. The contact pass reads a partner with a texel
 /// fetch (on lavapipe one gather, where a buffer load loops over the SIMD lanes:
-/// benches/loads.rs), the list build writes through the read-write view.
+/// benches/loads.rs), the list build writes through the read-write view. The histories are read
+/// and written through a read-write view by the contact pass and the list build: on lavapipe a
+/// texel load is one gather per component where a 12-byte record in a buffer is three loops over
+/// the lanes (the contact pass 10-11% faster on the flat and lid beds).
 pub struct ListTexture {
     tex: wgpu::Texture,
     /// log2 of the row length, rows per layer, layers
@@ -104,8 +108,11 @@ pub struct ListTexture {
     pub rows: u32,
     layers: u32,
     slots: u64,
-    /// the views of abi::slot::T_NBR and S_NBR
-    pub views: [wgpu::TextureView; 2],
+    /// values per slot, each in a stack of `layers` layers of its own (1 for the partners, 3 for
+    /// the tangential histories)
+    comps: u32,
+    /// the views of abi::slot::T_NBR and S_NBR (one read-write view for the histories)
+    pub views: Vec<wgpu::TextureView>,
 }
 
 /// (log2 of the row length, rows per layer, layers) for `slots` texels: the narrowest row of at
@@ -133,14 +140,27 @@ pub fn list_layout(slots: u64, max_dim: u32, max_layers: u32) -> Result<(u32, u3
 impl ListTexture {
     /// `layout`: (shift, rows per layer, layers), from [`list_layout`] (the kernels' NBR_SHIFT and
     /// NBR_ROWS are the same).
-    pub fn new(gpu: &Gpu, slots: u64, nbr: &[u32], (shift, rows, layers): (u32, u32, u32)) -> Result<Self> {
+    pub fn new(gpu: &Gpu, slots: u64, nbr: &[u32], layout: (u32, u32, u32)) -> Result<Self> {
+        Self::stacked(gpu, "nbr", slots, 1, 2, nbr, layout)
+    }
+
+    /// `comps` values per slot (`data`: component after component, `slots` each), `views` views.
+    pub fn stacked(
+        gpu: &Gpu,
+        label: &str,
+        slots: u64,
+        comps: u32,
+        views: usize,
+        data: &[u32],
+        (shift, rows, layers): (u32, u32, u32),
+    ) -> Result<Self> {
         let usage = wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::COPY_DST
             | wgpu::TextureUsages::COPY_SRC;
         let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("nbr"),
-            size: wgpu::Extent3d { width: 1 << shift, height: rows, depth_or_array_layers: layers },
+            label: Some(label),
+            size: wgpu::Extent3d { width: 1 << shift, height: rows, depth_or_array_layers: layers * comps },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -154,14 +174,19 @@ impl ListTexture {
                 ..Default::default()
             })
         };
-        let views = [view(), view()];
-        let t = ListTexture { tex, shift, rows, layers, slots, views };
-        t.write(gpu, nbr)?;
+        let views = (0..views).map(|_| view()).collect();
+        let t = ListTexture { tex, shift, rows, layers, slots, comps, views };
+        t.write(gpu, data)?;
         Ok(t)
     }
 
     fn texels(&self) -> u64 {
-        (1u64 << self.shift) * self.rows as u64 * self.layers as u64
+        (1u64 << self.shift) * self.rows as u64 * self.layers as u64 * self.comps as u64
+    }
+
+    /// Texels of one component's stack.
+    fn stack(&self) -> u64 {
+        self.texels() / self.comps as u64
     }
 
     /// Bytes of GPU memory.
@@ -170,7 +195,7 @@ impl ListTexture {
     }
 
     fn extent(&self) -> wgpu::Extent3d {
-        wgpu::Extent3d { width: 1 << self.shift, height: self.rows, depth_or_array_layers: self.layers }
+        wgpu::Extent3d { width: 1 << self.shift, height: self.rows, depth_or_array_layers: self.layers * self.comps }
     }
 
     fn copy_view(&self) -> wgpu::TexelCopyTextureInfo<'_> {
@@ -182,13 +207,18 @@ impl ListTexture {
         }
     }
 
-    /// Puts `nbr` (one partner per slot, at most `slots`) into the texture; the rest is zero.
-    pub fn write(&self, gpu: &Gpu, nbr: &[u32]) -> Result<()> {
-        if nbr.len() as u64 > self.slots {
-            bail!("{} list slots for a texture of {}", nbr.len(), self.slots);
+    /// Puts `data` (the values of at most `slots` slots, component after component) into the
+    /// texture; the rest is zero.
+    pub fn write(&self, gpu: &Gpu, data: &[u32]) -> Result<()> {
+        let per = data.len() / self.comps as usize;
+        if per as u64 > self.slots || per * self.comps as usize != data.len() {
+            bail!("{} values for a texture of {} list slots x {}", data.len(), self.slots, self.comps);
         }
-        let mut all = nbr.to_vec();
-        all.resize(self.texels() as usize, 0);
+        let mut all = vec![0u32; self.texels() as usize];
+        for (c, part) in data.chunks(per.max(1)).enumerate() {
+            let at = c * self.stack() as usize;
+            all[at..at + part.len()].copy_from_slice(part);
+        }
         let layout = wgpu::TexelCopyBufferLayout {
             offset: 0,
             bytes_per_row: Some(4 << self.shift),
@@ -200,13 +230,13 @@ impl ListTexture {
 
     /// As [`ListTexture::write`], from the bytes [`ListTexture::read`] gave (a checkpoint).
     pub fn write_bytes(&self, gpu: &Gpu, bytes: &[u8]) -> Result<()> {
-        if bytes.len() as u64 != self.slots * 4 {
-            bail!("{} bytes for {} list slots", bytes.len(), self.slots);
+        if bytes.len() as u64 != self.slots * 4 * self.comps as u64 {
+            bail!("{} bytes for {} list slots x {}", bytes.len(), self.slots, self.comps);
         }
         self.write(gpu, &bytemuck::pod_collect_to_vec(bytes))
     }
 
-    /// The partner of every slot (`slots` of them).
+    /// The values of every slot (`slots` of them), component after component.
     pub fn read(&self, gpu: &Gpu) -> Result<Vec<u32>> {
         // rows of at least 2^MIN_TEXEL_SHIFT texels: bytes_per_row is a multiple of 256
         let staging = gpu.storage_zeroed("nbr readback", self.bytes());
@@ -225,9 +255,8 @@ impl ListTexture {
         );
         gpu.queue.submit(Some(enc.finish()));
         let got = gpu.read(&[(&staging, 0, self.bytes())])?;
-        let mut v: Vec<u32> = bytemuck::pod_collect_to_vec(&got[0]);
-        v.truncate(self.slots as usize);
-        Ok(v)
+        let v: Vec<u32> = bytemuck::pod_collect_to_vec(&got[0]);
+        Ok(v.chunks(self.stack() as usize).flat_map(|c| c[..self.slots as usize].iter().copied()).collect())
     }
 }
 

@@ -24,7 +24,7 @@ pub const REDUCE: KernelDef = KernelDef {
         (REPLICAS, R),
         (SERIES, RW),
         (BODIES, RW),
-        (WORK, RW),
+        (S_WORK, RW),
         (TRACERS, R),
     ],
 };
