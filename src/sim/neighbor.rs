@@ -154,10 +154,17 @@ impl ListTexture {
         data: &[u32],
         (shift, rows, layers): (u32, u32, u32),
     ) -> Result<Self> {
-        let usage = wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::STORAGE_BINDING
-            | wgpu::TextureUsages::COPY_DST
-            | wgpu::TextureUsages::COPY_SRC;
+        let max_layers = gpu.limits.max_texture_array_layers;
+        if layers * comps > max_layers {
+            bail!(
+                "{slots} neighbour-list slots need {layers} layers of {} x {rows} texels for each of {comps} values \
+                 (the tangential history's components), over this adapter's {max_layers}: use fewer grains or \
+                 replicas per run, or a smaller run.max_neighbors",
+                1u32 << shift
+            );
+        }
+        let usage =
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC;
         let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
             size: wgpu::Extent3d { width: 1 << shift, height: rows, depth_or_array_layers: layers * comps },
