@@ -134,12 +134,18 @@ fn has_flag(bit: u32) -> bool { return (imm.flags & bit) != 0u; }
 // contact pass can read one while clearing the other).
 fn trigger_word(level: u32) -> u32 { return ST_TRIGGER + (level & 1u); }
 
-// Displacement since the lists were built: beyond trigger_m a rebuild is requested; beyond half
-// the skin the lists may miss a contact, and the run stops.
-fn check_displacement(g: u32, x: vec3<f32>) {
+// Whether neighbor.build_lists is dispatched at time level `level` (the host records it there
+// only; u32 levels wrap at a multiple of the power of two BUILD_PERIOD).
+fn builds_at(level: u32) -> bool { return level % BUILD_PERIOD == 0u; }
+
+// Displacement since the lists were built: where it may pass trigger_m before the next binning
+// (up to BUILD_PERIOD - 1 steps later, at `speed_m_s`), a rebuild is requested; beyond half the
+// skin the lists may miss a contact, and the run stops.
+fn check_displacement(g: u32, x: vec3<f32>, speed_m_s: f32) {
     let d = x - build_point(g);
     let dd = dot(d, d);
-    if (dd > sim.trigger_m * sim.trigger_m || has_flag(IMM_FORCE_REBUILD)) {
+    let ahead = sqrt(dd) + f32(BUILD_PERIOD - 1u) * sim.dt_s * speed_m_s;
+    if (ahead > sim.trigger_m || has_flag(IMM_FORCE_REBUILD)) {
         atomicOr(&status[trigger_word(imm.step)], 1u);
     }
     let half_skin = 0.5 * sim.skin_m;

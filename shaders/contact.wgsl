@@ -1,6 +1,7 @@
 // Grain-grain contacts, gathered per sphere (no float atomics: deterministic sums); then the
-// binning of neighbor.wgsl if a rebuild was triggered, which also sets the workgroups of the
-// next neighbor.build_lists (an indirect dispatch, empty otherwise). The walls follow in
+// binning of neighbor.wgsl if a rebuild was triggered and the next level is a build level, which
+// also sets the workgroups of that level's neighbor.build_lists (an indirect dispatch, empty
+// otherwise). The walls follow in
 // contact.wall_forces (contact_walls.wgsl), over the grains that may touch one. On a SIMD CPU
 // adapter code that a lane skips still runs under its mask, so the list build and the walls
 // are kernels of their own rather than branches of this one.
@@ -27,11 +28,13 @@ fn pair_separation(own_int: vec3<i32>, own_frac: vec3<f32>, part_int: vec3<i32>,
     return vec3<f32>(a_int - b_int) * sim.unit_m + (a_frac - b_frac);
 }
 
-// Sphere g goes into the grid in this pass: a rebuild was triggered at this level (or the pass
-// only bins), and its lists are not the ones built at the last level.
-// (The uniform test first: the per-sphere load only in a step that bins.)
+// Sphere g goes into the grid in this pass: a rebuild was triggered at this level and the next
+// level dispatches neighbor.build_lists (or the pass only bins), and its lists are not the ones
+// built at the last build level. (The uniform tests first: the per-sphere load only in a step
+// that bins.)
 fn bins_now(g: u32) -> bool {
-    return (has_flag(IMM_BIN_ONLY) || atomicLoad(&status[trigger_word(imm.step)]) != 0u) && build_state[g].x == STAGE_IDLE;
+    let due = builds_at(imm.step + 1u) && atomicLoad(&status[trigger_word(imm.step)]) != 0u;
+    return (has_flag(IMM_BIN_ONLY) || due) && build_state[g].x == STAGE_IDLE;
 }
 
 @compute @workgroup_size(WG)

@@ -78,5 +78,5 @@ fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
         if (first) { w = w + dw; }
         put_omega(g, vec4<f32>(w, 0.0));
     }
-    if (first) { check_displacement(g, check_domain_at(g, x)); }
+    if (first) { check_displacement(g, check_domain_at(g, x), length(v)); }
 }

@@ -3,17 +3,21 @@
 // when. When a grain of a level has moved beyond trigger_m since the last build (integrate.step
 // or rigid.place_members raise the level's trigger word), the rebuild runs through the next passes
 // of the step:
-//   contact pass of that level: every sphere bins itself into the grid (pushed onto its cell's
-//     list by an atomic exchange) and records where (s_xbuild) -- the forces of that level still
-//     use the old, exact lists; it sets the workgroups of the next build_lists (build_args);
-//   build_lists, before the contact pass of the next level: every sphere builds its sorted list
+//   the contact pass of the first level before a build level (the multiples of BUILD_PERIOD, 4):
+//     every sphere bins itself into the grid (pushed onto its cell's list by an atomic exchange)
+//     and records where (s_xbuild) -- the forces of that level still use the old, exact lists;
+//     it sets the workgroups of the next build_lists (build_args);
+//   build_lists, before the contact pass of the build level: every sphere builds its sorted list
 //     from the grid, carries each contact's history over by partner, and finds the walls within
 //     reach (the grains that have any go into wall_list, for contact.wall_forces). Dispatched
-//     indirectly every step, with zero workgroups unless a binning preceded it;
+//     indirectly at every build level, with zero workgroups unless a binning preceded it (on
+//     lavapipe even an empty dispatch costs 30-65 us: hence not every step);
 //   integrate (or rigid) pass after that contact pass: the sphere's cell is emptied for the next
 //     binning.
-// The old lists stay exact throughout: the trigger is 3/4 of half the skin, and a grain moving
-// more than half the skin from where its lists were built stops the run (FLAG_STALE).
+// The old lists stay exact throughout: the trigger is 3/4 of half the skin, reached early by the
+// distance the grain covers at its speed in the BUILD_PERIOD - 1 steps a binning may wait for a
+// build level, and a grain moving more than half the skin from where its lists were built stops
+// the run (FLAG_STALE).
 //
 // Lists are full (i sees j and j sees i) and sorted by partner. Sorting makes the force sum
 // order independent of binning order (atomics) and of when rebuilds happen, and lets the

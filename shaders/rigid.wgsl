@@ -67,7 +67,9 @@ fn place_member(g: u32, b: Body) -> vec3<f32> {
 fn member_step(g: u32, r: u32) {
     let b = bodies[body_index(r, g)];
     if (has_flag(IMM_FIRST)) {
-        check_displacement(g, check_domain_at(g, place_member(g, b)));
+        // the member's speed at most: |v_z| + |omega| |offset| (a rotation keeps the offset's length)
+        let speed = abs(body_vz(b)) + abs(body_omega(b)) * length(local[member_slot(g)].xyz);
+        check_displacement(g, check_domain_at(g, place_member(g, b)), speed);
     } else if (has_flag(IMM_SECOND)) {
         member_velocity(g, b, member_offset(g, b));
     }

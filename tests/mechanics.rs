@@ -283,7 +283,7 @@ fn position_precision_of_a_free_flight() {
 fn forced_rebuilds_change_no_force() {
     // A bed pouring and settling under gravity keeps long-lived contacts with tangential
     // history. Run A has a skin wider than the box and is never rebuilt: every list holds all 39
-    // partners for the whole run. Run B has the default skin (0.4 mm) and is rebuilt every other step:
+    // partners for the whole run. Run B has the default skin (0.4 mm) and is rebuilt at every build level (every BUILD_PERIOD = 4 steps):
     // its lists hold only close partners and change as the grains move, so each contact's
     // history lands in another slot of the new list and must be carried by partner id. Both
     // must give bitwise the same states.
@@ -312,8 +312,8 @@ fn forced_rebuilds_change_no_force() {
         cb.iter().sum::<u32>()
     );
     assert_eq!(a.counters.rebuilds, 1, "the wide-skin run rebuilt its list");
-    // "every step" is as often as the pipelined rebuild allows: bin, build, release, bin, ...
-    assert!(b.counters.rebuilds >= 10_000);
+    // "every step" is as often as the build levels allow: a binning before each of them
+    assert!(b.counters.rebuilds >= 20_000 / vibrodem::gpu::abi::BUILD_PERIOD);
     assert!(ca.iter().all(|&c| c == 39), "the wide-skin lists hold every partner");
     assert!(cb.iter().sum::<u32>() * 3 < ca.iter().sum::<u32>(), "the default-skin lists must be much shorter");
     assert!(changed >= 10, "the default-skin lists must change during the run");
@@ -376,9 +376,10 @@ fn more_touching_contacts_than_a_rebuild_carries_stop_the_run_with_a_diagnostic(
 
 #[test]
 fn the_list_pass_has_work_only_after_a_binning() {
-    // neighbor.build_lists is dispatched before every contact pass with the workgroups the last
-    // contact pass wrote (build_args): all of them (1 for 40 grains) when it binned the spheres
-    // for a rebuild, none otherwise, so a step without a rebuild runs no list code.
+    // neighbor.build_lists is dispatched before the contact pass of every BUILD_PERIOD-th level
+    // with the workgroups the last contact pass wrote (build_args): all of them (1 for 40 grains)
+    // when it binned the spheres for a rebuild, none otherwise, so a step without a rebuild runs
+    // no list code; and a contact pass bins only just before a build level.
     let gpu = gpu();
     let args = |sim: &Simulation| -> u32 {
         let st = sim.gpu_state().unwrap();
@@ -396,14 +397,32 @@ fn the_list_pass_has_work_only_after_a_binning() {
     assert!(seen.iter().all(|&x| x == 0), "no rebuild due, yet the list pass had workgroups: {seen:?}");
     let every = scene_with(&bed_scene(40, 1), &["run.rebuild_every_step=true"]);
     let mut b = Simulation::new(gpu, std::slice::from_ref(&every)).unwrap();
+    let period = vibrodem::gpu::abi::BUILD_PERIOD as u64;
     let mut seen = Vec::new();
     for _ in 0..20 {
         b.advance(1, 1).unwrap();
-        seen.push(args(&b));
+        seen.push((b.step, args(&b)));
     }
-    // bin, build, release, bin, ...: every other contact pass bins
-    assert!(seen.contains(&0) && seen.contains(&1) && seen.iter().all(|&x| x <= 1), "{seen:?}");
-    assert!(b.counters.rebuilds >= 5, "{}", b.counters.rebuilds);
+    // rebuilt whenever it can be: the contact pass before each build level bins, no other
+    assert!(seen.iter().all(|&(level, x)| x == u32::from((level + 1) % period == 0)), "{seen:?}");
+    assert_eq!(b.counters.rebuilds as u64, 1 + 20 / period, "the initial build and one per build level");
+}
+
+#[test]
+fn a_fast_grain_asks_for_its_rebuild_ahead_of_the_build_level() {
+    // Lists are rebuilt only at every BUILD_PERIOD-th level, so a grain past the trigger keeps
+    // its old lists up to BUILD_PERIOD - 1 steps longer; the trigger looks that far ahead at the
+    // grain's speed. A grain at 7 m/s with dt = 1 us and a 0.1 mm skin (trigger 37.5 um, stale
+    // at 50 um) moves 7 um a step: triggered at 42 um and binned up to three steps later it
+    // would be 56 um out and stop the run; asked ahead of time it runs, rebuilt every few steps.
+    let mut t = run_header(1e-6, 1, [0.0; 3], [-0.1; 3], [0.1; 3]);
+    t += "skin_m = 1e-4\n";
+    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
+    t += &particle([0.0; 3], [7.0, 0.0, 0.0], [0.0; 3]);
+    t += &particle([0.0, 0.05, 0.0], [0.0; 3], [0.0; 3]);
+    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&scene(&t))).unwrap();
+    sim.advance(400, 100).expect("a grain at 7 m/s within the skin's reach must run");
+    assert!(sim.counters.rebuilds >= 40, "the fast grain must be rebuilt often: {}", sim.counters.rebuilds);
 }
 
 #[test]

@@ -249,6 +249,10 @@ gpu_consts! { BUILD_CONSTS;
     STAGE_BUILT = 2;
     /// cell_head / cell_next: no (further) sphere in the cell
     CELL_EMPTY = 0xffff_ffff;
+    /// neighbor.build_lists is dispatched at the levels that are multiples of this (a power of
+    /// two), and a triggered rebuild bins at the contact pass just before one: on lavapipe an
+    /// empty dispatch costs 30-65 us, so most steps go without one
+    BUILD_PERIOD = 4;
 }
 
 gpu_consts! { SHAPE_CONSTS;

@@ -76,7 +76,8 @@ pub struct RunSection {
     /// Warn instead of refusing a dt the stability check finds too large.
     #[serde(default)]
     pub allow_large_dt: bool,
-    /// Rebuild the neighbour list every step (a check of history carrying; slow).
+    /// Rebuild the neighbour lists as often as they can be: at every build level, every
+    /// BUILD_PERIOD (4) steps (a check of history carrying; slow).
     #[serde(default)]
     pub rebuild_every_step: bool,
     /// The order of the grains in GPU memory (src/sim/order.rs); outputs are in input order either way.

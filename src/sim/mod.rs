@@ -437,7 +437,10 @@ impl<'g> Simulation<'g> {
             // the pair observables are stored where a sample (or sample_now, after the last
             // level) reads them
             let observed = if sample || level == end { abi::IMM_OBSERVED } else { 0 };
-            v.push((Pass::BuildLists, self.imm(level, up)));
+            // only at the levels whose previous contact pass may have binned (BUILD_PERIOD)
+            if level % abi::BUILD_PERIOD as u64 == 0 {
+                v.push((Pass::BuildLists, self.imm(level, up)));
+            }
             v.push((Pass::PairForces, self.imm(level, up | observed)));
             if self.n_walls > 0 {
                 v.push((Pass::WallForces, self.imm(level, up)));

@@ -1,8 +1,8 @@
 //! Neighbour search (shaders/neighbor.wgsl): the cell grid and the sorted Verlet lists, rebuilt
 //! on the GPU when a grain has moved beyond the trigger (3/4 of half the skin), with the contact
 //! histories carried to the new lists. The contact pass bins the spheres; `neighbor.build_lists`
-//! builds the lists, dispatched indirectly before every contact pass with the workgroups the
-//! binning wrote (none in a step without a rebuild). This module also plans the grid and turns a
+//! builds the lists, dispatched indirectly before the contact pass of every BUILD_PERIOD-th level
+//! with the workgroups the binning wrote (none where no rebuild is due). This module also plans the grid and turns a
 //! saved state's contacts into the first lists.
 
 use anyhow::{bail, Result};

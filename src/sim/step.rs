@@ -1,8 +1,8 @@
 //! The step as one list of passes: the encoder records it, `Simulation::step_plan` reports it,
 //! and the docs are written from it.
 //!
-//! In steady state a step is six dispatches (fewer without walls or rigid bodies), in this
-//! order:
+//! In steady state a step is six dispatches (fewer without walls or rigid bodies; the first only
+//! at every BUILD_PERIOD-th level), in this order:
 //!   neighbor.build_lists       the neighbour lists, when the last contact pass binned the
 //!                              spheres for a rebuild; otherwise an indirect dispatch of nothing
 //!   contact.pair_forces        grain-grain contacts, per sphere; the spheres bin themselves
