@@ -11,7 +11,8 @@
 //     from the grid, carries each contact's history over by partner, and finds the walls within
 //     reach (the grains that have any go into wall_list, for contact.wall_forces). Dispatched
 //     indirectly at every build level, with zero workgroups unless a binning preceded it (on
-//     lavapipe even an empty dispatch costs 30-65 us: hence not every step);
+//     lavapipe an empty indirect dispatch cost 45 us with wgpu's indirect validation, 5 us
+//     without, which the host asks for: benches/dispatch.rs; hence not every step);
 //   integrate (or rigid) pass after that contact pass: the sphere's cell is emptied for the next
 //     binning.
 // The old lists stay exact throughout: the trigger is 3/4 of half the skin, reached early by the

@@ -250,8 +250,9 @@ gpu_consts! { BUILD_CONSTS;
     /// cell_head / cell_next: no (further) sphere in the cell
     CELL_EMPTY = 0xffff_ffff;
     /// neighbor.build_lists is dispatched at the levels that are multiples of this (a power of
-    /// two), and a triggered rebuild bins at the contact pass just before one: on lavapipe an
-    /// empty dispatch costs 30-65 us, so most steps go without one
+    /// two), and a triggered rebuild bins at the contact pass just before one: most steps go
+    /// without the dispatch (on lavapipe an empty indirect one costs 4-6 us, and 40-50 us with
+    /// wgpu's indirect validation, which gpu::Gpu turns off: benches/dispatch.rs)
     BUILD_PERIOD = 4;
 }
 

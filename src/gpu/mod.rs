@@ -58,7 +58,17 @@ impl Gpu {
     }
 
     async fn new_async(name: Option<&str>) -> Result<Gpu> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        // wgpu checks the arguments of every indirect dispatch with a compute dispatch of its
+        // own (in release builds too): on lavapipe that is 40-50 us per indirect dispatch, a
+        // dispatch's floor (benches/dispatch.rs, indirect against alternate). The kernels that
+        // write our indirect arguments (contact.pair_forces: build_args, wall_args) bound them by
+        // construction by the workgroups of their own direct dispatch, so the check has nothing
+        // to catch. It stays on Windows: without it D3D12 reports @builtin(num_workgroups) as 0
+        // in an indirect dispatch, which sphere_index needs. WGPU_VALIDATION_INDIRECT_CALL=1
+        // turns it back on.
+        desc.flags.set(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL, cfg!(windows));
+        let instance = wgpu::Instance::new(desc.with_env());
         let mut adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
         // only adapters that can run our kernels
         adapters.retain(|a| {
