@@ -13,10 +13,39 @@
 // a member's position is recomputed from it every step, so the clump cannot deform.
 
 // With one body per replica the index is r, and with one replica a constant: every member then
-// loads its body at the same address (one load on lavapipe instead of a loop over the lanes).
+// loads its body at the same address (one load on lavapipe only outside control flow, hence
+// load_bodies for runs of one replica).
 fn body_index(r: u32, g: u32) -> u32 {
     if (N_BODIES == 1u) { return r; }
     return r * N_BODIES + body_of[member_slot(g)];
+}
+
+// Bodies up to which a run of one replica loads them all at the top of place_members (below).
+const FEW_BODIES: u32 = 4u;
+fn preloads_bodies() -> bool { return N_REPLICAS == 1u && N_BODIES <= FEW_BODIES; }
+
+// The bodies of a run of one replica with at most FEW_BODIES, loaded before any control flow of
+// place_members: on lavapipe a storage load at an address that is the same for every lane is one
+// scalar load only where no lane can be masked off (outside every branch, loop and early
+// return), and inside one a loop over the lanes for each word of the 64-byte struct.
+fn load_bodies() -> array<Body, FEW_BODIES> {
+    var few: array<Body, FEW_BODIES>;
+    if (preloads_bodies()) {
+        for (var k = 0u; k < N_BODIES; k++) { few[k] = bodies[k]; }
+    }
+    return few;
+}
+
+// The body of member g of replica r; `few` as load_bodies gave them. Members are laid out body
+// after body in body order, so with the bodies at hand a member's is the last that starts at or
+// before it.
+fn member_body(r: u32, g: u32, few: array<Body, FEW_BODIES>) -> Body {
+    if (!preloads_bodies()) { return bodies[body_index(r, g)]; }
+    var b = few[0];
+    for (var k = 1u; k < N_BODIES; k++) {
+        if (g >= few[k].first) { b = few[k]; }
+    }
+    return b;
 }
 
 fn body_vz(b: Body) -> f32 { return f32(b.vz_int) * VZ_UNIT + b.vz_frac; }
@@ -40,9 +69,9 @@ fn body_angle_rad(b: Body) -> f32 {
     return 6.283185307179586 * (f32(b.angle_turns) * TURN_UNIT + b.angle_frac_turns);
 }
 
-// Offset of member g from its body's point, rotated by the body's angle.
-fn member_offset(g: u32, b: Body) -> vec3<f32> {
-    let o = local[member_slot(g)].xyz;
+// Offset of a member from its body's point, rotated by the body's angle (o: at angle 0, the
+// member's `local`).
+fn member_offset(o: vec3<f32>, b: Body) -> vec3<f32> {
     if (b.dof != DOF_RZ) { return o; }
     let a = body_angle_rad(b);
     let c = cos(a);
@@ -51,8 +80,8 @@ fn member_offset(g: u32, b: Body) -> vec3<f32> {
 }
 
 // Places member g of body b (its position and velocity follow the body); returns position(g).
-fn place_member(g: u32, b: Body) -> vec3<f32> {
-    let off = member_offset(g, b);
+fn place_member(g: u32, b: Body, o: vec3<f32>) -> vec3<f32> {
+    let off = member_offset(o, b);
     // split the offset like a position: whole units exact, remainder below half a unit
     let q = round(off / sim.unit_m);
     let pi = b.pos_int.xyz + vec3<i32>(q);
@@ -64,14 +93,15 @@ fn place_member(g: u32, b: Body) -> vec3<f32> {
 }
 
 // rigid.place_members' work for member g of replica r, after body_step moved its body.
-fn member_step(g: u32, r: u32) {
-    let b = bodies[body_index(r, g)];
+fn member_step(g: u32, r: u32, few: array<Body, FEW_BODIES>) {
+    let b = member_body(r, g, few);
+    let o = local[member_slot(g)].xyz;   // loaded once: the stores between would keep a second load
     if (has_flag(IMM_FIRST)) {
         // the member's speed at most: |v_z| + |omega| |offset| (a rotation keeps the offset's length)
-        let speed = abs(body_vz(b)) + abs(body_omega(b)) * length(local[member_slot(g)].xyz);
-        check_displacement(g, check_domain_at(g, place_member(g, b)), speed);
+        let speed = abs(body_vz(b)) + abs(body_omega(b)) * length(o);
+        check_displacement(g, check_domain_at(g, place_member(g, b, o)), speed);
     } else if (has_flag(IMM_SECOND)) {
-        member_velocity(g, b, member_offset(g, b));
+        member_velocity(g, b, member_offset(o, b));
     }
 }
 
@@ -121,12 +151,13 @@ fn body_first_half(b: ptr<function, Body>, r: u32) {
 @compute @workgroup_size(WG)
 fn place_members(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                  @builtin(local_invocation_index) lid: u32) {
+    let few = load_bodies();   // first: see load_bodies
     let q = sphere_index(wid, nwg, lid);
     let m = max(N_PER_REPLICA - N_GRAINS, 1u);   // no members: never dispatched, but must compile
     if (q >= (N_PER_REPLICA - N_GRAINS) * N_REPLICAS) { return; }
     let g = (q / m) * N_PER_REPLICA + N_GRAINS + q % m;
     release_cell(g);
-    member_step(g, replica_of(g));
+    member_step(g, replica_of(g), few);
 }
 
 const RED_B: u32 = 256u;

@@ -1,6 +1,7 @@
 //! Rigid bodies of glued spheres (shaders/rigid.wgsl): a lid free along z, a vane turning about z
-//! under a constant torque. One pass, a workgroup per body: the fixed-order reduction of its
-//! members' forces, its half-kicks and move; integrate.step then places the members from it.
+//! under a constant torque. rigid.body_step, a workgroup per body: the fixed-order reduction of
+//! its members' forces, its half-kicks and move; rigid.place_members then places the members
+//! from it, one invocation each.
 
 use anyhow::Result;
 
