@@ -152,12 +152,21 @@ fn check_displacement(g: u32, x: vec3<f32>, speed_m_s: f32) {
     if (dd > half_skin * half_skin) { flag(FLAG_STALE, g); }
 }
 
+// Whether the passes after this level's contact pass empty the cells (a build preceded it): read
+// at the top of a kernel, before any branch (see uniform_loads).
+fn cells_to_release() -> bool { return atomicLoad(&status[ST_RELEASE]) != 0u; }
+
+// On lavapipe a storage load at an address that is the same for every lane is one scalar load
+// only where no lane can be masked off: outside every branch, loop and early return (gallivm's
+// invocation_0_must_be_active); inside one it is a loop over the lanes for each word, as a load
+// at a per-lane address is. So the kernels read such values (status words, a replica's gravity,
+// bodies) first, before their bounds check.
+
 // After a rebuild the sphere's cell of the grid is emptied (by the integrate.step or
 // rigid.place_members that follows the contact pass that built its lists), ready for the next
-// binning.
-fn release_cell(g: u32) {
-    // a uniform load in every step without a build, rather than one per sphere
-    if (atomicLoad(&status[ST_RELEASE]) == 0u) { return; }
+// binning. `release`: cells_to_release(), read by the caller at its top.
+fn release_cell(g: u32, release: bool) {
+    if (!release) { return; }
     let bs = build_state[g];
     if (bs.x == STAGE_BUILT) {
         atomicStore(&cell_head[bs.y], CELL_EMPTY);

@@ -31,15 +31,17 @@ fn pair_separation(own_int: vec3<i32>, own_frac: vec3<f32>, part_int: vec3<i32>,
 // Sphere g goes into the grid in this pass: a rebuild was triggered at this level and the next
 // level dispatches neighbor.build_lists (or the pass only bins), and its lists are not the ones
 // built at the last build level. (The uniform tests first: the per-sphere load only in a step
-// that bins.)
-fn bins_now(g: u32) -> bool {
-    let due = builds_at(imm.step + 1u) && atomicLoad(&status[trigger_word(imm.step)]) != 0u;
+// that bins.) `triggered`: this level's trigger word, read at the top of the kernel (common.wgsl:
+// uniform loads).
+fn bins_now(g: u32, triggered: bool) -> bool {
+    let due = builds_at(imm.step + 1u) && triggered;
     return (has_flag(IMM_BIN_ONLY) || due) && build_state[g].x == STAGE_IDLE;
 }
 
 @compute @workgroup_size(WG)
 fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                @builtin(local_invocation_index) lid: u32) {
+    let triggered = atomicLoad(&status[trigger_word(imm.step)]) != 0u;   // first: common.wgsl
     let g = sphere_index(wid, nwg, lid);
     if (g == 0u) {
         // the trigger word of the next level is raised by the next integrate pass: clear it now
@@ -48,7 +50,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         atomicStore(&status[ST_RELEASE], atomicLoad(&status[ST_BUILT]));
         atomicStore(&status[ST_BUILT], 0u);
         // every sphere is at the same stage: sphere 0 binning now means all build next
-        let bins0 = bins_now(0u);
+        let bins0 = bins_now(0u, triggered);
         build_args[0] = select(0u, nwg.x, bins0);
         build_args[1] = nwg.y;
         build_args[2] = 1u;
@@ -73,7 +75,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     let r = g / N_PER_REPLICA;
     let base = r * N_PER_REPLICA;
     let i = g - base;
-    let bins = bins_now(g);
+    let bins = bins_now(g, triggered);
     if (has_flag(IMM_BIN_ONLY)) {
         if (bins) { bin_sphere(g, r); }
         return;

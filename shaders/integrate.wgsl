@@ -16,9 +16,12 @@
 // compensated sums like TwoSum can be, and Mesa's NIR does fold them away: measured).
 // Without COMPENSATED the integer part stays 0 and the remainder is a plain f32 position.
 
-fn acceleration(g: u32, r: u32, mass_kg: f32) -> vec3<f32> {
+// g0: replicas[0].gravity, read at the top of the kernel (common.wgsl: uniform loads)
+fn acceleration(g: u32, r: u32, mass_kg: f32, g0: vec3<f32>) -> vec3<f32> {
     var a = textureLoad(t_force, texel(g)).xyz / mass_kg;
-    if (GRAVITY) { a = a + replicas[r].gravity.xyz; }
+    if (GRAVITY) {
+        if (N_REPLICAS == 1u) { a = a + g0; } else { a = a + replicas[r].gravity.xyz; }
+    }
     return a;
 }
 
@@ -41,18 +44,21 @@ fn grain_of(q: u32) -> u32 {
 @compute @workgroup_size(WG)
 fn step(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
         @builtin(local_invocation_index) lid: u32) {
+    // uniform loads first, before any branch (common.wgsl)
+    let release = cells_to_release();
+    let g0 = replicas[0].gravity.xyz;
     let q = sphere_index(wid, nwg, lid);
     if (N_WALLS > 0u && q < N_REPLICAS * N_WALLS && (has_flag(IMM_FIRST) || has_flag(IMM_WALLS))) { store_wall_motion(q); }
     if (q >= N_GRAINS * N_REPLICAS) { return; }
     let g = grain_of(q);
-    release_cell(g);
+    release_cell(g, release);
     let r = replica_of(g);
     let half_dt = 0.5 * sim.dt_s;
     let second = has_flag(IMM_SECOND);
     let first = has_flag(IMM_FIRST);
     if (!second && !first) { return; }
     let pr = textureLoad(t_props, texel(g));   // constant: x mass, z 1/I
-    let a = acceleration(g, r, pr.x);
+    let a = acceleration(g, r, pr.x, g0);
     var v = own_vel(g).xyz;
     var x = vec3<f32>(0.0);
     if (second) { v = v + half_dt * a; }

@@ -152,11 +152,12 @@ fn body_first_half(b: ptr<function, Body>, r: u32) {
 fn place_members(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                  @builtin(local_invocation_index) lid: u32) {
     let few = load_bodies();   // first: see load_bodies
+    let release = cells_to_release();
     let q = sphere_index(wid, nwg, lid);
     let m = max(N_PER_REPLICA - N_GRAINS, 1u);   // no members: never dispatched, but must compile
     if (q >= (N_PER_REPLICA - N_GRAINS) * N_REPLICAS) { return; }
     let g = (q / m) * N_PER_REPLICA + N_GRAINS + q % m;
-    release_cell(g);
+    release_cell(g, release);
     member_step(g, replica_of(g), few);
 }
 
