@@ -160,3 +160,53 @@ fn cone_and_cylinder_match_the_f64_reference() {
     assert!(worst < 0.05 * peak, "the wall force departs from the twin's");
     assert!(peak < 1.2 * hertz_peak, "a force spike above the landing's Hertz peak");
 }
+
+#[test]
+fn a_shaken_side_wall_and_a_still_floor_match_the_f64_reference() {
+    // Each wall moves with its own motion: the cylinder shaken sideways (x, 0.1 mm at 150 Hz,
+    // peak speed 0.094 m/s) over a cone at rest, two grains resting on the cone 20 um from the
+    // cylinder at +x and -x. GPU vs f64 over 4000 steps (3 periods): both walls' forces step by
+    // step within 5% of the peak, positions within 5 um, and the cylinder must strike (its peak
+    // force over 10 grain weights), so a pass that gave a wall another wall's motion would fail.
+    let mut t = container(0.5, 2.9e7);
+    t += "[walls.motion]\namplitude_m = 1e-4\nfrequency_hz = 150.0\naxis = [1.0, 0.0, 0.0]\n";
+    // the foot point's radius such that the centre is 20 um from the cylinder
+    let rho = R_CYL - GRAIN_R - 2e-5 - GRAIN_R * (RISE / R_CYL).atan().sin();
+    let p = on_cone(rho);
+    t += &particle(p, [0.0; 3], [0.0; 3]);
+    t += &particle([-p[0], 0.0, p[2]], [0.0; 3], [0.0; 3]);
+    let s = scene(&t);
+    let gpu = gpu();
+    let steps = 4000;
+    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
+    let series = sim.advance(steps, 1).unwrap().remove(0);
+    let mut r = Reference::new(&s);
+    let (mut peak, mut side_peak, mut worst) = (0.0f64, 0.0f64, 0.0f64);
+    for smp in &series {
+        r.step();
+        let twin = r.sample();
+        for w in 0..2 {
+            for a in 0..3 {
+                let (fg, fr) = (smp.get(field::wall_force(w) + a), twin.get(field::wall_force(w) + a));
+                peak = peak.max(fg.abs());
+                worst = worst.max((fg - fr).abs());
+            }
+        }
+        side_peak = side_peak.max(smp.get(field::wall_force(1)).abs());
+    }
+    let st = sim.read_state().unwrap();
+    let mut dx: f64 = 0.0;
+    for (k, g) in st[0].iter().enumerate() {
+        for a in 0..3 {
+            dx = dx.max((g.x_m[a] - r.x[k][a]).abs());
+        }
+    }
+    let weight = GRAIN_MASS * G;
+    eprintln!(
+        "shaken cylinder: peak wall force {peak:.4} N (cylinder, x: {side_peak:.4} N; a grain weighs {weight:.2e} N), \
+         largest step-by-step difference from the twin {worst:.2e} N, max |x_gpu - x_ref| = {dx:.3e} m"
+    );
+    assert!(side_peak > 10.0 * weight, "the shaken cylinder must strike the grains");
+    assert!(worst < 0.05 * peak, "a wall force departs from the twin's");
+    assert!(dx < 5e-6);
+}
