@@ -13,6 +13,21 @@ fn wall_motion(k: u32) -> WallState {
     return WallState(wall_now[2u * k].xyz, wall_now[2u * k + 1u].xyz);
 }
 
+// Walls up to which a run of one replica reads every wall's motion at the top of wall_forces.
+const FEW_WALLS: u32 = 4u;
+fn preloads_walls() -> bool { return N_REPLICAS == 1u && N_WALLS <= FEW_WALLS; }
+
+// The motion of every wall of a run of one replica with at most FEW_WALLS, read before any
+// branch of the kernel (common.wgsl: uniform loads): inside the loop over a grain's walls each
+// wall_now load would be a loop over the lanes.
+fn load_wall_motions() -> array<WallState, FEW_WALLS> {
+    var m: array<WallState, FEW_WALLS>;
+    if (preloads_walls()) {
+        for (var w = 0u; w < N_WALLS; w++) { m[w] = wall_motion(w); }
+    }
+    return m;
+}
+
 // The tangential history of a grain-wall contact (m; 12 B a record).
 fn wall_hist_at(slot: u32) -> vec3<f32> { let h = wall_hist[slot]; return vec3<f32>(h[0], h[1], h[2]); }
 fn set_wall_hist(slot: u32, s: vec3<f32>) { wall_hist[slot] = array<f32, 3>(s.x, s.y, s.z); }
@@ -44,7 +59,8 @@ fn wall_candidates(g: u32, r: u32) -> u32 {
 // Adds the forces and torques of the candidate walls of the grain's replica to *f and *tau,
 // and the contacts' energy terms to *wk. Returns the number of contacts with wall 0 (the floor,
 // by convention the first wall) that began this step: the grain-floor collision count.
-fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>>, tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
+fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, motions: array<WallState, FEW_WALLS>, f: ptr<function, vec3<f32>>,
+                 tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
     var new_floor = 0.0;
     let update = has_flag(IMM_UPDATE);
     let ri = own.r;
@@ -54,7 +70,16 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>
         let k = r * N_WALLS + w;
         let wall = wall_at(k);
         let slot = g * N_WALLS + w;
-        let ws = wall_motion(k);
+        var ws: WallState;
+        if (preloads_walls()) {
+            // constant indices only (a private array at a per-lane index is a loop over the lanes)
+            ws = motions[0];
+            if (w == 1u) { ws = motions[1]; }
+            if (w == 2u) { ws = motions[2]; }
+            if (w == 3u) { ws = motions[3]; }
+        } else {
+            ws = wall_motion(k);
+        }
         // offset from the rest point with the integer part exact and the small displacement kept
         // apart, so a wall far from the origin does not round the overlap
         let rel = vec3<f32>(own.pos_int - wall.point_int.xyz) * sim.unit_m + (own.pos_frac - wall.point.xyz);
@@ -95,6 +120,7 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, f: ptr<function, vec3<f32>
 @compute @workgroup_size(WG)
 fn wall_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                @builtin(local_invocation_index) lid: u32) {
+    let motions = load_wall_motions();   // first: see load_wall_motions
     let q = sphere_index(wid, nwg, lid);
     if (q >= atomicLoad(&status[ST_WALL_GRAINS])) { return; }
     let g = wall_list[q];
@@ -113,7 +139,7 @@ fn wall_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     var tau = vec3<f32>(0.0);
     if (with_torque) { tau = textureLoad(s_torque, t).xyz; }
     var wk = vec4<f32>(0.0);
-    let new_floor = wall_contacts(g, r, own, wall_mask[g], &f, &tau, &wk);
+    let new_floor = wall_contacts(g, r, own, wall_mask[g], motions, &f, &tau, &wk);
     textureStore(s_force, t, vec4<f32>(f, 0.0));
     if (with_torque) { textureStore(s_torque, t, vec4<f32>(tau, 0.0)); }
     // the accumulators are read and written only where something is added (a grain near a wall
