@@ -161,10 +161,29 @@ fn place_members(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups)
     member_step(g, replica_of(g), few);
 }
 
+// The reduction of a body's members runs over RED_B lanes in a fixed order (lane v sums members
+// v, v + RED_B, ...; then a tree, v += v + s for s = RED_B / 2 ... 1): that order sets the bits of
+// the body's force. BODY_WG invocations hold RED_B / BODY_WG = 4 lanes each, v = lid + 64 j, and
+// do the tree's first two levels (s = 128, 64) in registers: on lavapipe a workgroup runs on one
+// core and every barrier switches between its SIMD batches, so 64 invocations and 7 barriers
+// cost less than 256 and 9, for the same sums in the same order.
 const RED_B: u32 = 256u;
-var<workgroup> red_b: array<vec4<f32>, 256>;
+const BODY_WG: u32 = 64u;
+var<workgroup> red_b: array<vec4<f32>, 64>;
 
-@compute @workgroup_size(256)
+// Lane v of the reduction: members v, v + RED_B, ... of body b (force, and torque about +z).
+fn member_sum(v: u32, b: Body, base: u32) -> vec4<f32> {
+    var acc = vec4<f32>(0.0);
+    for (var m = v; m < b.count; m += RED_B) {
+        let g = base + b.first + m;
+        let f = textureLoad(t_force, texel(g)).xyz;
+        let arm = offset_from(g, b.pos_int.xyz, b.pos_frac.xyz);
+        acc += vec4<f32>(f, cross(arm, f).z + textureLoad(t_torque, texel(g)).z);
+    }
+    return acc;
+}
+
+@compute @workgroup_size(64)
 fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let lid = lid3.x;
     let k = wid.x;
@@ -172,17 +191,14 @@ fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_i
     let base = r * N_PER_REPLICA;
     var b = bodies[k];
     if (has_flag(IMM_SECOND) || !has_flag(IMM_FIRST)) {
-        // the members' contact forces, reduced in a fixed order: force and torque about +z
-        var acc = vec4<f32>(0.0);
-        for (var m = lid; m < b.count; m += RED_B) {
-            let g = base + b.first + m;
-            let f = textureLoad(t_force, texel(g)).xyz;
-            let arm = offset_from(g, b.pos_int.xyz, b.pos_frac.xyz);
-            acc += vec4<f32>(f, cross(arm, f).z + textureLoad(t_torque, texel(g)).z);
-        }
-        red_b[lid] = acc;
+        // lanes lid, lid + 64, lid + 128, lid + 192; tree levels 128 and 64 in registers
+        let a0 = member_sum(lid, b, base);
+        let a1 = member_sum(lid + BODY_WG, b, base);
+        let a2 = member_sum(lid + 2u * BODY_WG, b, base);
+        let a3 = member_sum(lid + 3u * BODY_WG, b, base);
+        red_b[lid] = (a0 + a2) + (a1 + a3);
         workgroupBarrier();
-        for (var s = RED_B / 2u; s > 0u; s = s / 2u) {
+        for (var s = BODY_WG / 2u; s > 0u; s = s / 2u) {
             if (lid < s) { red_b[lid] = red_b[lid] + red_b[lid + s]; }
             workgroupBarrier();
         }
