@@ -104,6 +104,9 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     var max_xi = 0.0;
     var energy = 0.0;
     var wk = vec4<f32>(0.0);
+    // an overlap beyond the bound, flagged once after the loops (flag's three atomics are loops
+    // over the lanes on lavapipe, run under the mask even where no lane takes them)
+    var over = false;
     // the list in chunks of 32 partners (one touch word each). The touching partners are kept as
     // bits, and loop 2 reloads what it needs, rather than in an indexed private array (on
     // lavapipe an access to one at a data-dependent index costs about a buffer load:
@@ -183,9 +186,10 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             }
             max_xi = max(max_xi, c.xi);
             energy = energy + 0.5 * cf.energy_j;
-            if (c.xi > sim.max_overlap_ratio * min(ra, rb)) { flag(FLAG_OVERLAP, g); }
+            over = over || c.xi > sim.max_overlap_ratio * min(ra, rb);
         }
     }
+    if (over) { flag(FLAG_OVERLAP, g); }
     if (ENERGY && update) { let tw = texel(g); textureStore(s_work, tw, textureLoad(s_work, tw) + wk); }
     textureStore(s_force, texel(g), vec4<f32>(f, 0.0));
     // bodies take their members' torques even when grains do not spin

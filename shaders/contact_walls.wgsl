@@ -62,6 +62,7 @@ fn wall_candidates(g: u32, r: u32) -> u32 {
 fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, motions: array<WallState, FEW_WALLS>, f: ptr<function, vec3<f32>>,
                  tau: ptr<function, vec3<f32>>, wk: ptr<function, vec4<f32>>) -> f32 {
     var new_floor = 0.0;
+    var over = false;   // flagged once after the loop, as in contact.pair_forces
     let update = has_flag(IMM_UPDATE);
     let ri = own.r;
     let ti = own.ty;
@@ -112,8 +113,9 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, motions: array<WallState, 
         if (ENERGY) { *wk += energy_terms(cf, dot(cf.f, ws.vel)); }
         *f = *f + cf.f;
         wall_obs[slot] = vec4<f32>(cf.f, cf.energy_j);
-        if (xi > sim.max_overlap_ratio * ri) { flag(FLAG_OVERLAP, g); }
+        over = over || xi > sim.max_overlap_ratio * ri;
     }
+    if (over) { flag(FLAG_OVERLAP, g); }
     return new_floor;
 }
 
