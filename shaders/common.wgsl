@@ -153,7 +153,7 @@ fn check_displacement(g: u32, x: vec3<f32>, speed_m_s: f32) {
 }
 
 // Whether the passes after this level's contact pass empty the cells (a build preceded it): read
-// at the top of a kernel, before any branch (see uniform_loads).
+// at the top of a kernel, before any branch (the note below).
 fn cells_to_release() -> bool { return atomicLoad(&status[ST_RELEASE]) != 0u; }
 
 // On lavapipe a storage load at an address that is the same for every lane is one scalar load

@@ -73,7 +73,8 @@ fn wall_contacts(g: u32, r: u32, own: Own, mask: u32, motions: array<WallState, 
         let slot = g * N_WALLS + w;
         var ws: WallState;
         if (preloads_walls()) {
-            // constant indices only (a private array at a per-lane index is a loop over the lanes)
+            // constant indices only, one line per wall up to FEW_WALLS (a private array at a
+            // loop index is indexed per lane: slower than the loads it replaces)
             ws = motions[0];
             if (w == 1u) { ws = motions[1]; }
             if (w == 2u) { ws = motions[2]; }

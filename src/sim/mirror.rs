@@ -1,5 +1,5 @@
-//! The per-sphere textures (abi::MIRRORS): positions, velocities, spins, forces, torques and
-//! the positions at the last list build live here only (the kernels that write them use the
+//! The per-sphere textures (abi::MIRRORS): positions, velocities, spins, forces, torques, the
+//! positions at the last list build and the energy accounts live here only (the kernels that write them use the
 //! read-write storage views, every other kernel the read-only ones; the host uploads, reads and
 //! checkpoints them), the spheres' properties
 //! are filled at set-up, and the walls' and pairs' tables are copies of their buffers, refreshed
