@@ -68,23 +68,38 @@ pub fn run(gpu: &Gpu, steps: u64) -> Result<Vec<Row>> {
 
 pub fn table(gpu: &Gpu, rows: &[Row]) -> String {
     let base = rows.first().map(|r| r.particle_steps_per_s).unwrap_or(1.0);
-    let mut s = format!("adapter: {}\n", gpu.describe());
-    s += &format!(
-        "{:<52} {:>8} {:>8} {:>10} {:>16} {:>8}\n",
-        "scene", "spheres", "replicas", "steps/s", "particle-steps/s", "ratio"
-    );
+    let mut s = table_header(gpu);
     for r in rows {
-        s += &format!(
-            "{:<52} {:>8} {:>8} {:>10.0} {:>16.3e} {:>8.2}\n",
-            r.name,
-            r.spheres,
-            r.replicas,
-            r.steps_per_s,
-            r.particle_steps_per_s,
-            r.particle_steps_per_s / base
-        );
+        s += &table_line(r, base);
     }
     s
+}
+
+/// The table's first lines: the adapter and the column names.
+pub fn table_header(gpu: &Gpu) -> String {
+    format!(
+        "adapter: {}\n{:<52} {:>8} {:>8} {:>10} {:>16} {:>8}\n",
+        gpu.describe(),
+        "scene",
+        "spheres",
+        "replicas",
+        "steps/s",
+        "particle-steps/s",
+        "ratio"
+    )
+}
+
+/// One row of the table; `base`: the particle-steps/s its ratio is taken against.
+pub fn table_line(r: &Row, base: f64) -> String {
+    format!(
+        "{:<52} {:>8} {:>8} {:>10.0} {:>16.3e} {:>8.2}\n",
+        r.name,
+        r.spheres,
+        r.replicas,
+        r.steps_per_s,
+        r.particle_steps_per_s,
+        r.particle_steps_per_s / base
+    )
 }
 
 /// Per-pass profile of one scene (timestamp queries), with its throughput measured alone
@@ -149,11 +164,15 @@ pub fn profile_table(name: &str, p: &Profile) -> String {
         p.gpu_bytes as f64 / p.spheres as f64
     );
     s += &format!(
-        "  step: {:.1} us ({:.3e} particle-steps/s); passes timed alone sum to {:.1} us; a rebuild every {:.0} steps\n",
+        "  step: {:.1} us ({:.3e} particle-steps/s); passes timed alone sum to {:.1} us; {}\n",
         p.step_s * 1e6,
         p.spheres as f64 / p.step_s,
         sum * 1e6,
-        1.0 / p.rebuilds_per_step.max(1e-9)
+        if p.rebuilds_per_step > 0.0 {
+            format!("a rebuild every {:.0} steps", 1.0 / p.rebuilds_per_step)
+        } else {
+            "no rebuild in the profiled steps".to_string()
+        }
     );
     for (label, t) in &p.passes {
         s += &format!("  {label:<24} {:>9.1} us {:>6.1}%\n", t * 1e6, 100.0 * t / sum.max(1e-30));
@@ -296,7 +315,9 @@ pub fn time_row(
 
 /// The GPU suite: dense beds of `sizes` grains, and the paper bed with lid (from `paper_state`)
 /// batched as `replicas` replicas; `set` overrides the dense beds' keys (the caller's paper bed
-/// has them already).
+/// has them already). Each row is printed as soon as it is measured (ratios to the first row), so
+/// that a run stopped at a time limit keeps what it measured; a row that fails is reported on
+/// stderr and the suite goes on.
 pub fn suite(
     gpu: &Gpu,
     sizes: &[usize],
@@ -305,21 +326,34 @@ pub fn suite(
     steps: u64,
     set: &[String],
 ) -> Result<Vec<Row>> {
-    let mut rows = Vec::new();
-    for &n in sizes {
-        let s = dense_bed(n, set)?;
-        match time_row(gpu, &format!("dense bed, {n} grains"), std::slice::from_ref(&s), None, steps) {
-            Ok(r) => rows.push(r),
-            Err(e) => eprintln!("dense bed of {n} grains: {e:#}"),
+    use std::io::Write;
+    let mut rows: Vec<Row> = Vec::new();
+    let mut out = std::io::stdout();
+    write!(out, "{}", table_header(gpu))?;
+    out.flush()?;
+    let mut emit = |row: Result<Row>, what: &str, rows: &mut Vec<Row>| -> Result<()> {
+        match row {
+            Ok(r) => {
+                let base = rows.first().map(|f| f.particle_steps_per_s).unwrap_or(r.particle_steps_per_s);
+                write!(out, "{}", table_line(&r, base))?;
+                out.flush()?;
+                rows.push(r);
+            }
+            Err(e) => eprintln!("{what}: {e:#}"),
         }
+        Ok(())
+    };
+    for &n in sizes {
+        // a bad scenario key stops the suite; a bed that fails to run (memory, limits) is one row lost
+        let s = dense_bed(n, set)?;
+        let row = time_row(gpu, &format!("dense bed, {n} grains"), std::slice::from_ref(&s), None, steps);
+        emit(row, &format!("dense bed of {n} grains"), &mut rows)?;
     }
     if let Some((scene, st)) = paper {
         for &r in replicas {
             let scenes = vec![scene.clone(); r];
-            match time_row(gpu, &format!("paper bed + lid x {r}"), &scenes, Some(st), steps) {
-                Ok(row) => rows.push(row),
-                Err(e) => eprintln!("paper bed x {r}: {e:#}"),
-            }
+            let row = time_row(gpu, &format!("paper bed + lid x {r}"), &scenes, Some(st), steps);
+            emit(row, &format!("paper bed x {r}"), &mut rows)?;
         }
     }
     Ok(rows)

@@ -8,8 +8,12 @@ use clap::{Parser, Subcommand};
 
 use vibrodem::{gpu::Gpu, run, scenario};
 
+/// `--version`: the crate version and the git commit it was built from (build.rs always sets
+/// it), so that a binary carried to another machine says what it is.
+const LONG_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("VIBRODEM_GIT_COMMIT"), ")");
+
 #[derive(Parser)]
-#[command(name = "vibrodem", version, about = "GPU discrete-element engine for dense vibrated granular matter")]
+#[command(name = "vibrodem", version = LONG_VERSION, about = "GPU discrete-element engine for dense vibrated granular matter")]
 struct Cli {
     /// Adapter to use: first whose name contains this text (default: VIBRODEM_ADAPTER, WGPU_ADAPTER_NAME, else the best GPU)
     #[arg(long, global = true)]
@@ -488,8 +492,8 @@ fn real_main() -> Result<()> {
             println!("stability: {} (dt_max = {:.3e} s)", rep.message, rep.dt_max_s);
         }
         Cmd::Bench { steps, sizes, replicas, work, set, profile: None, large: None, .. } if !sizes.is_empty() => {
+            // (the table's first line names the adapter)
             let gpu = Gpu::new(cli.adapter.as_deref())?;
-            eprintln!("adapter: {}", gpu.describe());
             let paper = std::path::Path::new("scenarios/paper/lid.toml");
             let mut scene = scenario::load_file(paper, &set)?;
             std::fs::create_dir_all(&work)?;
@@ -500,8 +504,8 @@ fn real_main() -> Result<()> {
             }
             let st = vibrodem::state::State::load(&state_path)?;
             st.apply(&mut scene, &state_path.display().to_string())?;
-            let rows = vibrodem::bench::suite(&gpu, &sizes, Some((&scene, &st)), &replicas, steps, &set)?;
-            print!("{}", vibrodem::bench::table(&gpu, &rows));
+            // prints its rows as it measures them
+            vibrodem::bench::suite(&gpu, &sizes, Some((&scene, &st)), &replicas, steps, &set)?;
         }
         Cmd::Bench { steps, large: Some(n), .. } => {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
