@@ -1,22 +1,76 @@
 #!/usr/bin/env bash
-# The GPU benchmark, ready for a machine with a GPU: builds in release, then prints the table of
-# dense frictional beds of 2600, 20k, 100k and 1M grains and of the paper bed with lid batched at
-# R = 1, 16, 64 (prepared once into out/bench), the large beds again with their grains left in
-# input order (what laying them out in cell order gains), the 5M-grain size test, and the per-pass profile
-# of the paper bed. Everything also goes to ${OUT:-out/gpu}/table.txt. Meant to finish in under 8
-# minutes on an H100 (about 2 of them building).
+# The GPU benchmark: the table of dense frictional beds of 2600, 20k, 100k and 1M grains and of the
+# paper bed with lid batched at R = 1, 16, 64, the large beds again with their grains left in input
+# order (what laying them out in cell order gains), the 5M-grain size test, and the per-pass
+# profile of the paper bed. Each row is printed as it is measured, and everything goes to
+# ${OUT:-out/gpu}/table.txt too. Each part runs under its own time limit, so the whole ends within
+# about 7 minutes however slow the device is (a part cut off keeps the rows it printed).
 #
-# Usage: benches/gpu.sh            (from the repository root)
+# Usage, from the repository root:
+#   benches/gpu.sh                          a workstation with Rust: builds in release, then runs
+#   benches/gpu_pack.sh  (here), then  VIBRODEM_BIN=.gpu/vibrodem benches/gpu.sh  (there)
+#                                           a machine with a GPU but no compiler or network (the
+#                                           device machine of this workplace: carry .gpu/); the
+#                                           pack holds the binary, the Vulkan loader and the
+#                                           paper bed's prepared state
+# Environment (all optional): GPU_SIZES (2600,20000,100000,1000000), GPU_REPLICAS (1,16,64),
+# GPU_STEPS (2000), GPU_ORDER_SIZES (100000,1000000), GPU_LARGE (5000000), GPU_LIMIT_S (the
+# suite's limit, 180; the other parts get half of it each).
 set -euo pipefail
+cd "$(dirname "$0")/.."
 out="${OUT:-out/gpu}"
-mkdir -p "$out"
-cargo build --release 2>&1 | tail -1
-bin=target/release/vibrodem
+mkdir -p "$out" out/bench
+pack=.gpu
+sizes="${GPU_SIZES:-2600,20000,100000,1000000}"
+replicas="${GPU_REPLICAS:-1,16,64}"
+steps="${GPU_STEPS:-2000}"
+order_sizes="${GPU_ORDER_SIZES:-100000,1000000}"
+large="${GPU_LARGE:-5000000}"
+limit="${GPU_LIMIT_S:-180}"
+part=$((limit / 2))
+
+export PATH="$PATH:/usr/sbin:/sbin"
+# The Vulkan loader, where the machine has none (the pack's .deb, unpacked into / as root). (grep
+# without -q: with pipefail, ldconfig cut off by a closed pipe would read as "none".)
+if ! ldconfig -p | grep 'libvulkan\.so\.1' >/dev/null; then
+  if [ "$(id -u)" = 0 ] && ls "$pack"/libvulkan1_*.deb >/dev/null 2>&1; then
+    for f in "$pack"/libvulkan1_*.deb; do dpkg -x "$f" /; done
+    ldconfig
+  else
+    echo "benches/gpu.sh: no Vulkan loader (libvulkan.so.1): install libvulkan1, or run benches/gpu_pack.sh and run this as root" >&2
+    exit 1
+  fi
+fi
+# NVIDIA's driver mounted into a container may leave its Vulkan manifest where the loader does not look.
+nv=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
+if [ -z "${VK_DRIVER_FILES:-}" ] && [ -f "$nv" ]; then export VK_DRIVER_FILES="$nv"; fi
+
+bin="${VIBRODEM_BIN:-}"
+if [ -z "$bin" ]; then
+  cargo build --release 2>&1 | tail -1
+  bin=target/release/vibrodem
+fi
+# the paper bed's packing: prepared here once (minutes on a CPU adapter) or taken from the pack
+if [ ! -f out/bench/lid.state ] && [ -f "$pack/lid.state" ]; then cp "$pack/lid.state" out/bench/lid.state; fi
+
+# one part under its limit; a part that fails or is cut off is reported and the rest goes on
+runpart() {
+  local secs=$1
+  shift
+  set +e
+  timeout --signal=INT --kill-after=10 "$secs" "$@"
+  local rc=$?
+  set -e
+  if [ $rc -ne 0 ]; then echo "(exit $rc: $([ $rc -eq 124 ] && echo "cut off after $secs s" || echo failed): $*)"; fi
+}
+
 {
+  echo "$("$bin" --version) on $(hostname), $(date -u +%Y-%m-%dT%H:%MZ)"
+  if command -v nvidia-smi >/dev/null; then nvidia-smi -L; fi
   "$bin" adapters
-  "$bin" bench --sizes 2600,20000,100000,1000000 --replicas 1,16,64 --steps 2000 --work out/bench
+  runpart "$limit" "$bin" bench --sizes "$sizes" --replicas "$replicas" --steps "$steps" --work out/bench
   echo "the same dense beds with their grains left in (random) input order, not cell order:"
-  "$bin" bench --sizes 100000,1000000 --replicas 1 --steps 2000 --work out/bench --set run.grain_order=input
-  "$bin" bench --large 5000000 --steps 20
-  "$bin" bench --steps 2000 --profile scenarios/paper/lid.toml --state out/bench/lid.state
+  runpart "$part" "$bin" bench --sizes "$order_sizes" --replicas 1 --steps "$steps" --work out/bench --set run.grain_order=input
+  runpart "$part" "$bin" bench --large "$large" --steps 20
+  runpart "$part" "$bin" bench --steps "$steps" --profile scenarios/paper/lid.toml --state out/bench/lid.state
 } 2>&1 | tee "$out/table.txt"
