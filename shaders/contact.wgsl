@@ -11,9 +11,9 @@
 // copies of the history and both forces are bitwise equal, so f_b = -f_a exactly (Newton's third
 // law) and the history is antisymmetric by construction (stored as s_ab in both lists).
 //
-// Two loops per 32 partners: the first tests the distance to each (erasing the history of a
-// contact that ended) and keeps a bit per touching one, the second evaluates the contact model
-// over the set bits, in list order. On a SIMD adapter the expensive loop then runs as many times
+// Two loops per 32 partners: the first tests the distance to each and keeps a bit per touching
+// one (the histories of contacts that ended are then erased by their bits), the second evaluates
+// the contact model over the set bits, in list order. On a SIMD adapter the expensive loop then runs as many times
 // as the busiest lane has contacts, not partners. Writes force/torque (s_force, s_torque: overwriting
 // the previous step's) and per-sphere observables.
 
@@ -123,15 +123,19 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             let part_frac = textureLoad(t_pos_frac, tj);
             let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj).xyz, part_frac.xyz, i_is_a);
             let rsum = select(part_frac.w, own_r, i_is_a) + select(own_r, part_frac.w, i_is_a);
-            let bit = 1u << (k - k0);
-            if (dot(d, d) < rsum * rsum) {
-                now |= bit;
-            } else if (FRICTION && (was & bit) != 0u) {
-                set_hist(list + k, vec3<u32>(0u));   // contact over: history erased
-            }
+            if (dot(d, d) < rsum * rsum) { now |= 1u << (k - k0); }
         }
-        // (stored only when it changed: most steps no contact begins or ends)
-        if (FRICTION && now != was) { touch[g * MASK_WORDS + k0 / 32u] = now; }
+        if (FRICTION) {
+            // the contacts that ended: their histories erased, in a loop of their own (most
+            // steps none; inside the loop above the stores ran under the mask for every partner)
+            var ended = was & ~now;
+            while (ended != 0u) {
+                set_hist(list + k0 + firstTrailingBit(ended), vec3<u32>(0u));
+                ended &= ended - 1u;
+            }
+            // (stored only when it changed: most steps no contact begins or ends)
+            if (now != was) { touch[g * MASK_WORDS + k0 / 32u] = now; }
+        }
 
         var left = now;
         while (left != 0u) {
