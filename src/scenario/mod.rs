@@ -548,7 +548,19 @@ fn resolve_motion(file: &str, key: &str, m: Option<&schema::MotionSection>) -> R
     Ok(Some(Motion { amplitude_m: m.amplitude_m, frequency_hz: m.frequency_hz, phase_rad: m.phase_rad, axis }))
 }
 
+/// Walls a scene may have: the kernels keep one bit per wall and grain in a u32 (wall_mask in
+/// shaders/contact_walls.wgsl), so a 33rd wall would alias the first.
+pub const MAX_WALLS: usize = 32;
+
 fn resolve_walls(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<Wall>> {
+    if f.walls.len() > MAX_WALLS {
+        return Err(key_error(
+            file,
+            "walls",
+            format!("{} walls", f.walls.len()),
+            &format!("at most {MAX_WALLS} (a grain keeps one bit per wall)"),
+        ));
+    }
     let mut walls = Vec::new();
     for (k, w) in f.walls.iter().enumerate() {
         let key = format!("walls[{k}]");
@@ -863,6 +875,10 @@ mod tests {
             (wall("kind = \"cylinder\"\n"), "missing field `radius_m`"),
             (wall("kind = \"sphere\"\n"), "unknown variant `sphere`"),
             (wall("kind = \"cone\"\nhalf_angle_deg = 95.0\n"), "walls[0].half_angle_deg"),
+            (
+                format!("{BASE}{}", "[[walls]]\nkind = \"plane\"\npoint_m = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nmaterial = \"g\"\n".repeat(33)),
+                "key `walls` = 33 walls is invalid: at most 32",
+            ),
             (format!("{BASE}[[bodies]]\nkind = \"vane\"\nname = \"v\"\ncenter_m = [0.0, 0.0, 0.05]\nsphere_radius_m = 1e-3\n\
                       disc_radius_m = 0.01\nmass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = 1e-7\nmaterial = \"g\"\n"), "unknown field `disc_radius_m`"),
             (format!("{BASE}[[bodies]]\nkind = \"disc\"\nname = \"l\"\ncenter_m = [0.0, 0.0, 0.05]\nsphere_radius_m = 1e-3\n\
