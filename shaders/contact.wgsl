@@ -123,7 +123,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             let part_frac = textureLoad(t_pos_frac, tj);
             let d = pair_separation(own_int, own_frac, textureLoad(t_pos_int, tj).xyz, part_frac.xyz, i_is_a);
             let rsum = select(part_frac.w, own_r, i_is_a) + select(own_r, part_frac.w, i_is_a);
-            if (dot(d, d) < rsum * rsum) { now |= 1u << (k - k0); }
+            now |= select(0u, 1u << (k - k0), dot(d, d) < rsum * rsum);
         }
         if (FRICTION) {
             // the contacts that ended: their histories erased, in a loop of their own (most
@@ -177,20 +177,17 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             if (FRICTION) { s = bitcast<vec3<f32>>(hist_at(list + k)); }
             let cf = contact_force(pp, c, &s, update);
             if (FRICTION) { set_hist(list + k, bitcast<vec3<u32>>(s)); }
-            if (ENERGY && i_is_a && update) { wk += energy_terms(cf, 0.0); }
+            // (selects rather than branches here: on lavapipe a branch runs both sides under the
+            // mask, with the mask's upkeep on top; x + 0 and x + (-y) are bitwise x and x - y)
+            if (ENERGY && update) { wk += select(vec4<f32>(0.0), energy_terms(cf, 0.0), i_is_a); }
             // torque on a: -R_a n x F_t; on b: -R_b n x F_t (same sign, PHYSICS.md §1)
             let nxft = cross(c.n, cf.ft);
-            if (i_is_a) {
-                f = f + cf.f;
-                tau = tau - ra * nxft;
-                n_upper = n_upper + 1.0;
-            } else {
-                f = f - cf.f;
-                tau = tau - rb * nxft;
-            }
+            f = f + select(-cf.f, cf.f, i_is_a);
+            tau = tau - select(rb, ra, i_is_a) * nxft;
+            n_upper = n_upper + select(0.0, 1.0, i_is_a);
             max_xi = max(max_xi, c.xi);
             energy = energy + 0.5 * cf.energy_j;
-            over = over || c.xi > sim.max_overlap_ratio * min(ra, rb);
+            over = over | (c.xi > sim.max_overlap_ratio * min(ra, rb));
         }
     }
     if (over) { flag(FLAG_OVERLAP, g); }
