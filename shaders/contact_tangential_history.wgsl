@@ -17,17 +17,15 @@ fn tangential_history(pp: PairParams, p: f32, m_eff: f32, fn_abs: f32, vt: vec3<
     var ft = -p * (pp.k_t * sh + damp * vt);
     let fs = length(ft);
     let fmax = pp.mu * fn_abs;
-    *sliding = fs > fmax;
-    if (fs > fmax) {
-        if (shrmag != 0.0) {
-            let ratio = fmax / fs;
-            let c = damp / pp.k_t;
-            if (update) { sh = ratio * (sh + c * vt) - c * vt; }
-            ft = ft * ratio;
-        } else {
-            ft = vec3<f32>(0.0);
-        }
-    }
+    let slide = fs > fmax;
+    *sliding = slide;
+    // the Coulomb limit by selects, not branches (on a SIMD adapter a branch runs under the mask
+    // anyway): where a lane does not slide, its ratio (inf or NaN when fs = 0) is not taken
+    let ratio = fmax / fs;
+    let c = damp / pp.k_t;
+    let rescale = slide & (shrmag != 0.0);
+    if (update) { sh = select(sh, ratio * (sh + c * vt) - c * vt, rescale); }
+    ft = select(ft, select(vec3<f32>(0.0), ft * ratio, rescale), slide);
     *s = sh;
     return ft;
 }
