@@ -45,6 +45,15 @@ fn bin_sphere(g: u32, r: u32) {
 
 // Builds the sorted list of sphere g from the grid (positions as binned), carries the
 // histories of the old list over by partner, and sets the touch bits of the carried histories.
+//
+// No texel this invocation writes is read back by it: the old list and its histories are read
+// first, the new list is sorted in private memory (lst), and each slot is stored once at the
+// end. Vulkan and DX12 order an invocation's read of a storage texel after its own write; Metal
+// needs a texture fence there, which naga does not emit, and WGSL's textureBarrier is a
+// workgroup control barrier that cannot sit in this data-dependent loop. Private memory needs no
+// fence on any backend. (The cost: LIST_CAP + 4 CARRY_CAP words of private memory per
+// invocation, touched only at a rebuild; the scenario loader keeps run.max_neighbors within
+// LIST_CAP.)
 fn build_list(g: u32, r: u32) {
     let base = r * N_PER_REPLICA;
     let i = g - base;
@@ -55,11 +64,11 @@ fn build_list(g: u32, r: u32) {
     let c0 = cell_coord(xi);
     let dims = vec3<i32>(sim.grid_dims.xyz);
     let out = g * MAX_NBR;
-    // the old list's non-zero histories (its touching pairs) move to the front of the sphere's
-    // history slots, their partners into a private array, so that the new list can be built in
-    // place (no second list, no spare word per history)
+    // the old list's non-zero histories (its touching pairs) and their partners, in list order
+    // (sorted by partner)
     let old_n = nbr_count[g];
     var carry: array<u32, CARRY_CAP>;
+    var carry_h: array<vec3<u32>, CARRY_CAP>;
     var n_carry = 0u;
     if (FRICTION) {
         for (var k = 0u; k < old_n; k++) {
@@ -67,7 +76,7 @@ fn build_list(g: u32, r: u32) {
             if (any(h != vec3<u32>(0u))) {
                 if (n_carry < CARRY_CAP) {
                     carry[n_carry] = list_at(out + k);
-                    set_hist(out + n_carry, h);
+                    carry_h[n_carry] = h;
                 }
                 n_carry++;
             }
@@ -77,6 +86,7 @@ fn build_list(g: u32, r: u32) {
             n_carry = CARRY_CAP;
         }
     }
+    var lst: array<u32, LIST_CAP>;
     var count = 0u;
     var seen = 0u;   // candidates visited: bounded, for lavapipe's loop cap
     for (var dz = -1; dz <= 1; dz++) {
@@ -98,13 +108,13 @@ fn build_list(g: u32, r: u32) {
                     let d = xi - build_point(gj);
                     if (dot(d, d) < cut * cut) {
                         if (count < MAX_NBR) {
-                            // insertion into the sorted list
+                            // insertion into the sorted list (MAX_NBR <= LIST_CAP: the loader)
                             var p = count;
-                            while (p > 0u && list_at(out + p - 1u) > j) {
-                                set_list(out + p, list_at(out + p - 1u));
+                            while (p > 0u && lst[p - 1u] > j) {
+                                lst[p] = lst[p - 1u];
                                 p--;
                             }
-                            set_list(out + p, j);
+                            lst[p] = j;
                         }
                         count++;
                     }
@@ -119,32 +129,19 @@ fn build_list(g: u32, r: u32) {
         flag(FLAG_NBR_OVERFLOW, g);
         count = MAX_NBR;
     }
-    // carry the histories over in place: entry k of the new list (partner list_at(k)) takes history
-    // o(k) of the carried ones (partner carry[o]). o is increasing, so copying the entries with
-    // o(k) > k in a forward pass, then those with o(k) < k in a backward pass, never overwrites a
-    // history still to be read; the entries without one get zero last. (Touching pairs are
-    // always in the new list, and then o(k) <= k: the forward pass is for a carried partner that
-    // is not, e.g. a restored contact that does not touch.)
+    // each slot stored once: its partner, and (friction) the history carried over by partner, a
+    // merge of two sorted lists (zero where the partner had none), with its touch bit
     if (FRICTION) {
-        var o = 0u;
-        for (var k = 0u; k < count; k++) {
-            let j = list_at(out + k);
-            while (o < n_carry && carry[o] < j) { o++; }
-            if (o < n_carry && carry[o] == j && o > k) { set_hist(out + k, hist_at(out + o)); }
-        }
-        var ob = n_carry;   // one past the candidate, scanning down
-        for (var kk = count; kk > 0u; kk--) {
-            let k = kk - 1u;
-            let j = list_at(out + k);
-            while (ob > 0u && carry[ob - 1u] > j) { ob--; }
-            if (ob > 0u && carry[ob - 1u] == j && ob - 1u < k) { set_hist(out + k, hist_at(out + ob - 1u)); }
-        }
         for (var w = 0u; w < MASK_WORDS; w++) { touch[g * MASK_WORDS + w] = 0u; }
-        o = 0u;
-        for (var k = 0u; k < count; k++) {
-            let j = list_at(out + k);
+    }
+    var o = 0u;
+    for (var k = 0u; k < count; k++) {
+        let j = lst[k];
+        set_list(out + k, j);
+        if (FRICTION) {
             while (o < n_carry && carry[o] < j) { o++; }
             if (o < n_carry && carry[o] == j) {
+                set_hist(out + k, carry_h[o]);
                 touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);
             } else {
                 set_hist(out + k, vec3<u32>(0u));

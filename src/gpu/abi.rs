@@ -147,8 +147,10 @@ gpu_struct! {
         count: u32 => "u32",
         /// work of the driving torque since the last sample (J)
         drive_work_j: f32 => "f32",
-        _p1: u32 => "u32",
-        _p2: u32 => "u32",
+        /// sin and cos of the body's angle, computed once per step by body_step (rigid.wgsl
+        /// sincos_turns) for every member's placement
+        rot_sin: f32 => "f32",
+        rot_cos: f32 => "f32",
         _p3: u32 => "u32",
         _p4: u32 => "u32",
         _p5: u32 => "u32",
@@ -224,7 +226,7 @@ gpu_consts! { STATUS_CONSTS;
     /// and rigid.place_members empty the spheres' cells (without it they load nothing per sphere)
     ST_RELEASE = 11;
     STATUS_WORDS = 12;
-    /// a grain left the domain, or a position became non-finite
+    /// a grain left the domain
     FLAG_DOMAIN = 1;
     FLAG_OVERLAP = 2;
     FLAG_NBR_OVERFLOW = 4;
@@ -235,9 +237,14 @@ gpu_consts! { STATUS_CONSTS;
     /// a grain moved more than half the skin before its lists were rebuilt (contacts could be missed)
     FLAG_STALE = 16;
     /// a sphere had more than CARRY_CAP touching contacts at a list rebuild (their histories
-    /// wait in a private array of that size while the new list is built in place)
+    /// wait in a private array of that size while the new list is built)
     FLAG_CARRY_OVERFLOW = 32;
     CARRY_CAP = 64;
+    /// the list build sorts a list in a private array of this many entries (neighbor.wgsl: no
+    /// texel read back after its own write): run.max_neighbors is at most this
+    LIST_CAP = 128;
+    /// a position or velocity became non-finite (NaN or infinite), told from its bits
+    FLAG_NONFINITE = 64;
 }
 
 gpu_consts! { BUILD_CONSTS;

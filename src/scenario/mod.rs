@@ -785,10 +785,16 @@ fn check_touching_pairs(
 fn capacity(run: &schema::RunSection, file: &str, r_max: f64, r_min: f64, skin_m: f64) -> Result<u32> {
     let cut = 2.0 * r_max + skin_m;
     let pack = |vol: f64| (0.74 * vol / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3))).ceil() as u32;
-    let est_nbr = (pack(4.0 / 3.0 * std::f64::consts::PI * (cut + r_min).powi(3)) + 8).clamp(16, 512);
+    let cap = crate::gpu::abi::LIST_CAP;
+    let est_nbr = (pack(4.0 / 3.0 * std::f64::consts::PI * (cut + r_min).powi(3)) + 8).clamp(16, cap);
     let max_neighbors = run.max_neighbors.unwrap_or(est_nbr);
-    if !(1..=1024).contains(&max_neighbors) {
-        return Err(key_error(file, "run.max_neighbors", max_neighbors, "must be in 1..=1024"));
+    if !(1..=cap).contains(&max_neighbors) {
+        return Err(key_error(
+            file,
+            "run.max_neighbors",
+            max_neighbors,
+            &format!("must be in 1..={cap} (the list build sorts each list in private memory of {cap} entries)"),
+        ));
     }
     Ok(max_neighbors)
 }
