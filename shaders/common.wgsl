@@ -177,9 +177,14 @@ fn release_cell(g: u32, release: bool) {
 // Position of sphere g and its domain check.
 fn check_domain(g: u32) -> vec3<f32> { return check_domain_at(g, position(g)); }
 
-// The same check of position x of sphere g, computed by the caller.
+// The same check of position x of sphere g, computed by the caller: a non-finite position
+// (FLAG_NONFINITE) or one outside the domain (FLAG_DOMAIN). One flag call, for lavapipe: its
+// atomics run under the mask even where no lane takes them.
 fn check_domain_at(g: u32, x: vec3<f32>) -> vec3<f32> {
-    // NaN fails every comparison, so a non-finite position is caught here as well.
-    if (!(all(x >= sim.domain_lo.xyz) && all(x <= sim.domain_hi.xyz))) { flag(FLAG_DOMAIN, g); }
+    let nf = !finite3(x);
+    let outside = !nf && !(all(x >= sim.domain_lo.xyz) && all(x <= sim.domain_hi.xyz));
+    let bits = select(0u, FLAG_NONFINITE, nf) | select(0u, FLAG_DOMAIN, outside);
+    if (bits != 0u) { flag(bits, g); }
     return x;
 }
+

@@ -159,7 +159,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             let part_v = textureLoad(t_vel, tj).xyz;
             var c: Contact;
             c.n = d / dist;
-            c.xi = rsum - dist;
+            c.xi = pair_overlap(rsum, dist);   // >= 0 for a grazing pair (numerics.wgsl)
             c.r_eff = ra * rb / rsum;
             c.m_eff = ma * mb / (ma + mb);
             c.vr = select(part_v, own_v, i_is_a) - select(own_v, part_v, i_is_a);

@@ -65,17 +65,21 @@ fn kick_omega(b: ptr<function, Body>, dw: f32) {
     (*b).omega_frac = fr - q * OMEGA_UNIT;
 }
 
-fn body_angle_rad(b: Body) -> f32 {
-    return 6.283185307179586 * (f32(b.angle_turns) * TURN_UNIT + b.angle_frac_turns);
+// The body's rotation (rot_sin, rot_cos) from its exact fixed-point angle: once per body and
+// dispatch of body_step, for all its members (common.wgsl sincos_turns).
+fn set_rotation(b: ptr<function, Body>) {
+    var sc = vec2<f32>(0.0, 1.0);
+    if ((*b).dof == DOF_RZ) { sc = sincos_turns((*b).angle_turns, (*b).angle_frac_turns); }
+    (*b).rot_sin = sc.x;
+    (*b).rot_cos = sc.y;
 }
 
 // Offset of a member from its body's point, rotated by the body's angle (o: at angle 0, the
 // member's `local`).
 fn member_offset(o: vec3<f32>, b: Body) -> vec3<f32> {
     if (b.dof != DOF_RZ) { return o; }
-    let a = body_angle_rad(b);
-    let c = cos(a);
-    let s = sin(a);
+    let c = b.rot_cos;
+    let s = b.rot_sin;
     return vec3<f32>(c * o.x - s * o.y, s * o.x + c * o.y, o.z);
 }
 
@@ -206,5 +210,6 @@ fn body_step(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_i
         if (has_flag(IMM_SECOND)) { body_second_half(&b, r); }
     }
     if (has_flag(IMM_FIRST)) { body_first_half(&b, r); }
+    set_rotation(&b);
     if (lid == 0u) { bodies[k] = b; }
 }

@@ -8,11 +8,12 @@ struct WallState { disp: vec3<f32>, vel: vec3<f32> }
 
 fn wall_state(w: Wall, step: u32) -> WallState {
     if (w.amplitude_m == 0.0) { return WallState(vec3<f32>(0.0), vec3<f32>(0.0)); }
-    // phase in [0, 1) cycles from exact integer arithmetic (wrapping u32 product)
-    let cycles = f32(w.phase0 + step * w.phase_inc) * 2.3283064365386963e-10;
-    let phase = 6.283185307179586 * cycles;
-    let disp = w.amplitude_m * sin(phase);
-    let speed = w.amplitude_m * w.omega_rad_s * cos(phase);
+    // the phase in units of 2^-32 cycle, exact (wrapping u32 product), reduced exactly before
+    // its sine and cosine (common.wgsl sincos_turns; computed once per wall and level by
+    // integrate.step, which stores the motion for the contact pass)
+    let sc = sincos_turns(w.phase0 + step * w.phase_inc, 0.0);
+    let disp = w.amplitude_m * sc.x;
+    let speed = w.amplitude_m * w.omega_rad_s * sc.y;
     return WallState(disp * w.axis.xyz, speed * w.axis.xyz);
 }
 

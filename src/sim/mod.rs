@@ -46,7 +46,10 @@ use step::Pass;
 
 /// The WGSL modules, one capability per file.
 pub mod wgsl {
-    pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
+    /// Header-free numerics (tests run them alone), then the helpers every kernel may use.
+    pub const NUMERICS: &str = include_str!("../../shaders/numerics.wgsl");
+    pub const COMMON: &str =
+        concat!(include_str!("../../shaders/numerics.wgsl"), include_str!("../../shaders/common.wgsl"));
     pub const NORMAL_HERTZ: &str = include_str!("../../shaders/contact_normal_hertz.wgsl");
     pub const DAMPING_VISCOUS: &str = include_str!("../../shaders/contact_damping_viscous.wgsl");
     pub const TANGENTIAL_HISTORY: &str = include_str!("../../shaders/contact_tangential_history.wgsl");
@@ -566,14 +569,16 @@ impl<'g> Simulation<'g> {
         let state = self.read_state().ok().and_then(|s| s.get(r).and_then(|v| v.get(i)).copied());
         let where_ = state.map(|s| format!(" (now x = {:?} m, v = {:?} m/s)", s.x_m, s.v_m_s)).unwrap_or_default();
         let mut why = Vec::new();
+        if flags & abi::FLAG_NONFINITE != 0 {
+            why.push(
+                "a position became non-finite (NaN or inf, told from its bits: unstable, reduce run.dt_s)".to_string(),
+            );
+        }
         if flags & abi::FLAG_DOMAIN != 0 {
-            let nan = state.map(|s| s.x_m.iter().chain(&s.v_m_s).any(|x| !x.is_finite())).unwrap_or(false);
-            why.push(if nan {
-                "a position or velocity became NaN/inf (unstable: reduce run.dt_s)".to_string()
-            } else {
+            why.push(
                 "a grain left the domain (container breached or unstable run; check walls, domain and run.dt_s)"
-                    .to_string()
-            });
+                    .to_string(),
+            );
         }
         if flags & abi::FLAG_OVERLAP != 0 {
             why.push(

@@ -88,6 +88,8 @@ pub fn pack_bodies(
             dof: dof_code(b.dof),
             first,
             count: b.members.len() as u32,
+            rot_sin: if b.dof == Dof::RotateZ { angle.sin() as f32 } else { 0.0 },
+            rot_cos: if b.dof == Dof::RotateZ { angle.cos() as f32 } else { 1.0 },
             ..bytemuck::Zeroable::zeroed()
         });
         first += b.members.len() as u32;
