@@ -4,7 +4,7 @@
 # order (what laying them out in cell order gains), the 5M-grain size test, and the per-pass
 # profile of the paper bed. Each row is printed as it is measured, and everything goes to
 # ${OUT:-out/gpu}/table.txt too. Each part runs under its own time limit, so the whole ends within
-# about 7 minutes however slow the device is (a part cut off keeps the rows it printed).
+# 8 minutes however slow the device is (a part cut off keeps the rows it printed).
 #
 # Usage, from the repository root:
 #   benches/gpu.sh                          a workstation with Rust: builds in release, then runs
@@ -13,9 +13,15 @@
 #                                           device machine of this workplace: carry .gpu/); the
 #                                           pack holds the binary, the Vulkan loader and the
 #                                           paper bed's prepared state
+# First it names the GPU and its driver and runs `vibrodem selftest` (full) on it, writing
+# ${OUT}/selftest.json: a number from an engine that is wrong on this GPU means nothing. It stops
+# if the adapter vibrodem picks is a CPU adapter (a container without the GPU's Vulkan driver
+# offers only lavapipe), unless GPU_ALLOW_CPU=1 (to try the script itself on lavapipe).
 # Environment (all optional): GPU_SIZES (2600,20000,100000,1000000), GPU_REPLICAS (1,16,64),
 # GPU_STEPS (2000), GPU_ORDER_SIZES (100000,1000000), GPU_LARGE (5000000), GPU_LIMIT_S (the
-# suite's limit, 180; the other parts get half of it each).
+# table's limit, 140; the three other parts get a third of it each), GPU_SELFTEST_S (75),
+# GPU_SELFTEST (full, or quick). With the defaults every part together ends within 8 minutes
+# (75 + 140 + 3 x 46 s = 5.9 min, plus the start).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${OUT:-out/gpu}"
@@ -26,8 +32,8 @@ replicas="${GPU_REPLICAS:-1,16,64}"
 steps="${GPU_STEPS:-2000}"
 order_sizes="${GPU_ORDER_SIZES:-100000,1000000}"
 large="${GPU_LARGE:-5000000}"
-limit="${GPU_LIMIT_S:-180}"
-part=$((limit / 2))
+limit="${GPU_LIMIT_S:-140}"
+part=$((limit / 3))
 
 export PATH="$PATH:/usr/sbin:/sbin"
 # The Vulkan loader, where the machine has none (the pack's .deb, unpacked into / as root). (grep
@@ -64,10 +70,27 @@ runpart() {
   if [ $rc -ne 0 ]; then echo "(exit $rc: $([ $rc -eq 124 ] && echo "cut off after $secs s" || echo failed): $*)"; fi
 }
 
+chosen=$("$bin" adapters --chosen) || { echo "benches/gpu.sh: vibrodem finds no usable adapter" >&2; exit 1; }
+case "$chosen" in
+  *", Cpu, "*)
+    if [ "${GPU_ALLOW_CPU:-0}" != 1 ]; then
+      echo "benches/gpu.sh: vibrodem would run on a CPU adapter: $chosen" >&2
+      "$bin" adapters >&2 || true
+      echo "benches/gpu.sh: install the GPU's Vulkan driver (or set VK_DRIVER_FILES to its manifest); GPU_ALLOW_CPU=1 runs anyway" >&2
+      exit 1
+    fi ;;
+esac
+stlimit="${GPU_SELFTEST_S:-75}"
+stmode=(); [ "${GPU_SELFTEST:-full}" = quick ] && stmode=(--quick)
+
 {
   echo "$("$bin" --version) on $(hostname), $(date -u +%Y-%m-%dT%H:%MZ)"
-  if command -v nvidia-smi >/dev/null; then nvidia-smi -L; fi
+  if command -v nvidia-smi >/dev/null; then
+    nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader || nvidia-smi -L
+  fi
+  echo "adapter: $chosen"
   "$bin" adapters
+  runpart "$stlimit" "$bin" selftest "${stmode[@]}" --out "$out"
   runpart "$limit" "$bin" bench --sizes "$sizes" --replicas "$replicas" --steps "$steps" --work out/bench
   echo "the same dense beds with their grains left in (random) input order, not cell order:"
   runpart "$part" "$bin" bench --sizes "$order_sizes" --replicas 1 --steps "$steps" --work out/bench --set run.grain_order=input

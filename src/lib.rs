@@ -25,6 +25,7 @@ pub mod render;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod selftest;
 pub mod sim;
 pub mod state;
 pub mod sweep;

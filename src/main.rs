@@ -188,8 +188,25 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
-    /// List the adapters wgpu can see
-    Adapters,
+    /// List every adapter wgpu can see: usable, or the feature, format or limit it lacks
+    Adapters {
+        /// Print only the adapter a run would pick (name, backend, type, driver)
+        #[arg(long)]
+        chosen: bool,
+    },
+    /// Check the physics on this adapter (closed forms, the f64 twin, bounds): run it first on
+    /// a new GPU. Exit 0 when every check passes, 4 when one fails
+    Selftest {
+        /// The shorter variant of the long checks (about 2 minutes on a CPU adapter)
+        #[arg(long)]
+        quick: bool,
+        /// Write selftest.json (rows and provenance) into this folder
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only these checks (repeatable): numerics, grazing, non-finite, hertz, ...
+        #[arg(long)]
+        only: Vec<String>,
+    },
     /// Time the step on this adapter: the default scene and variants, side by side, as ratios
     Bench {
         /// Timed steps per configuration (after a quarter as many for warm-up)
@@ -558,15 +575,45 @@ fn real_main() -> Result<()> {
             let rows = vibrodem::bench::run(&gpu, steps)?;
             print!("{}", vibrodem::bench::table(&gpu, &rows));
         }
-        Cmd::Adapters => {
-            let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-            let list = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        Cmd::Adapters { chosen: true } => {
+            println!("{}", Gpu::new(cli.adapter.as_deref())?.describe());
+        }
+        Cmd::Adapters { chosen: false } => {
+            let list = vibrodem::gpu::survey();
             if list.is_empty() {
                 anyhow::bail!("{}", vibrodem::gpu::INSTALL_HINT);
             }
-            for a in list {
-                let i = a.get_info();
-                println!("{} ({:?}, {:?}, driver {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info);
+            for (i, why) in &list {
+                let kind = if vibrodem::gpu::is_gpu(i.device_type) { "GPU" } else { "CPU" };
+                match why {
+                    None => println!("usable    {kind}  {}", vibrodem::gpu::describe_info(i)),
+                    Some(w) => println!("unusable  {kind}  {}: {w}", vibrodem::gpu::describe_info(i)),
+                }
+            }
+            if list.iter().all(|(_, w)| w.is_some()) {
+                anyhow::bail!("no adapter can run the kernels. {}", vibrodem::gpu::INSTALL_HINT);
+            }
+        }
+        Cmd::Selftest { quick, out, only } => {
+            let gpu = Gpu::new(cli.adapter.as_deref())?;
+            let mode = if quick { vibrodem::selftest::Mode::Quick } else { vibrodem::selftest::Mode::Full };
+            for o in &only {
+                if !vibrodem::selftest::all().iter().any(|c| c.name == o) {
+                    let names: Vec<&str> = vibrodem::selftest::all().iter().map(|c| c.name).collect();
+                    return Err(vibrodem::error::bad_input(anyhow::anyhow!(
+                        "--only {o}: no such check; the checks are {}",
+                        names.join(", ")
+                    )));
+                }
+            }
+            let report = vibrodem::selftest::run(&gpu, mode, &only, out.as_deref())?;
+            if !report.passed() {
+                return Err(anyhow::Error::new(vibrodem::error::SelftestFailed(format!(
+                    "{} selftest rows failed and {} checks could not run on {}",
+                    report.rows.failed().len(),
+                    report.errors.len(),
+                    gpu.describe()
+                ))));
             }
         }
     }

@@ -16,10 +16,10 @@ const RISE: f64 = 0.019 / 3.0;
 const LID_KG: f64 = 0.02;
 
 /// `n` grains poured on the cone, a lid of 1 mm spheres above them, optional vane
-/// (tests/data/small_apparatus.toml, vane_body.toml); the container vibrates at
+/// (scenarios/selftest/small_apparatus.toml, tests/data/vane_body.toml); the container vibrates at
 /// (amplitude, frequency).
 fn small_apparatus(n: usize, amp: f64, freq: f64, vane_torque: Option<f64>) -> Scene {
-    let mut text = include_str!("data/small_apparatus.toml").to_string();
+    let mut text = include_str!("../scenarios/selftest/small_apparatus.toml").to_string();
     let mut set = vec![format!("particles.random.count={n}")];
     for w in 0..2 {
         set.push(format!("walls.{w}.motion.amplitude_m={amp:e}"));

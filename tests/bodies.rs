@@ -8,49 +8,6 @@ use vibrodem::sim::Simulation;
 
 const G: f64 = 9.81;
 
-fn vane_scene(torque: f64, steps: u64) -> String {
-    let mut t = run_header(2.7e-6, steps, [0.0, 0.0, -G], [-0.03, -0.03, -0.03], [0.03, 0.03, 0.03]);
-    t += "sample_every = 1000\n";
-    t += &material("vane", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
-    t += &format!("[[bodies]]\nname = \"vane\"\nkind = \"vane\"\ncenter_m = [0.0, 0.0, 0.0]\nsphere_radius_m = 0.00225\nmass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = 3.53e-7\ntorque_n_m = {torque:e}\nmaterial = \"vane\"\n");
-    t += "[particles]\nlist = []\n";
-    t
-}
-
-#[test]
-fn vane_spins_up_as_torque_over_inertia_and_stays_rigid() {
-    // No grains: Omega(t) = T t / I within 0.1%; over 1e5 steps the 40 member spheres keep their
-    // mutual distances to 1e-6 relative (they are placed from the body's exact angle each step).
-    let (torque, inertia) = (6e-6, 3.53e-7);
-    let s = scene(&vane_scene(torque, 1));
-    assert_eq!(s.n_members(), 40);
-    let gpu = gpu();
-    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
-    let x0 = sim.read_state().unwrap()[0].clone();
-    let series = sim.advance(100_000, 10_000).unwrap();
-    let mut worst: f64 = 0.0;
-    for smp in &series[0] {
-        let om = smp.get(field::body(0, 0, 2));
-        let expect = torque * smp.t_s / inertia;
-        worst = worst.max((om / expect - 1.0).abs());
-    }
-    let x1 = sim.read_state().unwrap()[0].clone();
-    let mut rig: f64 = 0.0;
-    for i in 0..x0.len() {
-        for j in i + 1..x0.len() {
-            let d = |x: &[vibrodem::sim::GrainState]| {
-                (0..3).map(|a| (x[i].x_m[a] - x[j].x_m[a]).powi(2)).sum::<f64>().sqrt()
-            };
-            rig = rig.max((d(&x1) / d(&x0) - 1.0).abs());
-        }
-    }
-    let last = series[0].last().unwrap();
-    eprintln!("Omega = {:.6} rad/s at t = {:.3} s (T t / I = {:.6}); worst relative error {worst:.2e}; member distances kept to {rig:.2e}",
-        last.get(field::body(0, 0, 2)), last.t_s, torque * last.t_s / inertia);
-    assert!(worst < 1e-3);
-    assert!(rig < 1e-6);
-}
-
 /// A small cylinder with a flat floor, `n` grains, and a lid of 1 mm spheres resting on them.
 fn lidded_bed(n: usize) -> String {
     let rc = 0.015;

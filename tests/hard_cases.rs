@@ -124,7 +124,7 @@ fn apparatus(n: usize, amp: f64, freq: f64, extra: &[String]) -> Scene {
     }
     set.extend(extra.iter().cloned());
     let set: Vec<&str> = set.iter().map(String::as_str).collect();
-    scene_with(include_str!("data/small_apparatus.toml"), &set)
+    scene_with(include_str!("../scenarios/selftest/small_apparatus.toml"), &set)
 }
 
 /// 60 grains and the 20 g lid settled in the small apparatus, once per test binary.
@@ -144,96 +144,6 @@ fn continuing(mut s: Scene, st: &State) -> (Scene, Simulation<'static>) {
     st.apply(&mut s, "<settled>").unwrap();
     let sim = Simulation::with_states(gpu(), std::slice::from_ref(&s), &[st]).unwrap();
     (s, sim)
-}
-
-/// The lid's mass hitting one grain backed rigidly, at relative speed v: the largest overlap
-/// of any contact in a bed under the lid (grain radii). A chain of grains behind it is softer,
-/// so the real overlaps are smaller: the stated bound of the cases with a lid in motion.
-fn lid_impact_bound_r(v: f64) -> f64 {
-    let (lid_kg, r_lid) = (0.02, 1e-3);
-    hertz_max_overlap(lid_kg, K_N, GRAIN_R * r_lid / (GRAIN_R + r_lid), v) / GRAIN_R
-}
-
-/// `set` on the materials and pairs the grains touch.
-fn on_all_contacts(key: &str, value: f64) -> Vec<String> {
-    ["grain", "wall", "lid"]
-        .iter()
-        .map(|m| format!("materials.{m}.{key}={value:e}"))
-        .chain(["grain:wall", "grain:lid"].iter().map(|p| format!("pairs.{p}.{key}={value:e}")))
-        .collect()
-}
-
-#[test]
-fn overdamped_and_elastic_contacts_in_the_driven_bed_stay_stable() {
-    // gamma_n = 2.9e8 (ten times the paper's: overdamped contacts) and gamma_n = 0 (elastic),
-    // the settled bed under its lid, the container shaking at 200 Hz, A = 0.053 mm (Gamma =
-    // 8.5) for 0.1 s (37,000 steps; the paper runs 78 s). Overlap bound 0.1 R.
-    for gamma in [2.9e8, 0.0] {
-        let (s, mut sim) = continuing(apparatus(60, 5.3e-5, 200.0, &on_all_contacts("gamma_n", gamma)), &settled());
-        let w = watch(&mut sim, &s, 37_000, 1850, true);
-        assert_stable(&format!("gamma_n = {gamma:e}"), &w, 0.1, true);
-    }
-}
-
-#[test]
-fn stiff_grains_run_at_the_largest_accepted_dt_and_are_refused_just_above() {
-    // k_n = 1.2e8 (twice the paper's): the stability check's dt_max for the small apparatus; at
-    // 0.99 dt_max the settled bed, driven at 200 Hz, A = 0.053 mm, stays stable for 20,000 steps
-    // (0.2 s); at 1.02 dt_max the scenario is refused with the file, the key and the safe range.
-    let set = on_all_contacts("k_n", 1.2e8);
-    let probe = apparatus(60, 5.3e-5, 200.0, &[set.clone(), vec!["run.dt_s=1e-8".into()]].concat());
-    let rep = stability::check(&probe, None);
-    eprintln!("k_n = 1.2e8: dt_max = {:.4e} s", rep.dt_max_s);
-    assert!(rep.dt_max_s > 1e-7 && rep.dt_max_s < 1e-4);
-
-    let above = [set.clone(), vec![format!("run.dt_s={:e}", 1.02 * rep.dt_max_s)]].concat();
-    let text = include_str!("data/small_apparatus.toml");
-    let e = vibrodem::scenario::load_str(text, "hard.toml", std::path::Path::new("."), &above)
-        .map(|_| ())
-        .expect_err("a dt above the stability limit must be refused");
-    let msg = format!("{e:#}");
-    eprintln!("refused: {msg}");
-    assert!(msg.contains("hard.toml") && msg.contains("run.dt_s") && msg.contains("dt_s <="), "{msg}");
-    assert!(msg.contains(&format!("{:.3e}", rep.dt_max_s)), "the message must give the safe range: {msg}");
-
-    let at = [set, vec![format!("run.dt_s={:e}", 0.99 * rep.dt_max_s)]].concat();
-    let (s, mut sim) = continuing(apparatus(60, 5.3e-5, 200.0, &at), &settled());
-    let w = watch(&mut sim, &s, 20_000, 2000, true);
-    assert_stable("k_n = 1.2e8 at 0.99 dt_max", &w, 0.1, true);
-}
-
-#[test]
-fn a_bed_that_takes_off_at_20_hz_stays_contained() {
-    // 20 Hz, A = 2 mm: Gamma = A w^2 / g = 3.2, so the bed and the lid leave the floor each
-    // period. Two periods (0.1 s, 37,000 steps) from the settled bed. The container starts at
-    // its full speed A w = 0.25 m/s; the lid can meet grains at up to 2 A w: the bound.
-    let (amp, freq) = (2e-3, 20.0);
-    let bound = lid_impact_bound_r(2.0 * amp * 2.0 * std::f64::consts::PI * freq);
-    let (s, mut sim) = continuing(apparatus(60, amp, freq, &[]), &settled());
-    let w = watch(&mut sim, &s, 37_000, 925, true);
-    assert_stable("20 Hz, Gamma 3.2", &w, bound, true);
-    let lid: Vec<f64> = w.samples.iter().map(|x| x.get(field::body(2, 0, 0))).collect();
-    let rise = lid.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - lid[0];
-    eprintln!("the lid rose {rise:.2e} m above its rest");
-    assert!(rise > amp, "the bed never took off");
-}
-
-#[test]
-fn the_lid_dropped_from_5_mm_lands_on_the_bed_without_tunnelling() {
-    // The settled bed with its lid lifted 5 mm: it falls (0.31 m/s at impact), lands, and comes
-    // to rest on the grains, none of which passes through it. 0.1 s = 37,000 steps.
-    let mut st = settled();
-    let z0 = st.bodies[0].center_m[2];
-    st.bodies[0].center_m[2] += 5e-3;
-    let bound = lid_impact_bound_r((2.0 * G * 5e-3).sqrt());
-    let (s, mut sim) = continuing(apparatus(60, 0.0, 0.0, &[]), &st);
-    let w = watch(&mut sim, &s, 37_000, 370, true);
-    assert_stable("lid dropped from 5 mm", &w, bound, true);
-    let end = w.samples.last().unwrap();
-    let (z, vz) = (end.get(field::body(2, 0, 0)), end.get(field::body(2, 0, 1)));
-    eprintln!("lid: rest z {z0:.5} m, dropped from {:.5} m, at the end z = {z:.5} m, vz = {vz:.2e} m/s", z0 + 5e-3);
-    assert!((z - z0).abs() < 1e-3, "the lid did not come back to rest on the bed");
-    assert!(vz.abs() < 0.02, "the lid is still moving");
 }
 
 #[test]
@@ -325,81 +235,6 @@ fn grains_jammed_at_the_funnel_apex_and_in_the_floor_wall_corner_stay_put_under_
         eprintln!("{what}: ends {moved:.2e} m from where it started");
         assert!(moved < 2e-3, "{what}: the grain left its place");
     }
-}
-
-fn two_body_scene(body: &str, grain_x: [f64; 3], grain_v: [f64; 3]) -> Scene {
-    let mut t = run_header(PAPER_DT, 1, [0.0; 3], [-0.03, -0.03, -0.03], [0.03, 0.03, 0.03]);
-    t += "sample_every = 1\nimpact_speed_m_s = 1.0\nmax_overlap_ratio = 0.3\n";
-    t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
-    t += body;
-    t += &particle(grain_x, grain_v, [0.0; 3]);
-    scene(&t)
-}
-
-#[test]
-fn a_grain_hitting_the_lid_and_the_vane_bounces_as_two_bodies() {
-    // Elastic, frictionless, no gravity. A grain moving up at v hits one sphere of a free lid
-    // (mass M, free along z): m_eff = m M / (m + M), and after the impact the lid moves at
-    // 2 m v / (m + M) and the grain at (m - M) v / (m + M). A grain moving at v along y hits the
-    // outer sphere of a vane (inertia I, turning about z) at lever arm rho: the vane's mass at
-    // the contact is I / rho^2. Both within 1%, and the contact lasts the Hertz time of m_eff.
-    let (m, v) = (GRAIN_MASS, 0.5);
-    let (big_m, r_lid) = (0.02, 1e-3);
-    let lid = format!(
-        "[[bodies]]\nname = \"lid\"\nkind = \"disc\"\ncenter_m = [0.0, 0.0, 0.0]\nsphere_radius_m = {r_lid:e}\n\
-         disc_radius_m = 0.015\nmass_kg = {big_m:e}\ndof = \"z\"\nmaterial = \"grain\"\n"
-    );
-    let gap = 1e-5;
-    let s = two_body_scene(&lid, [0.0, 0.0, -(GRAIN_R + r_lid + gap)], [0.0, 0.0, v]);
-    assert!(s.bodies[0].members.iter().any(|(p, _)| p[0] == 0.0 && p[1] == 0.0), "a lid sphere on the axis");
-    let m_eff = m * big_m / (m + big_m);
-    let r_eff = GRAIN_R * r_lid / (GRAIN_R + r_lid);
-    let tc = hertz_contact_time(m_eff, K_N, r_eff, v);
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
-    let steps = ((gap / v + 1.5 * tc) / PAPER_DT) as u64;
-    let ser = sim.advance(steps, 1).unwrap().remove(0);
-    let lid_v = ser.last().unwrap().get(field::body(0, 0, 1));
-    let grain_v = sim.read_state().unwrap()[0][0].v_m_s[2];
-    let touching = ser.iter().filter(|x| x.get(field::MAX_OVERLAP) > 0.0).count() as f64 * PAPER_DT;
-    let xi = ser.iter().map(|x| x.get(field::MAX_OVERLAP)).fold(0.0, f64::max);
-    let (lid_want, grain_want) = (2.0 * m * v / (m + big_m), (m - big_m) * v / (m + big_m));
-    eprintln!(
-        "lid: v {lid_v:.5e} (closed form {lid_want:.5e}), grain {grain_v:.5e} ({grain_want:.5e}) m/s; \
-         contact {touching:.4e} s ({tc:.4e}), overlap {xi:.4e} m ({:.4e})",
-        hertz_max_overlap(m_eff, K_N, r_eff, v)
-    );
-    assert!((lid_v / lid_want - 1.0).abs() < 0.01, "lid speed after the impact");
-    assert!((grain_v / grain_want - 1.0).abs() < 0.01, "grain speed after the impact");
-    assert!((touching / tc - 1.0).abs() < 0.03, "contact time with m_eff of grain and lid");
-
-    let (inertia, r_v) = (3.53e-7, 2.25e-3);
-    let vane = format!(
-        "[[bodies]]\nname = \"vane\"\nkind = \"vane\"\ncenter_m = [0.0, 0.0, 0.0]\nsphere_radius_m = {r_v:e}\nrows = 2\ncolumns = 6\n\
-         mass_kg = 0.01\ndof = \"rot_z\"\ninertia_kg_m2 = {inertia:e}\ntorque_n_m = 0.0\nmaterial = \"grain\"\n"
-    );
-    let probe = two_body_scene(&vane, [0.0, 0.02, 0.0], [0.0; 3]);
-    let (outer, _) =
-        probe.bodies[0].members.iter().cloned().fold(([0.0; 3], 0.0), |a, b| if b.0[0] > a.0[0] { b } else { a });
-    let rho = outer[0];
-    let s = two_body_scene(&vane, [rho, -(GRAIN_R + r_v + gap), outer[2]], [0.0, v, 0.0]);
-    let m_star = inertia / (rho * rho);
-    let m_eff = m * m_star / (m + m_star);
-    let r_eff = GRAIN_R * r_v / (GRAIN_R + r_v);
-    let tc = hertz_contact_time(m_eff, K_N, r_eff, v);
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
-    let steps = ((gap / v + 1.5 * tc) / PAPER_DT) as u64;
-    let ser = sim.advance(steps, 1).unwrap().remove(0);
-    let omega = ser.last().unwrap().get(field::body(0, 0, 2));
-    let grain_v = sim.read_state().unwrap()[0][0].v_m_s[1];
-    let touching = ser.iter().filter(|x| x.get(field::MAX_OVERLAP) > 0.0).count() as f64 * PAPER_DT;
-    let (w_want, grain_want) = (2.0 * m * v / ((m + m_star) * rho), (m - m_star) * v / (m + m_star));
-    eprintln!(
-        "vane: lever {rho:.4e} m, I/rho^2 = {m_star:.4e} kg; omega {omega:.5e} (closed form {w_want:.5e}) rad/s, \
-         grain {grain_v:.5e} ({grain_want:.5e}) m/s; contact {touching:.4e} s ({tc:.4e})"
-    );
-    assert!((omega / w_want - 1.0).abs() < 0.01, "vane spin after the impact");
-    assert!((grain_v / grain_want - 1.0).abs() < 0.01, "grain speed after hitting the vane");
-    assert!((touching / tc - 1.0).abs() < 0.03, "contact time with m_eff of grain and vane");
 }
 
 #[test]

@@ -4,51 +4,9 @@ mod common;
 use common::*;
 
 use vibrodem::observe::field;
-use vibrodem::reference::Reference;
 use vibrodem::sim::Simulation;
 
 const G: f64 = 9.81;
-
-#[test]
-fn sliding_sphere_starts_rolling_at_2v0_over_7_mu_g() {
-    // A grain launched sliding (w = 0) on a floor, resting at its equilibrium overlap.
-    // Coulomb sliding decelerates it at mu g and spins it up until v = R w:
-    // t_roll = 2 v0 / (7 mu g), v_roll = 5/7 v0 (solid sphere). Both within 1%.
-    let (v0, mu, dt) = (0.1, 0.5, 1e-6);
-    let xi_eq = (GRAIN_MASS * G / (K_N * GRAIN_R.sqrt())).powf(2.0 / 3.0);
-    let mut t = run_header(dt, 1, [0.0, 0.0, -G], [-0.05, -0.01, -0.01], [0.05, 0.01, 0.01]);
-    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, mu);
-    t += &wall([0.0; 3], [0.0, 0.0, 1.0], "grain");
-    t += &particle([0.0, 0.0, GRAIN_R - xi_eq], [v0, 0.0, 0.0], [0.0; 3]);
-    let s = scene(&t);
-    let gpu = gpu();
-    let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
-    let t_roll = 2.0 * v0 / (7.0 * mu * G);
-    let steps = (2.0 * t_roll / dt) as u64;
-    let series = sim.advance(steps, 10).unwrap();
-    let inertia = 0.4 * GRAIN_MASS * GRAIN_R * GRAIN_R;
-    // slip = v_x - R w_y falls linearly while sliding: fit it over 10%..90% of v0, find its zero
-    let pts: Vec<(f64, f64, f64)> = series[0]
-        .iter()
-        .map(|smp| {
-            let vx = smp.get(field::PX) / GRAIN_MASS;
-            let wy = smp.get(field::SPIN_X + 1) / inertia;
-            (smp.t_s, vx - GRAIN_R * wy, vx)
-        })
-        .collect();
-    let fit: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.1 > 0.1 * v0 && p.1 < 0.9 * v0).collect();
-    let n = fit.len() as f64;
-    let (st, ss) = (fit.iter().map(|p| p.0).sum::<f64>() / n, fit.iter().map(|p| p.1).sum::<f64>() / n);
-    let slope =
-        fit.iter().map(|p| (p.0 - st) * (p.1 - ss)).sum::<f64>() / fit.iter().map(|p| (p.0 - st).powi(2)).sum::<f64>();
-    let t_zero = st - ss / slope;
-    let late: Vec<f64> = pts.iter().filter(|p| p.0 > 1.3 * t_roll).map(|p| p.2).collect();
-    let v_roll = late.iter().sum::<f64>() / late.len() as f64;
-    eprintln!("t_roll = {t_zero:.6e} s (theory {t_roll:.6e}, {:+.3}%), v_roll = {v_roll:.6} m/s (theory {:.6}, {:+.3}%), slip slope {slope:.4} (theory {:.4})",
-        100.0 * (t_zero / t_roll - 1.0), 5.0 / 7.0 * v0, 100.0 * (v_roll / (5.0 / 7.0 * v0) - 1.0), -3.5 * mu * G);
-    assert!((t_zero / t_roll - 1.0).abs() < 0.01);
-    assert!((v_roll / (5.0 / 7.0 * v0) - 1.0).abs() < 0.01);
-}
 
 /// A poured bed of grains in a box with frictionless side walls.
 fn bed_scene(n: usize, steps: u64) -> String {
@@ -154,103 +112,6 @@ fn dissipative_gas_only_loses_energy() {
     // rises smaller than the Verlet energy error of a contact in flight (1e-3 E0) are allowed
     assert!(worst_rise < 1e-3 * e0);
     assert!(prev < 0.9 * e0, "too little dissipation");
-}
-
-/// A pyramid of 29 grains (4 x 4, 3 x 3 and 2 x 2 layers, each grain nested on the one below,
-/// 0.05% overlaps) resting on the floor of a box placed far from the origin (coordinates ~0.05 m,
-/// where a step moves a grain by a few f32 ulps), rattling at 1 cm/s in random directions, with
-/// friction, rotation and damping: some 20-30 contacts at every moment.
-fn cluster_scene(positions: &str, floor_motion: Option<(f64, f64)>) -> vibrodem::scenario::Scene {
-    let lo = [0.04, 0.04, 0.04];
-    let hi = [0.06, 0.06, 0.08];
-    let mut t = run_header(2.7e-6, 1, [0.0, 0.0, -G], [0.035, 0.035, 0.035], [0.065, 0.065, 0.085]);
-    t += &format!("seed = 5\npositions = \"{positions}\"\n");
-    t += &material("grain", K_N, 1.3e8, 2.9e7, 2.3e5, 0.5);
-    t += &box_walls(lo, hi, "grain", "grain");
-    if let Some((a, f)) = floor_motion {
-        let floor = "material = \"grain\"\n";
-        t = t.replacen(floor, &format!("{floor}motion = {{ amplitude_m = {a:e}, frequency_hz = {f} }}\n"), 1);
-    }
-    let d = 2.0 * GRAIN_R * 0.9995;
-    let mut rng = vibrodem::scenario::insert::Rng::new(3);
-    for (layer, n) in [4, 3, 2].into_iter().enumerate() {
-        let (off, z) = (0.5 * d * layer as f64, lo[2] + 0.9995 * GRAIN_R + layer as f64 * d / 2f64.sqrt());
-        for i in 0..n {
-            for j in 0..n {
-                let x = [0.05 - 1.5 * d + off + i as f64 * d, 0.05 - 1.5 * d + off + j as f64 * d, z];
-                t += &particle(x, rng.direction().map(|c| 0.01 * c), [0.0; 3]);
-            }
-        }
-    }
-    scene(&t)
-}
-
-fn max_dev(gpu_state: &[vibrodem::sim::GrainState], r: &Reference) -> (f64, f64) {
-    let mut dx: f64 = 0.0;
-    let mut dv: f64 = 0.0;
-    for (k, g) in gpu_state.iter().enumerate() {
-        for a in 0..3 {
-            dx = dx.max((g.x_m[a] - r.x[k][a]).abs());
-            dv = dv.max((g.v_m_s[a] - r.v[k][a]).abs());
-        }
-    }
-    (dx, dv)
-}
-
-#[test]
-fn cluster_trajectories_match_f64_reference() {
-    // GPU vs f64 reference over 1e4 steps of the rattling frictional pyramid (at least 15
-    // contacts at every sample), for both position representations. Bound: fixed-point positions within 5e-6 m (0.25% of
-    // a radius) of the f64 trajectories; plain f32 positions must be worse. What remains is f32
-    // velocity rounding (a free-falling grain gains g dt per step at ~1e-4 relative rounding,
-    // measured) amplified by collisions, not position precision.
-    let gpu = gpu();
-    let steps = 10_000;
-    let mut devs = Vec::new();
-    let mut min_contacts = f64::INFINITY;
-    for mode in ["compensated", "plain"] {
-        let s = cluster_scene(mode, None);
-        let mut sim = Simulation::new(gpu, std::slice::from_ref(&s)).unwrap();
-        let series = sim.advance(steps, 1000).unwrap();
-        let mut r = Reference::new(&s);
-        r.run(steps);
-        let (dx, dv) = max_dev(&sim.read_state().unwrap()[0], &r);
-        let c = series[0].iter().map(|x| x.get(field::CONTACTS)).fold(f64::INFINITY, f64::min);
-        eprintln!("{mode}: after {steps} steps max |x_gpu - x_ref| = {dx:.3e} m, max |v_gpu - v_ref| = {dv:.3e} m/s (at least {c} grain-grain contacts at every sample)");
-        devs.push(dx);
-        min_contacts = min_contacts.min(c);
-    }
-    assert!(devs[0] < 5e-6, "compensated positions drift from the reference: {:e} m", devs[0]);
-    assert!(min_contacts >= 15.0, "the cluster must touch for \"agrees\" to mean anything");
-    assert!(devs[1] > devs[0], "plain f32 positions should be further from the reference");
-}
-
-#[test]
-fn energy_channels_match_the_f64_twin() {
-    // The pyramid of the test above on a floor vibrated at A = 0.026 mm, 200 Hz (Gamma = 4.2):
-    // over 1e4 steps (5.4 periods) the energy the floor puts in and what normal damping,
-    // tangential forces and Coulomb sliding take out, each summed over the run, and the
-    // grain-floor collisions, as the GPU samples them and as the f64 twin accumulates them:
-    // within 1% (measured: 5e-4), so a channel lost or counted twice shows.
-    let s = cluster_scene("compensated", Some((2.6e-5, 200.0)));
-    let steps = 10_000;
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
-    let series = sim.advance(steps, 100).unwrap().remove(0);
-    let mut r = Reference::new(&s);
-    r.run(steps);
-    let sum = |f: usize| series.iter().map(|x| x.get(f)).sum::<f64>();
-    let gpu_j = [sum(field::E_IN), sum(field::E_DAMP_N), sum(field::E_TANGENTIAL), sum(field::E_SLIDING)];
-    let contacts = series.iter().map(|x| x.get(field::CONTACTS)).sum::<f64>() / series.len() as f64;
-    let (hits, hits_ref) = (sum(field::FLOOR_COLLISIONS), r.floor_collisions as f64);
-    for (k, name) in ["injected by the floor", "normal damping", "tangential", "of which sliding"].iter().enumerate() {
-        let rel = gpu_j[k] / r.work_j[k] - 1.0;
-        eprintln!("{name}: GPU {:.6e} J, f64 twin {:.6e} J ({rel:+.2e})", gpu_j[k], r.work_j[k]);
-        assert!(r.work_j[k] > 0.0, "{name}: the scene must exercise this channel");
-        assert!(rel.abs() < 0.01, "{name}: GPU and twin differ by more than 1%");
-    }
-    eprintln!("floor collisions: GPU {hits}, twin {hits_ref}; {contacts:.1} grain-grain contacts on average");
-    assert!(contacts >= 3.0, "the cluster must be in contact");
-    assert!(hits >= 20.0 && (hits - hits_ref).abs() <= 0.02 * hits_ref, "floor collisions differ");
 }
 
 #[test]

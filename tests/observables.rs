@@ -8,8 +8,6 @@ use vibrodem::observe::{analysis, field};
 use vibrodem::scenario::insert::Rng;
 use vibrodem::sim::Simulation;
 
-const G: f64 = 9.81;
-
 #[test]
 fn kinetic_energies_of_prescribed_velocities() {
     let mut t = run_header(1e-6, 1, [0.0; 3], [-0.05; 3], [0.05; 3]);
@@ -122,28 +120,6 @@ fn spectrum_of_a_pure_sinusoid() {
     eprintln!("peak at {} Hz, amplitude {:.6e} m (true {f} Hz, {a:e} m)", p.0, p.1);
     assert!((p.0 - f).abs() < 1e-9);
     assert!((p.1 / a - 1.0).abs() < 1e-6);
-}
-
-#[test]
-fn floor_collision_counter_counts_bounces() {
-    // An elastic grain bouncing on the floor under gravity: period 2 v0 / g + t_c. Over 0.6 s the
-    // counter records exactly the predicted number of impacts.
-    let (v0, dt) = (0.3, 1e-5);
-    let mut t = run_header(dt, 1, [0.0, 0.0, -G], [-0.01, -0.01, -0.001], [0.01, 0.01, 0.02]);
-    t += "impact_speed_m_s = 0.3\n";
-    t += &material("grain", K_N, 0.0, 0.0, 0.0, 0.0);
-    t += &wall([0.0; 3], [0.0, 0.0, 1.0], "grain");
-    t += &particle([0.0, 0.0, GRAIN_R], [0.0, 0.0, -v0], [0.0; 3]);
-    let s = scene(&t);
-    let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
-    let w = sim.advance(60_000, 1000).unwrap().remove(0);
-    let count: f64 = w.iter().map(|s| s.get(field::FLOOR_COLLISIONS)).sum();
-    let tc = vibrodem::scenario::stability::hertz_contact_time(GRAIN_MASS, K_N, GRAIN_R, v0);
-    let period = 2.0 * v0 / G + tc;
-    // impacts at t = k period (k = 0 is the start, already touching: counted at the first step)
-    let expect = (0.6 / period).floor() + 1.0;
-    eprintln!("{count} impacts in 0.6 s; period {period:.5} s predicts {expect}; rate {:.3} /s", count / 0.6);
-    assert_eq!(count, expect);
 }
 
 #[test]

@@ -347,7 +347,7 @@ fn run_writes_frames_and_snapshot_draws_a_run_folder() {
     assert!(grains >= 30, "the grains' centres show their colour ({grains} px)");
     // a run folder with a lid: its spheres in the body's colour; a scenario it does not fit is refused
     let app = d.join("apparatus");
-    let scen = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small_apparatus.toml");
+    let scen = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/selftest/small_apparatus.toml");
     let o =
         bin().arg("run").arg(&scen).args(["--steps", "1", "--dump-every", "1", "--out"]).arg(&app).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -41,14 +41,47 @@ fn kind_rank(t: wgpu::DeviceType) -> u8 {
     }
 }
 
-/// The kernels read and write the mirror textures' storage views (abi::MIRRORS) in one pass:
-/// read-write storage textures of 4 x 32-bit texels, an adapter-specific format feature
-/// (Vulkan: STORAGE_IMAGE of these formats, which the Vulkan spec requires).
-fn read_write_mirrors(a: &wgpu::Adapter) -> bool {
-    a.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
-        && [wgpu::TextureFormat::Rgba32Float, wgpu::TextureFormat::Rgba32Sint].iter().all(|&f| {
-            a.get_texture_format_features(f).flags.contains(wgpu::TextureFormatFeatureFlags::STORAGE_READ_WRITE)
-        })
+/// What adapter `a` lacks to run the kernels, or None when it is usable.
+pub fn unusable_because(a: &wgpu::Adapter) -> Option<String> {
+    let f = a.features();
+    if !a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
+        return Some("no compute shaders".into());
+    }
+    if !f.contains(wgpu::Features::IMMEDIATES) {
+        return Some("lacks the feature IMMEDIATES (push constants)".into());
+    }
+    if a.limits().max_immediate_size < IMMEDIATE_BYTES {
+        return Some(format!(
+            "limit max_immediate_size is {} B, the kernels need {IMMEDIATE_BYTES}",
+            a.limits().max_immediate_size
+        ));
+    }
+    if !f.contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES) {
+        return Some("lacks the feature TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES (read-write storage textures)".into());
+    }
+    for fmt in [wgpu::TextureFormat::Rgba32Float, wgpu::TextureFormat::Rgba32Sint] {
+        if !a.get_texture_format_features(fmt).flags.contains(wgpu::TextureFormatFeatureFlags::STORAGE_READ_WRITE) {
+            return Some(format!("format {fmt:?} cannot be a read-write storage texture"));
+        }
+    }
+    None
+}
+
+/// Whether an adapter of this type is a GPU (not a CPU rasteriser such as lavapipe or WARP).
+pub fn is_gpu(t: wgpu::DeviceType) -> bool {
+    matches!(t, wgpu::DeviceType::DiscreteGpu | wgpu::DeviceType::IntegratedGpu | wgpu::DeviceType::VirtualGpu)
+}
+
+/// One line per adapter wgpu finds: name, backend, type, driver, and "usable" or what it lacks.
+pub fn survey() -> Vec<(wgpu::AdapterInfo, Option<String>)> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle().with_env());
+    let list = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    list.iter().map(|a| (a.get_info(), unusable_because(a))).collect()
+}
+
+/// An adapter's line for logs and lists.
+pub fn describe_info(i: &wgpu::AdapterInfo) -> String {
+    format!("{} ({:?}, {:?}, driver {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info)
 }
 
 impl Gpu {
@@ -70,13 +103,19 @@ impl Gpu {
         desc.flags.set(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL, cfg!(windows));
         let instance = wgpu::Instance::new(desc.with_env());
         let mut adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
-        // only adapters that can run our kernels
-        adapters.retain(|a| {
-            a.features().contains(wgpu::Features::IMMEDIATES)
-                && a.limits().max_immediate_size >= IMMEDIATE_BYTES
-                && a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
-                && read_write_mirrors(a)
-        });
+        // only adapters that can run our kernels; the GPUs left out are named if a CPU adapter
+        // ends up chosen (a container without the GPU's Vulkan driver shows only lavapipe, or a
+        // GPU that lacks a feature: either way the user should hear it)
+        let rejected: Vec<String> = adapters
+            .iter()
+            .filter(|a| is_gpu(a.get_info().device_type))
+            .filter_map(|a| {
+                unusable_because(a).map(|why| format!("{} ({:?}): {why}", a.get_info().name, a.get_info().backend))
+            })
+            .collect();
+        adapters.retain(|a| unusable_because(a).is_none());
+        let usable_gpus: Vec<String> =
+            adapters.iter().filter(|a| is_gpu(a.get_info().device_type)).map(|a| a.get_info().name).collect();
         let wanted = name
             .map(str::to_string)
             .or_else(|| std::env::var("VIBRODEM_ADAPTER").ok())
@@ -99,6 +138,22 @@ impl Gpu {
             adapters.into_iter().next().ok_or_else(|| anyhow!("{INSTALL_HINT}"))?
         };
         let info = adapter.get_info();
+        if !is_gpu(info.device_type) {
+            if !usable_gpus.is_empty() {
+                eprintln!(
+                    "note: running on the CPU adapter {:?} (as asked), while these GPU adapters are usable: {} \
+                     (vibrodem adapters lists them)",
+                    info.name,
+                    usable_gpus.join(", ")
+                );
+            } else if !rejected.is_empty() {
+                eprintln!(
+                    "note: running on the CPU adapter {:?}: the GPU adapters present cannot run the kernels: {}",
+                    info.name,
+                    rejected.join("; ")
+                );
+            }
+        }
         let limits = adapter.limits();
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let (device, queue) = adapter
@@ -124,10 +179,7 @@ impl Gpu {
 
     /// One line naming the adapter, for logs and summaries.
     pub fn describe(&self) -> String {
-        format!(
-            "{} ({:?}, {:?}, driver {} {})",
-            self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info
-        )
+        describe_info(&self.info)
     }
 
     /// Turns any uncaptured wgpu error since the last call into an error.
@@ -214,6 +266,16 @@ impl Gpu {
 
     /// Copies `ranges` (buffer, offset, size) into one staging buffer and maps it once.
     pub fn read(&self, ranges: &[(&wgpu::Buffer, u64, u64)]) -> Result<Vec<Vec<u8>>> {
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        let pending = self.copy_for_readback(&mut enc, ranges);
+        let index = self.queue.submit(Some(enc.finish()));
+        self.finish_readback(pending.submitted(index))
+    }
+
+    /// Records into `enc` the copies of `ranges` into a fresh staging buffer: the values as
+    /// they are when the GPU reaches this point of the queue, read later by
+    /// [`Gpu::finish_readback`] (so the host can submit more work before it waits).
+    pub fn copy_for_readback(&self, enc: &mut wgpu::CommandEncoder, ranges: &[(&wgpu::Buffer, u64, u64)]) -> Readback {
         let total: u64 = ranges.iter().map(|r| r.2.next_multiple_of(4)).sum();
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
@@ -221,7 +283,6 @@ impl Gpu {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
         let mut off = 0;
         for (buf, o, s) in ranges {
             if *s > 0 {
@@ -229,24 +290,46 @@ impl Gpu {
             }
             off += s.next_multiple_of(4);
         }
-        self.queue.submit(Some(enc.finish()));
-        let slice = staging.slice(..);
+        Readback { staging, sizes: ranges.iter().map(|r| r.2).collect(), index: None }
+    }
+
+    /// Waits for the copies of `r` (submitted) and returns them, one vector per range.
+    pub fn finish_readback(&self, r: Readback) -> Result<Vec<Vec<u8>>> {
+        let slice = r.staging.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
+        slice.map_async(wgpu::MapMode::Read, move |res| {
+            let _ = tx.send(res);
         });
-        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("GPU poll failed: {e}"))?;
+        // wait for the submission that holds the copies, not for any submitted after it
+        let wait = wgpu::PollType::Wait { submission_index: r.index.clone(), timeout: None };
+        self.device.poll(wait).map_err(|e| anyhow!("GPU poll failed: {e}"))?;
         rx.recv().map_err(|_| anyhow!("readback callback dropped"))?.map_err(|e| anyhow!("buffer map failed: {e}"))?;
         let view = slice.get_mapped_range().map_err(|e| anyhow!("mapped range: {e:?}"))?;
-        let mut out = Vec::with_capacity(ranges.len());
+        let mut out = Vec::with_capacity(r.sizes.len());
         let mut off = 0usize;
-        for (_, _, s) in ranges {
+        for s in &r.sizes {
             out.push(view[off..off + *s as usize].to_vec());
             off += s.next_multiple_of(4) as usize;
         }
         drop(view);
-        staging.unmap();
+        r.staging.unmap();
         self.check("readback")?;
         Ok(out)
+    }
+}
+
+/// Copies recorded for the host to read once they are done (see [`Gpu::copy_for_readback`]).
+pub struct Readback {
+    staging: wgpu::Buffer,
+    sizes: Vec<u64>,
+    /// the submission that holds the copies (None: wait for the latest)
+    index: Option<wgpu::SubmissionIndex>,
+}
+
+impl Readback {
+    /// Records the submission that holds the copies, so that reading waits for it alone.
+    pub fn submitted(mut self, index: wgpu::SubmissionIndex) -> Readback {
+        self.index = Some(index);
+        self
     }
 }
