@@ -503,41 +503,76 @@ impl<'g> Simulation<'g> {
 
     /// Advances `steps` steps, sampling after every step whose new time level is a multiple of
     /// `sample_every`. Returns the samples of each replica.
+    ///
+    /// The steps go in chunks of STEPS_PER_SUBMIT, each submitted with the copies of its status
+    /// words and samples at its end; chunk k + 1 is encoded and submitted before chunk k's copy
+    /// is read, so the GPU does not idle while the host reads and encodes (a few microseconds
+    /// per dispatch on a GPU, against a round trip per chunk). A bad step is still caught within
+    /// one chunk of it: the run stops after reading the chunk that flagged it, with the GPU one
+    /// chunk further on (the error names the step at which it was flagged).
     pub fn advance(&mut self, steps: u64, sample_every: u64) -> Result<Vec<Vec<Sample>>> {
         let mut out: Vec<Vec<Sample>> = vec![Vec::new(); self.replicas];
         let end = self.step + steps;
         if end > u32::MAX as u64 {
             bail!("a run is limited to {} steps", u32::MAX);
         }
-        while self.step < end {
-            let first = self.step;
-            let chunk_end = (first + STEPS_PER_SUBMIT).min(end);
-            let sampled: Vec<u64> = (first + 1..=chunk_end).filter(|l| l % sample_every == 0).collect();
-            let plan = self.plan_steps(first, chunk_end, &sampled);
-            self.submit("steps", |sim, pass| {
-                for (p, imm) in &plan {
-                    sim.encode(pass, *p, imm);
+        let mut pending: Option<(u64, u64, Vec<u64>, crate::gpu::Readback)> = None;
+        while self.step < end || pending.is_some() {
+            let next = if self.step < end {
+                let first = self.step;
+                let chunk_end = (first + STEPS_PER_SUBMIT).min(end);
+                let sampled: Vec<u64> = (first + 1..=chunk_end).filter(|l| l % sample_every == 0).collect();
+                let plan = self.plan_steps(first, chunk_end, &sampled);
+                let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+                {
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("steps"),
+                        timestamp_writes: None,
+                    });
+                    for (p, imm) in &plan {
+                        self.encode(&mut pass, *p, imm);
+                    }
                 }
-            });
-            self.step = chunk_end;
-            let got = self.check_status(&sampled).map_err(|e| e.context(format!("in steps {first}..{chunk_end}")))?;
-            for (r, v) in got.into_iter().enumerate() {
-                out[r].extend(v);
+                let rb = self.gpu.copy_for_readback(&mut enc, &self.status_ranges(sampled.len()));
+                let rb = rb.submitted(self.gpu.queue.submit(Some(enc.finish())));
+                self.step = chunk_end;
+                Some((first, chunk_end, sampled, rb))
+            } else {
+                None
+            };
+            if let Some((first, chunk_end, sampled, rb)) = pending.take() {
+                let data = self.gpu.finish_readback(rb)?;
+                let got = self
+                    .take_status(&data, &sampled)
+                    .map_err(|e| e.context(format!("in steps {first}..{chunk_end}")))?;
+                for (r, v) in got.into_iter().enumerate() {
+                    out[r].extend(v);
+                }
             }
+            pending = next;
         }
         Ok(out)
+    }
+
+    /// The status words and the first `n_levels` sampled records: what check_status reads.
+    fn status_ranges(&self, n_levels: usize) -> [(&wgpu::Buffer, u64, u64); 2] {
+        let stride = Self::stride_of(&self.spec) as u64;
+        let rec = n_levels as u64 * self.replicas as u64 * stride;
+        debug_assert!(rec <= self.series_len);
+        let words = (abi::STATUS_WORDS * 4) as u64;
+        [(&self.bufs[slot::STATUS as usize], 0, words), (&self.bufs[slot::SERIES as usize], 0, rec * 4)]
     }
 
     /// Reads the status words (and the sampled records of `levels`); turns any raised flag into
     /// an error that says what happened, where and when.
     fn check_status(&mut self, levels: &[u64]) -> Result<Vec<Vec<Sample>>> {
+        let data = self.gpu.read(&self.status_ranges(levels.len()))?;
+        self.take_status(&data, levels)
+    }
+
+    /// check_status on data read already.
+    fn take_status(&mut self, data: &[Vec<u8>], levels: &[u64]) -> Result<Vec<Vec<Sample>>> {
         let stride = Self::stride_of(&self.spec) as u64;
-        let rec = levels.len() as u64 * self.replicas as u64 * stride;
-        debug_assert!(rec <= self.series_len);
-        let words = (abi::STATUS_WORDS * 4) as u64;
-        let data = self
-            .gpu
-            .read(&[(&self.bufs[slot::STATUS as usize], 0, words), (&self.bufs[slot::SERIES as usize], 0, rec * 4)])?;
         let st: Vec<u32> = bytemuck::pod_collect_to_vec(&data[0]);
         let word = |w: u32| st[w as usize];
         self.counters.rebuilds = word(abi::ST_N_REBUILDS);
