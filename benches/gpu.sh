@@ -19,9 +19,9 @@
 # offers only lavapipe), unless GPU_ALLOW_CPU=1 (to try the script itself on lavapipe).
 # Environment (all optional): GPU_SIZES (2600,20000,100000,1000000), GPU_REPLICAS (1,16,64),
 # GPU_STEPS (2000), GPU_ORDER_SIZES (100000,1000000), GPU_LARGE (5000000), GPU_LIMIT_S (the
-# table's limit, 140; the three other parts get a third of it each), GPU_SELFTEST_S (75),
+# table's limit, 140; the five other parts get a third of it each), GPU_SELFTEST_S (75),
 # GPU_SELFTEST (full, or quick). With the defaults every part together ends within 8 minutes
-# (75 + 140 + 3 x 46 s = 5.9 min, plus the start).
+# (75 + 140 + 5 x 46 s = 7.4 min, plus the start).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${OUT:-out/gpu}"
@@ -96,4 +96,9 @@ stmode=(); [ "${GPU_SELFTEST:-full}" = quick ] && stmode=(--quick)
   runpart "$part" "$bin" bench --sizes "$order_sizes" --replicas 1 --steps "$steps" --work out/bench --set run.grain_order=input
   runpart "$part" "$bin" bench --large "$large" --steps 20
   runpart "$part" "$bin" bench --steps "$steps" --profile scenarios/paper/lid.toml --state out/bench/lid.state
+  # the list order (src/sim/neighbor.rs slot_major_for): slot-major on a GPU by default; the
+  # sphere-major order a CPU adapter gets, timed on this GPU beside it
+  echo "the dense beds and the paper bed again, lists sphere-major (VIBRODEM_LIST_ORDER=sphere):"
+  runpart "$part" env VIBRODEM_LIST_ORDER=sphere "$bin" bench --sizes "$order_sizes" --replicas 1 --steps "$steps" --work out/bench
+  runpart "$part" env VIBRODEM_LIST_ORDER=sphere "$bin" bench --steps "$steps" --profile scenarios/paper/lid.toml --state out/bench/lid.state
 } 2>&1 | tee "$out/table.txt"

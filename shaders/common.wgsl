@@ -67,7 +67,17 @@ fn set_hist(s: u32, h: vec3<u32>) {
 // Where sphere g was at the last list build (m), from the read-only view (the binning writes it through s_xbuild).
 fn build_point(g: u32) -> vec3<f32> { return textureLoad(t_xbuild, texel(g)).xyz; }
 
-// The texel of list slot s (g * MAX_NBR + k) in the list texture (t_nbr / s_nbr): x, y, layer.
+// The slot of entry k of sphere g's list. Slot-major (k * N_total + g): at each k, neighbouring
+// invocations touch neighbouring texels, which a GPU's memory serves in one transaction; or
+// sphere-major (g * MAX_NBR + k): each invocation's list contiguous, which a CPU adapter's caches
+// like (one invocation per SIMD lane walks its own list). SLOT_MAJOR chooses (src/sim/neighbor.rs
+// slot_major_for); the host mirrors it (neighbor::slot).
+fn slot_of(g: u32, k: u32) -> u32 {
+    if (SLOT_MAJOR) { return k * (N_PER_REPLICA * N_REPLICAS) + g; }
+    return g * MAX_NBR + k;
+}
+
+// The texel of list slot s (slot_of) in the list texture (t_nbr / s_nbr): x, y, layer.
 fn nbr_texel(s: u32) -> vec3<u32> {
     let row = s >> NBR_SHIFT;
     return vec3<u32>(s & ((1u << NBR_SHIFT) - 1u), row % NBR_ROWS, row / NBR_ROWS);

@@ -94,7 +94,6 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     let own_v = textureLoad(t_vel, own_t).xyz;
     var own_w = vec3<f32>(0.0);
     if (ROTATION) { own_w = textureLoad(t_omega, own_t).xyz; }
-    let list = g * MAX_NBR;
 
     // one pair table for all when there is one material
     var pp_one = pair_entry(r * N_TYPES * N_TYPES);
@@ -117,7 +116,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         if (FRICTION) { was = touch[g * MASK_WORDS + k0 / 32u]; }
         var now = 0u;
         for (var k = k0; k < k1; k++) {
-            let j = partner_at(list + k);
+            let j = partner_at(slot_of(g, k));
             let tj = texel(base + j);
             let i_is_a = i < j;
             let part_frac = textureLoad(t_pos_frac, tj);
@@ -130,7 +129,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
             // steps none; inside the loop above the stores ran under the mask for every partner)
             var ended = was & ~now;
             while (ended != 0u) {
-                set_hist(list + k0 + firstTrailingBit(ended), vec3<u32>(0u));
+                set_hist(slot_of(g, k0 + firstTrailingBit(ended)), vec3<u32>(0u));
                 ended &= ended - 1u;
             }
             // (stored only when it changed: most steps no contact begins or ends)
@@ -141,7 +140,7 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
         while (left != 0u) {
             let k = k0 + firstTrailingBit(left);
             left &= left - 1u;
-            let j = partner_at(list + k);
+            let j = partner_at(slot_of(g, k));
             let tj = texel(base + j);
             let i_is_a = i < j;
             let part_frac = textureLoad(t_pos_frac, tj);
@@ -174,9 +173,9 @@ fn pair_forces(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
                 pp = pair_params(r, select(part_type, own_type, i_is_a), select(own_type, part_type, i_is_a));
             }
             var s = vec3<f32>(0.0);
-            if (FRICTION) { s = bitcast<vec3<f32>>(hist_at(list + k)); }
+            if (FRICTION) { s = bitcast<vec3<f32>>(hist_at(slot_of(g, k))); }
             let cf = contact_force(pp, c, &s, update);
-            if (FRICTION) { set_hist(list + k, bitcast<vec3<u32>>(s)); }
+            if (FRICTION) { set_hist(slot_of(g, k), bitcast<vec3<u32>>(s)); }
             // (selects rather than branches here: on lavapipe a branch runs both sides under the
             // mask, with the mask's upkeep on top; x + 0 and x + (-y) are bitwise x and x - y)
             if (ENERGY && update) { wk += select(vec4<f32>(0.0), energy_terms(cf, 0.0), i_is_a); }

@@ -63,7 +63,6 @@ fn build_list(g: u32, r: u32) {
     let xi = build_point(g);
     let c0 = cell_coord(xi);
     let dims = vec3<i32>(sim.grid_dims.xyz);
-    let out = g * MAX_NBR;
     // the old list's non-zero histories (its touching pairs) and their partners, in list order
     // (sorted by partner)
     let old_n = nbr_count[g];
@@ -72,10 +71,10 @@ fn build_list(g: u32, r: u32) {
     var n_carry = 0u;
     if (FRICTION) {
         for (var k = 0u; k < old_n; k++) {
-            let h = hist_at(out + k);
+            let h = hist_at(slot_of(g, k));
             if (any(h != vec3<u32>(0u))) {
                 if (n_carry < CARRY_CAP) {
-                    carry[n_carry] = list_at(out + k);
+                    carry[n_carry] = list_at(slot_of(g, k));
                     carry_h[n_carry] = h;
                 }
                 n_carry++;
@@ -137,14 +136,14 @@ fn build_list(g: u32, r: u32) {
     var o = 0u;
     for (var k = 0u; k < count; k++) {
         let j = lst[k];
-        set_list(out + k, j);
+        set_list(slot_of(g, k), j);
         if (FRICTION) {
             while (o < n_carry && carry[o] < j) { o++; }
             if (o < n_carry && carry[o] == j) {
-                set_hist(out + k, carry_h[o]);
+                set_hist(slot_of(g, k), carry_h[o]);
                 touch[g * MASK_WORDS + k / 32u] |= 1u << (k % 32u);
             } else {
-                set_hist(out + k, vec3<u32>(0u));
+                set_hist(slot_of(g, k), vec3<u32>(0u));
             }
         }
     }

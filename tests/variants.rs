@@ -30,6 +30,8 @@ fn every_effect_combination_compiles() {
             nbr_shift: 8,
             nbr_rows: 2,
             nbr_layers: 1,
+            // both list orders compile in every variant
+            slot_major: bits & 1 == 0,
         };
         for def in sim::all_kernels() {
             pipeline::build(gpu, def, &spec).unwrap_or_else(|e| panic!("{e:#}"));
@@ -178,6 +180,7 @@ fn an_effect_a_scene_lacks_leaves_no_work_in_its_kernels() {
         nbr_shift: 8,
         nbr_rows: 4,
         nbr_layers: 1,
+        slot_major: false,
     };
     let uses = |name: &str, spec: &Specialisation| -> Vec<&'static str> {
         let def = sim::all_kernels().into_iter().find(|k| k.name == name).unwrap();

@@ -332,6 +332,12 @@ pub const OVERRIDES: &[(&str, &str, &str, &str)] = &[
     ("NBR_SHIFT", "u32", "8u", "list texture: rows of 2^NBR_SHIFT slots"),
     ("NBR_ROWS", "u32", "1u", "list texture: rows per layer"),
     ("NBR_LAYERS", "u32", "1u", "list texture: layers (the history texture holds one such stack per component)"),
+    (
+        "SLOT_MAJOR",
+        "bool",
+        "false",
+        "list slots k * N_total + g (GPUs), else g * MAX_NBR + k (CPU adapters): neighbor::slot",
+    ),
 ];
 
 /// One binding of group 0.
@@ -420,7 +426,7 @@ bindings! {
     T_WORK = 40, "t_work", "texture_storage_2d<rgba32float, read>", "per grain, J since the last sample: x injected by moving walls, \
         y normal damping, z tangential forces, w of which Coulomb sliding; a texture only, written through s_work";
     S_WORK = 41, "s_work", "texture_storage_2d<rgba32float, read_write>", "";
-    T_NBR = 42, "t_nbr", "texture_storage_2d_array<r32uint, read>", "list slot s = g * MAX_NBR + k at nbr_texel(s), x: its partner (local index); \
+    T_NBR = 42, "t_nbr", "texture_storage_2d_array<r32uint, read>", "list slot s = slot_of(g, k) at nbr_texel(s), x: its partner (local index); \
         the lists sorted by partner. A texture only (ListTexture), written through s_nbr";
     S_NBR = 43, "s_nbr", "texture_storage_2d_array<r32uint, read_write>", "";
     S_HIST = 44, "s_hist", "texture_storage_2d_array<r32uint, read_write>", "list slot s's tangential history (bits of s, m, f32, \

@@ -54,6 +54,8 @@ pub struct Specialisation {
     pub nbr_shift: u32,
     pub nbr_rows: u32,
     pub nbr_layers: u32,
+    /// list slots k * N_total + g rather than g * MAX_NBR + k (neighbor::slot_major_for)
+    pub slot_major: bool,
 }
 
 impl Specialisation {
@@ -90,6 +92,7 @@ impl Specialisation {
             ("NBR_SHIFT", self.nbr_shift as f64),
             ("NBR_ROWS", self.nbr_rows as f64),
             ("NBR_LAYERS", self.nbr_layers as f64),
+            ("SLOT_MAJOR", b(self.slot_major)),
         ]
     }
 }
@@ -403,6 +406,7 @@ mod tests {
             nbr_shift: 8,
             nbr_rows: 1,
             nbr_layers: 1,
+            slot_major: false,
         };
         let given: Vec<&str> = spec.constants().iter().map(|c| c.0).collect();
         let declared: Vec<&str> = abi::OVERRIDES.iter().map(|o| o.0).collect();

@@ -149,6 +149,7 @@ fn specialise(
     max_nbr: u32,
     texel_shift: u32,
     nbr: (u32, u32, u32),
+    slot_major: bool,
 ) -> Specialisation {
     Specialisation {
         rotation: s0.effects.rotation,
@@ -169,6 +170,7 @@ fn specialise(
         nbr_shift: nbr.0,
         nbr_rows: nbr.1,
         nbr_layers: nbr.2,
+        slot_major,
     }
 }
 
@@ -211,7 +213,7 @@ impl<'g> Simulation<'g> {
         let slots = (n * r) as u64 * max_nbr as u64;
         let l = &gpu.limits;
         let list_layout = neighbor::list_layout(slots, l.max_texture_dimension_2d, l.max_texture_array_layers)?;
-        let spec = specialise(s0, r, n, max_nbr, texel_shift, list_layout);
+        let spec = specialise(s0, r, n, max_nbr, texel_shift, list_layout, neighbor::slot_major_for(gpu)?);
         let unit_m = fixed::position_unit(s0.domain_lo_m, s0.domain_hi_m);
         let (bufs, ids, textures, nbr, hist) = Self::buffers(gpu, scenes, states, &spec, &grid, unit_m)?;
         let lists = neighbor::ListTexture::new(gpu, slots, &nbr, list_layout)?;
@@ -284,7 +286,7 @@ impl<'g> Simulation<'g> {
         let s0 = &scenes[0];
         let (r, n, nw) = (scenes.len(), spec.n_per_replica as usize, s0.walls.len());
         let (sp, bodies) = pack::pack_spheres(scenes, states, unit_m, spec.compensated, spec.rotation);
-        let lists = neighbor::restored_lists(states, r, n, spec.max_nbr as usize, nw)?;
+        let lists = neighbor::restored_lists(states, r, n, spec.max_nbr as usize, nw, spec.slot_major)?;
         let reps: Vec<ReplicaParams> = scenes
             .iter()
             .map(|s| {
@@ -690,7 +692,8 @@ impl<'g> Simulation<'g> {
                 (self.n_bodies * body_bytes) as u64,
             ),
         ])?;
-        let nbr = &self.lists.read(self.gpu)?[base * m..(base + n) * m];
+        let nbr = self.lists.read(self.gpu)?;
+        let at = |i: usize, k: usize| neighbor::slot(base + i, k, n * self.replicas, m, self.spec.slot_major);
         let cnt: Vec<u32> = bytemuck::pod_collect_to_vec(&d[0]);
         let hist = self.histories()?;
         let whist: Vec<[f32; 3]> = bytemuck::pod_collect_to_vec(&d[1]);
@@ -701,7 +704,7 @@ impl<'g> Simulation<'g> {
         let input = |l: usize| self.layout.input_index(replica, l) as u32;
         for i in 0..n {
             for k in 0..cnt[i] as usize {
-                let (j, h) = (nbr[i * m + k] as usize, hist[(base + i) * m + k]);
+                let (j, h) = (nbr[at(i, k)] as usize, hist[at(i, k)]);
                 if i < j && nonzero(h) {
                     pairs.push(PairHistory::oriented(input(i), input(j), h));
                 }

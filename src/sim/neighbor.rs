@@ -94,7 +94,7 @@ pub const MIN_CELLS: f64 = 4096.0;
 
 /// The lists' partners as a texture of r32uint texels (abi t_nbr / s_nbr), and their tangential
 /// histories as three such stacks of layers, one per component (abi s_hist): slot
-/// s = g * MAX_NBR + k at (s % 2^shift, (s >> shift) % rows, (s >> shift) / rows), layers only when one layer
+/// s = slot(g, k) at (s % 2^shift, (s >> shift) % rows, (s >> shift) / rows), layers only when one layer
 /// of the adapter's largest texture is too small. The contact pass reads a partner with a texel
 /// fetch (on lavapipe one gather, where a buffer load loops over the SIMD lanes:
 /// benches/loads.rs), the list build writes through the read-write view. The histories are read
@@ -113,6 +113,33 @@ pub struct ListTexture {
     comps: u32,
     /// the views of abi::slot::T_NBR and S_NBR (one read-write view for the histories)
     pub views: Vec<wgpu::TextureView>,
+}
+
+/// Where entry k of sphere g's list lives, as common.wgsl slot_of puts it: slot-major
+/// k * n_total + g, or sphere-major g * max_nbr + k.
+pub fn slot(g: usize, k: usize, n_total: usize, max_nbr: usize, slot_major: bool) -> usize {
+    if slot_major {
+        k * n_total + g
+    } else {
+        g * max_nbr + k
+    }
+}
+
+/// The environment variable that overrides the list order chosen for the adapter.
+pub const LIST_ORDER_VAR: &str = "VIBRODEM_LIST_ORDER";
+
+/// The list order (abi SLOT_MAJOR) for this adapter: `VIBRODEM_LIST_ORDER=slot` or `sphere` when
+/// set, else slot-major on a GPU (its invocations' loads at one k coalesce) and sphere-major on a
+/// CPU adapter (lavapipe runs each invocation in a SIMD lane that walks its own list, and keeps
+/// a contiguous list in cache; docs/performance.md has both measured). The order changes where
+/// the slots are, not what they hold or the order of any sum: the numbers are the same bits.
+pub fn slot_major_for(gpu: &Gpu) -> Result<bool> {
+    match std::env::var(LIST_ORDER_VAR) {
+        Ok(v) if v == "slot" => Ok(true),
+        Ok(v) if v == "sphere" => Ok(false),
+        Ok(v) => bail!("environment variable {LIST_ORDER_VAR} = {v:?}: valid values are \"slot\" and \"sphere\""),
+        Err(_) => Ok(crate::gpu::is_gpu(gpu.info.device_type)),
+    }
 }
 
 /// (log2 of the row length, rows per layer, layers) for `slots` texels: the narrowest row of at
@@ -277,7 +304,14 @@ pub struct Lists {
     pub wall_hist: Vec<[f32; 3]>,
 }
 
-pub fn restored_lists(states: &[&State], replicas: usize, n: usize, max_nbr: usize, n_walls: usize) -> Result<Lists> {
+pub fn restored_lists(
+    states: &[&State],
+    replicas: usize,
+    n: usize,
+    max_nbr: usize,
+    n_walls: usize,
+    slot_major: bool,
+) -> Result<Lists> {
     let mut l = Lists {
         nbr: vec![0; replicas * n * max_nbr],
         count: vec![0; replicas * n],
@@ -302,8 +336,9 @@ pub fn restored_lists(states: &[&State], replicas: usize, n: usize, max_nbr: usi
             let g = ri * n + i;
             l.count[g] = list.len() as u32;
             for (k, (j, sv)) in list.iter().enumerate() {
-                l.nbr[g * max_nbr + k] = *j;
-                l.hist[g * max_nbr + k] = *sv;
+                let s = slot(g, k, replicas * n, max_nbr, slot_major);
+                l.nbr[s] = *j;
+                l.hist[s] = *sv;
             }
         }
         for h in &st.walls {
