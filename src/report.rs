@@ -148,7 +148,8 @@ pub fn profile(name: &str) -> Result<Profile> {
                     .into(),
                 "f: 6 points 50..1000 Hz (log); gamma_n: 2.9e6, 2.9e7, 2.9e8; k_n: 3e7, 1.2e8 at gamma_n = 2.9e7 \
                  and the 4 frequencies from 166 Hz up (the peak's range); A: 0.014, 0.026, 0.053 mm at 200 and \
-                 600 Hz; vane: the 6 frequencies at gamma_n = 2.9e6 and 2.9e7"
+                 600 Hz; vane: 9 frequencies 40..1000 Hz (3 below 0.8 f_1, 3 between f_1 and K_v's peak) at \
+                 gamma_n = 2.9e6 and 2.9e7"
                     .into(),
                 "LAMMPS side by side: the bed without lid (scenarios/paper/no_lid.toml and benches/lammps/cone2600.in), \
                  the same 6 frequencies and windows"
@@ -161,7 +162,9 @@ pub fn profile(name: &str) -> Result<Profile> {
             ],
             vane: Some(VaneSweep {
                 scenario: "scenarios/paper/lid_vane.toml",
-                freqs: logspace(50.0, 1000.0, 6),
+                // 3 points below 0.8 f_1 (78 Hz at A = 0.026 mm), 3 between f_1 = 98 Hz and K_v's
+                // peak, 3 on its way down
+                freqs: vec![40.0, 55.0, 70.0, 110.0, 150.0, 200.0, 300.0, 500.0, 1000.0],
                 gammas: vec![2.9e6, 2.9e7],
             }),
             lammps: Some(LammpsTwin {
@@ -433,7 +436,9 @@ pub fn finished(p: &Profile, work: &Path) -> Result<Results> {
     };
     let gamma_csv = work.join("gamma_n").join("points.csv");
     let fits = if gamma_csv.exists() {
-        model::fit_points_csv(&gamma_csv, Some(2.0 / 3.0), Some(11905.0 / (2.0 * std::f64::consts::PI)))?
+        // f_k held at the paper's value, then free (fit.json keeps the latter)
+        model::fit_points_csv(&gamma_csv, Some(2.0 / 3.0), Some(PAPER_FK_HZ))?
+            + &model::fit_points_csv(&gamma_csv, Some(2.0 / 3.0), None)?
     } else {
         String::new()
     };
@@ -688,7 +693,11 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
         let amp = g[0].amplitude_m;
         let f1 = (9.81 / amp).sqrt() / (2.0 * std::f64::consts::PI);
         let n = kv.len();
-        let below: Vec<usize> = (0..n).filter(|&i| f[i] < f1).collect();
+        // the quiet range is f < 0.8 f_1, not f < f_1: the vane is held by friction whose normal
+        // load swings as (1 - Gamma sin wt) of the static one, so it slips once per period where
+        // Gamma approaches 1, before the bed leaves the floor (Gamma = 0.87 at 0.93 f_1: the load
+        // falls to 13%)
+        let below: Vec<usize> = (0..n).filter(|&i| f[i] < QUIET_BELOW * f1).collect();
         let quiet = verdict::bootstrap(&kv, &se, 50 + j as u64, |y| {
             let m = y.iter().cloned().fold(f64::MIN, f64::max);
             below.iter().map(|&i| y[i]).fold(f64::MIN, f64::max) / m
@@ -697,7 +706,7 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
             y[1..n - 1].iter().cloned().fold(f64::MIN, f64::max) - y[0].max(y[n - 1])
         });
         let f2 = verdict::bootstrap(&kv, &se, 70 + j as u64, |y| half_max_above_peak(&f, y));
-        let v_quiet = if below.is_empty() { Verdict::NotResolved } else { quiet.below(0.1) };
+        let v_quiet = if below.len() < 3 { Verdict::NotResolved } else { quiet.below(0.1) };
         verdict = verdict.and(v_quiet).and(peaked.above(0.0)).and(f2.within(0.0, f64::MAX));
         // K_v that stays above half its maximum to the sweep's end has no f_2 inside it
         let f2_txt = if f2.value.is_finite() {
@@ -706,9 +715,10 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
             format!("beyond {:.0} Hz (K_v stays above half its maximum to the end of the sweep)", f[n - 1])
         };
         txt.push(format!(
-            "gamma_n {gm:.1e}: f_1 = {f1:.0} Hz, largest K_v below f_1 / max K_v = {} (criterion: < 0.1), peak excess \
-             {} J (> 0), f_2 = {f2_txt}",
-            if below.is_empty() { "- (no point below f_1)".to_string() } else { quiet.show(2) },
+            "gamma_n {gm:.1e}: f_1 = {f1:.0} Hz, largest K_v below 0.8 f_1 ({} points) / max K_v = {} (criterion: < \
+             0.1), peak excess {} J (> 0), f_2 = {f2_txt}",
+            below.len(),
+            if below.len() < 3 { "- (3 points below 0.8 f_1 needed)".to_string() } else { quiet.show(2) },
             peaked.show(2),
         ));
         f2s.push(f2);
@@ -731,6 +741,9 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
     }
     (claim, txt.join("; "), verdict.text().into())
 }
+
+/// Claim 5's quiet range, as a fraction of f_1 (claim_vane says why not 1).
+const QUIET_BELOW: f64 = 0.8;
 
 /// One row of the claims table: (claim, measured with 95% intervals, verdict).
 type Row = (String, String, String);
@@ -903,47 +916,226 @@ fn claim_collisions(_p: &Profile, r: &Results) -> Row {
     )
 }
 
-/// Claim 8: the oscillator model's peak lies inside the measured peak's interval.
+/// The paper's fit of the oscillator model (PHYSICS.md §5): 2 pi f_k = 11905 1/s, m_eff = 912.6 g.
+const PAPER_FK_HZ: f64 = 11905.0 / (2.0 * std::f64::consts::PI);
+const PAPER_M_EFF_KG: f64 = 0.9126;
+
+/// ln(model peak / measured peak) for K values `k` at `f`: the model fitted to `k` with alpha = 2/3
+/// held and f_k held (`free_fk` false) or free, from `start`. NaN where the fit fails or the
+/// measured peak is at the grid's edge.
+fn peak_log_ratio(f: &[f64], k: &[f64], amp: f64, start: &model::Params, free_fk: bool) -> f64 {
+    let measured = peak_of(f, k);
+    let top = (0..k.len()).max_by(|&a, &b| k[a].total_cmp(&k[b]));
+    if top == Some(0) || top == Some(k.len() - 1) || !measured.is_finite() {
+        return f64::NAN;
+    }
+    match model::fit(f, k, amp, *start, [false, true, !free_fk, false]) {
+        Ok(fit) => (fit.peak_hz / measured).ln(),
+        Err(_) => f64::NAN,
+    }
+}
+
+/// Claim 8: the oscillator model, fitted as the paper fits it (a, f_k and m_eff free, alpha = 2/3),
+/// puts its peak where the measured one is. The statistic is ln(model peak / measured peak), both
+/// from the same bootstrap draw of the points (so the interval holds the fit's uncertainty and
+/// the measured peak's together); the criterion is that it lies within half a grid step. The
+/// fit with f_k held at the paper's value is shown beside it.
 fn claim_model(p: &Profile, r: &Results) -> Row {
     let gg: Vec<Vec<&PointResult>> = p.gammas.iter().map(|&x| group(&r.gamma_sweep, "gamma_n", x)).collect();
     let mut v8 = Verdict::Holds;
     let mut txt = Vec::new();
+    let half_step = 0.5 * (p.freqs[p.freqs.len() - 1] / p.freqs[0]).ln() / (p.freqs.len() - 1) as f64;
     for (j, (gm, grp)) in p.gammas.iter().zip(&gg).enumerate() {
-        let (ff, kk, _) = k_series(grp);
+        let (ff, kk, se) = k_series(grp);
         let amp = grp.first().map(|x| x.amplitude_m).unwrap_or(f64::NAN);
         let measured = peak_interval(grp, 40 + j as u64);
-        match model::fit_k_of_f(&ff, &kk, amp, Some(2.0 / 3.0), Some(11905.0 / (2.0 * std::f64::consts::PI))) {
-            Ok(fit) => {
-                let model_peak = Interval { value: fit.peak_hz, lo: fit.peak_hz, hi: fit.peak_hz };
-                let edge = edge_mark(grp);
-                v8 = v8.and(if measured.lo.is_nan() || !edge.is_empty() {
-                    Verdict::NotResolved
-                } else {
-                    model_peak.within(measured.lo, measured.hi)
-                });
-                txt.push(format!(
-                    "gamma_n {gm:.1e}: model peak {:.0} Hz (a = {:.0}), measured {edge}{} Hz",
-                    fit.peak_hz,
-                    fit.params.a,
-                    measured.show(3)
-                ));
-            }
-            Err(e) => {
-                v8 = v8.and(Verdict::NotResolved);
-                txt.push(format!("gamma_n {gm:.1e}: the fit failed ({e})"));
-            }
-        }
+        let edge = edge_mark(grp);
+        let held = model::fit_k_of_f(&ff, &kk, amp, Some(2.0 / 3.0), Some(PAPER_FK_HZ));
+        let free = model::fit_k_of_f(&ff, &kk, amp, Some(2.0 / 3.0), None);
+        let (Ok(held), Ok(free)) = (held, free) else {
+            v8 = v8.and(Verdict::NotResolved);
+            txt.push(format!("gamma_n {gm:.1e}: the fit failed"));
+            continue;
+        };
+        let start = free.params;
+        let d = verdict::bootstrap(&kk, &se, 80 + j as u64, |k| peak_log_ratio(&ff, k, amp, &start, true));
+        v8 = v8.and(if !edge.is_empty() { Verdict::NotResolved } else { d.within(-half_step, half_step) });
+        txt.push(format!(
+            "gamma_n {gm:.1e}: measured peak {edge}{} Hz; f_k free: model peak {:.0} Hz, f_k = {:.0} +- {:.0} Hz \
+             (paper {PAPER_FK_HZ:.0}), m_eff = {:.0} +- {:.0} g (paper {:.1}), chi2/dof {:.2e}, ln(model / measured) = {}; \
+             f_k held: model peak {:.0} Hz, chi2/dof {:.2e}",
+            measured.show(3),
+            free.peak_hz,
+            free.params.f_k_hz,
+            free.errors[2] * free.params.f_k_hz,
+            free.params.m_eff_kg * 1e3,
+            free.errors[3] * free.params.m_eff_kg * 1e3,
+            PAPER_M_EFF_KG * 1e3,
+            free.chi2_per_dof,
+            d.show(2),
+            held.peak_hz,
+            held.chi2_per_dof,
+        ));
     }
     (
         TITLES[7].into(),
         format!(
-            "alpha = 2/3 and f_k = 1895 Hz held (only a / f_k^2 is identified in the overdamped regime): {} (criterion: \
-             the model's peak inside the measured peak's interval; not resolved where the measured peak is at the \
-             sweep's edge)",
+            "alpha = 2/3 held, a, f_k and m_eff fitted to ln K: {} (criterion: ln(model peak / measured peak), the fit \
+             redone in every bootstrap draw, within half a grid step, +-{half_step:.2}; not resolved where the measured \
+             peak is at the sweep's edge)",
             txt.join("; ")
         ),
         v8.text().into(),
     )
+}
+
+/// One point's mean power (W) into the bed and out of it by channel, from the series the sweep
+/// kept (DIR/series/pNNNN.csv: the energy terms accumulated over each sample interval), each
+/// with its block error.
+struct Channels {
+    f_hz: f64,
+    p_in: Mean,
+    damp_n: Mean,
+    /// the tangential force's losses while the contact sticks (damping and spring)
+    stick: Mean,
+    sliding: Mean,
+}
+
+fn channels_of(dir: &Path, pt: &PointResult) -> Result<Channels> {
+    let path = dir.join("series").join(format!("p{:04}.csv", pt.index));
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        head.iter().position(|h| *h == name).with_context(|| format!("{}: no column {name}", path.display()))
+    };
+    let (ct, ci, cd, ctg, cs) =
+        (col("t_s")?, col("E_in_J")?, col("E_damp_n_J")?, col("E_tangential_J")?, col("E_sliding_J")?);
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+    if rows.len() < 2 {
+        anyhow::bail!("{}: fewer than 2 samples", path.display());
+    }
+    let dt = rows[1][ct] - rows[0][ct];
+    let rate = |v: Vec<f64>| {
+        let m = analysis::block_mean(&v);
+        Mean { mean: m.mean / dt, se: m.se / dt }
+    };
+    Ok(Channels {
+        f_hz: pt.frequency_hz,
+        p_in: rate(rows.iter().map(|r| r[ci]).collect()),
+        damp_n: rate(rows.iter().map(|r| r[cd]).collect()),
+        stick: rate(rows.iter().map(|r| r[ctg] - r[cs]).collect()),
+        sliding: rate(rows.iter().map(|r| r[cs]).collect()),
+    })
+}
+
+/// The loss channels of the gamma_n sweep (beyond the paper): a table per gamma_n and a paragraph
+/// that says which channel's share grows from K's peak to the highest frequency, and by how much.
+fn write_channels(s: &mut String, p: &Profile, r: &Results, work: &Path, figdir: &Path) -> Result<()> {
+    let dir = work.join("gamma_n");
+    let mut groups = Vec::new();
+    for &gm in &p.gammas {
+        let grp = group(&r.gamma_sweep, "gamma_n", gm);
+        let ch: Vec<Channels> = match grp.iter().map(|pt| channels_of(&dir, pt)).collect::<Result<_>>() {
+            Ok(c) => c,
+            Err(_) => return Ok(()), // series not kept (an older sweep): no table
+        };
+        if ch.is_empty() {
+            return Ok(());
+        }
+        let (f, k, _) = k_series(&grp);
+        groups.push((gm, ch, peak_of(&f, &k)));
+    }
+    let _ = writeln!(
+        s,
+        "\n## Where the energy goes: the loss channels against f (beyond the paper)\n\n\
+         The paper says the bed cools above f* because \"dissipation mechanisms become dominant\", without saying \
+         which. The energy terms every contact accumulates (PHYSICS.md §1; `E_damp_n_J`, `E_tangential_J`, \
+         `E_sliding_J` of series.csv) split the power the moving walls put in, P_in, into normal damping, the \
+         tangential force while a contact sticks (its damping and spring), and Coulomb sliding; in the steady \
+         state they sum to P_in within their errors. Mean powers (W) over each point's window, with block errors; \
+         shares of their sum in brackets.\n"
+    );
+    let mut para = Vec::new();
+    for (gm, ch, fpk) in &groups {
+        let _ = writeln!(
+            s,
+            "gamma_n = {gm:.1e} (K's peak at {fpk:.0} Hz):\n\n| f (Hz) | P_in (W) | normal damping (W) | tangential, sticking (W) | sliding (W) |\n|---|---|---|---|---|"
+        );
+        for c in ch {
+            let tot = c.damp_n.mean + c.stick.mean + c.sliding.mean;
+            let cell = |m: &Mean| format!("{:.3e} +- {:.1e} [{:.0}%]", m.mean, m.se, 100.0 * m.mean / tot);
+            let _ = writeln!(
+                s,
+                "| {:.0} | {:.3e} +- {:.1e} | {} | {} | {} |",
+                c.f_hz,
+                c.p_in.mean,
+                c.p_in.se,
+                cell(&c.damp_n),
+                cell(&c.stick),
+                cell(&c.sliding)
+            );
+        }
+        let _ = writeln!(s);
+        // the share of each channel at the point nearest the peak and at the highest f
+        let near =
+            (0..ch.len()).min_by(|&a, &b| (ch[a].f_hz / fpk).ln().abs().total_cmp(&(ch[b].f_hz / fpk).ln().abs()));
+        if let (Some(a), true) = (near, fpk.is_finite()) {
+            let b = ch.len() - 1;
+            if a < b {
+                let share = |c: &Channels| {
+                    let t = c.damp_n.mean + c.stick.mean + c.sliding.mean;
+                    [c.damp_n.mean / t, c.stick.mean / t, c.sliding.mean / t]
+                };
+                let (sa, sb) = (share(&ch[a]), share(&ch[b]));
+                let names = ["normal damping", "sticking tangential losses", "sliding"];
+                let grow = (0..3).max_by(|&x, &y| (sb[x] - sa[x]).total_cmp(&(sb[y] - sa[y]))).unwrap();
+                para.push(format!(
+                    "at gamma_n = {gm:.1e}, from {:.0} Hz (nearest the peak) to {:.0} Hz {} grows from {:.0}% to {:.0}% \
+                     of the losses (normal damping {:.0}% -> {:.0}%, sticking {:.0}% -> {:.0}%, sliding {:.0}% -> \
+                     {:.0}%), while P_in changes by a factor {:.2}",
+                    ch[a].f_hz,
+                    ch[b].f_hz,
+                    names[grow],
+                    100.0 * sa[grow],
+                    100.0 * sb[grow],
+                    100.0 * sa[0],
+                    100.0 * sb[0],
+                    100.0 * sa[1],
+                    100.0 * sb[1],
+                    100.0 * sa[2],
+                    100.0 * sb[2],
+                    ch[b].p_in.mean / ch[a].p_in.mean
+                ));
+            }
+        }
+    }
+    if !para.is_empty() {
+        let _ = writeln!(s, "Past the peak: {}.\n", para.join("; "));
+    }
+    let mut data = Vec::new();
+    for (gm, ch, _) in &groups {
+        let pts = |m: fn(&Channels) -> Mean| ch.iter().map(|c| (c.f_hz, m(c).mean, m(c).se)).collect::<Vec<_>>();
+        data.push(crate::plot::Series { label: format!("normal damping, {gm:.0e}"), points: pts(|c| c.damp_n) });
+        data.push(crate::plot::Series { label: format!("sticking, {gm:.0e}"), points: pts(|c| c.stick) });
+        data.push(crate::plot::Series { label: format!("sliding, {gm:.0e}"), points: pts(|c| c.sliding) });
+    }
+    let fig = figdir.join(format!("{}_loss_channels.png", p.name));
+    crate::plot::render(
+        &crate::plot::Figure {
+            title: "Power lost by channel, per gamma_n",
+            x_label: "f (Hz)",
+            y_label: "power (W)",
+            log_x: true,
+            log_y: true,
+            data,
+            curves: vec![],
+        },
+        &fig,
+    )?;
+    let _ = writeln!(s, "![loss channels](figures/{})\n", fig.file_name().unwrap().to_string_lossy());
+    Ok(())
 }
 
 /// The claims table. Each claim is judged by the interval of the statistic it is about (see
@@ -1202,7 +1394,8 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     }
     let _ = writeln!(
         s,
-        "\nFits of the oscillator model (alpha = 2/3, f_k = 1895 Hz held):\n\n```\n{}```",
+        "\nFits of the oscillator model (alpha = 2/3 held; first with f_k = 1895 Hz held as well, then with f_k \
+         free, as the paper fits it):\n\n```\n{}```",
         r.fits.lines().filter(|l| !l.starts_with("wrote ")).map(|l| format!("{l}\n")).collect::<String>()
     );
     let sweeps =
@@ -1241,6 +1434,7 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
             );
         }
     }
+    write_channels(&mut s, p, r, work, &figdir)?;
     write_vane_points(&mut s, r);
     write_lammps(&mut s, p, r, &figdir)?;
     write_vane_lammps(&mut s, p, r);
