@@ -53,7 +53,8 @@ enum Cmd {
         /// Warn instead of refusing a time step the stability check finds too large
         #[arg(long)]
         allow_large_dt: bool,
-        /// Start from a state saved by `vibrodem prepare` (replaces the scenario's grains)
+        /// Start from a state: one `vibrodem prepare` saved, or a run's DIR/final.state (replaces
+        /// the scenario's grains; continues at the state's time level, --steps more steps)
         #[arg(long)]
         state: Option<PathBuf>,
         #[command(flatten)]
@@ -116,15 +117,17 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Render a state file, a run folder (its dump's last frame) or a LAMMPS dump to a PNG
+    /// Render a state file, a run folder (its dump's last frame, or its final.state when it has
+    /// no dump) or a LAMMPS dump to a PNG
     Snapshot {
-        /// State file (vibrodem prepare), run folder or dump file
+        /// State file (vibrodem prepare, a run's final.state), run folder or dump file
         input: PathBuf,
         /// PNG file to write
         #[arg(long)]
         out: PathBuf,
-        /// The scenario of the input: required for a state file; for a run folder it defaults
-        /// to the one its summary.json names; a dump without it is drawn without the container
+        /// The scenario of the input: for a run folder, or a state file in one, it defaults to
+        /// the folder's scenario.resolved.toml (else the one its summary.json names); required
+        /// for any other state file; a dump without it is drawn without the container
         #[arg(long)]
         scenario: Option<PathBuf>,
         #[command(flatten)]
@@ -242,7 +245,7 @@ fn print_run(r: &run::RunResult, gpu: &Gpu, out: &std::path::Path) {
             f["contacts"]
         );
     }
-    println!("wrote {}/series.csv, {}/summary.json", out.display(), out.display());
+    println!("wrote {0}/series.csv, {0}/summary.json, {0}/final.state", out.display());
 }
 
 fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {

@@ -115,6 +115,10 @@ pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<P
         (ke, body_z) = settle(&mut sim, &free, &mut bar, "lowering the lid", &mut steps)?;
         state = sim.snapshot(&free, 0, "")?;
     }
+    // a prepared bed is at time level 0 of the runs that start from it (the settling steps are
+    // not their time: the container was at rest)
+    state.step = 0;
+    state.forces.clear();
     state.info = format!(
         "prepared from {} ({}) in {steps} steps of {:e} s; kinetic energy {ke:.3e} J",
         scene.source, scene.name, scene.prepare.dt_s

@@ -6,10 +6,17 @@
 //! - checkpoint.bin every --checkpoint-every steps (atomic); removed when the run succeeds;
 //! - dump.lammpstrj[.gz] grows as dump.lammpstrj[.gz].partial (a resumed run truncates it to
 //!   the checkpoint's length) and takes its name when the run succeeds;
-//! - series.csv and summary.json, written only when the run has succeeded.
+//! - final.state (the grains, bodies and tangential histories at the last step, in the format
+//!   `vibrodem prepare` writes, with the time level reached), series.csv and summary.json,
+//!   written (atomically) only when the run has succeeded: `run --state DIR/final.state`
+//!   continues the packing, `snapshot DIR` draws it when there is no dump, `export` reads it.
 //!
-//! A run that fails with an error leaves no result file; a run that is killed leaves its
-//! checkpoint and partial dump for resuming.
+//! A run that starts from a state continues at the state's time level: `--steps N` (or
+//! run.steps) are N more steps, from level s to s + N, so that the walls' drive phase, the sample
+//! times and the list-build period carry on as in one run of s + N steps.
+//!
+//! A run that fails with an error leaves no result file (one that went unstable leaves
+//! last_good.state); a run that is killed leaves its checkpoint and partial dump for resuming.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -58,6 +65,8 @@ pub struct RunResult {
 pub const RESOLVED: &str = "scenario.resolved.toml";
 pub const RUN_JSON: &str = "run.json";
 pub const CHECKPOINT: &str = "checkpoint.bin";
+/// The state a successful run ends with.
+pub const FINAL: &str = "final.state";
 
 fn partial(p: &Path) -> PathBuf {
     let mut n = p.file_name().map(|n| n.to_os_string()).unwrap_or_default();
@@ -129,7 +138,12 @@ pub fn resume(gpu: &Gpu, dir: &Path, progress: bool) -> Result<RunResult> {
         None => None,
     };
     if dir.join("summary.json").exists() && !dir.join(CHECKPOINT).exists() {
-        bail!(bad(format!("{}: this run has finished (summary.json is there); nothing to resume", dir.display())));
+        bail!(bad(format!(
+            "{}: this run has finished (summary.json is there); nothing to resume. To go on from where it \
+             ended: vibrodem run SCENARIO --state {} --out NEW_FOLDER",
+            dir.display(),
+            dir.join(FINAL).display()
+        )));
     }
     let ckpt = match dir.join(CHECKPOINT).exists() {
         true => Some(Checkpoint::load(&dir.join(CHECKPOINT), &[provenance::scenario_hash(&scene)])?),
@@ -151,9 +165,23 @@ fn begin(scene: &Scene, opt: &RunOptions) -> Result<()> {
             bail!(crate::error::BadInput(format!("{name} must be >= 1 (steps)")));
         }
     }
+    if let Some(st) = &opt.state {
+        let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        };
+        let parent = st.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if st.file_name().is_some_and(|n| n == FINAL) && same(parent, &opt.out_dir) {
+            bail!(crate::error::BadInput(format!(
+                "--state {}: the run would replace the state it starts from (and could not be resumed): give \
+                 another --out",
+                st.display()
+            )));
+        }
+    }
     std::fs::create_dir_all(&opt.out_dir)
         .with_context(|| format!("cannot create output folder {}", opt.out_dir.display()))?;
-    for stale in [CHECKPOINT, LAST_GOOD, "series.csv", "summary.json"] {
+    for stale in [CHECKPOINT, LAST_GOOD, FINAL, "series.csv", "summary.json"] {
         let _ = std::fs::remove_file(opt.out_dir.join(stale));
     }
     files::write_atomic(&opt.out_dir.join(RESOLVED), scene.resolved.as_bytes())?;
@@ -187,9 +215,18 @@ fn execute(
     opt: &RunOptions,
 ) -> Result<RunResult> {
     let steps = opt.steps.unwrap_or(scene.steps);
+    // a state continues at its time level: `steps` more steps from there
+    let first_step = start.map_or(0, |s| s.step);
+    let end = first_step + steps;
+    if end > u32::MAX as u64 {
+        bail!(crate::error::BadInput(format!(
+            "the state is at step {first_step}; {steps} more would pass the {} steps a run may reach",
+            u32::MAX
+        )));
+    }
     let path = |name: &str| opt.out_dir.join(name);
     let t_setup = Instant::now();
-    let mut sim = Simulation::with_states(gpu, std::slice::from_ref(scene), start.as_slice())?;
+    let mut sim = Simulation::continuing(gpu, std::slice::from_ref(scene), start.as_slice())?;
     let resumed_from = ckpt.as_ref().map(|c| c.step);
     let mut series = match &ckpt {
         Some(c) => {
@@ -244,9 +281,9 @@ fn execute(
         // the GPU's state at the last tick that passed its checks: written out as
         // last_good.state if the run goes unstable, so the moment before can be inspected
         *last_good = Some((sim.step, sim.gpu_state()?));
-        while sim.step < steps {
+        while sim.step < end {
             let next = |every: Option<u64>| every.map(|e| (sim.step / e + 1) * e).unwrap_or(u64::MAX);
-            let stop = steps
+            let stop = end
                 .min(next(opt.dump_every))
                 .min(next(opt.checkpoint_every))
                 .min(next(Some(tick)))
@@ -262,7 +299,7 @@ fn execute(
                 f.capture(gpu, &sim, std::slice::from_ref(scene), &frames_dir, sim.step)?;
             }
             if let Some(every) = opt.checkpoint_every {
-                if sim.step % every == 0 && sim.step < steps {
+                if sim.step % every == 0 && sim.step < end {
                     if let Some(d) = &mut dump {
                         d.file.sync_data()?;
                     }
@@ -279,7 +316,7 @@ fn execute(
             if sim.step % tick == 0 {
                 *last_good = Some((sim.step, sim.gpu_state()?));
             }
-            bar.update(sim.step, "");
+            bar.update(sim.step - first_step, "");
         }
         bar.finish();
         // the frames' rendering is not the engine's time
@@ -326,6 +363,8 @@ fn execute(
         "grains": scene.particles.len(),
         "body_members": scene.n_members(),
         "steps": steps,
+        "first_step": first_step,
+        "last_step": end,
         "resumed_from_step": resumed_from,
         "dt_s": scene.dt_s,
         "simulated_time_s": steps as f64 * scene.dt_s,
@@ -341,6 +380,7 @@ fn execute(
                      "gravity": scene.effects.gravity, "walls": scene.walls.len(),
                      "energy_budget": scene.effects.energy, "floor_collisions": scene.effects.floor_count },
         "positions": format!("{:?}", scene.positions).to_lowercase(),
+        "final_state": FINAL,
         "final": last.as_ref().map(|s| {
             let mut m = serde_json::Map::new();
             m.insert("step".into(), json!(s.step));
@@ -350,11 +390,13 @@ fn execute(
         }),
     });
     let csv = output::series_csv(&fields, std::slice::from_ref(&series));
+    let fin = sim.snapshot(scene, 0, &format!("final state of {} ({}) at step {end}", scene.source, scene.name))?;
     if let Some(d) = dump.take() {
         d.file.sync_all().ok();
         std::fs::rename(&d.path, &dump_fin)
             .with_context(|| format!("cannot rename {} to {}", d.path.display(), dump_fin.display()))?;
     }
+    crate::state::save(&path(FINAL), &fin)?;
     files::write_atomic(&path("series.csv"), csv.as_bytes())?;
     files::write_atomic(&path("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     let _ = std::fs::remove_file(path(CHECKPOINT));

@@ -1,5 +1,15 @@
-//! Saved states (`vibrodem prepare` writes them, `run --state` starts from them): the grains,
-//! the bodies and every contact's tangential history, so that a run continues the packing exactly.
+//! Saved states (`vibrodem prepare` writes them, every run ends with one in DIR/final.state,
+//! `run --state` starts from them): the grains, the bodies, every contact's tangential history
+//! and the time level, so that a run continues the packing.
+//!
+//! The time level (`step`, in the header) is 0 for a prepared bed (its settling is not the run's
+//! time: the container was at rest). A run's final.state records the level the run reached and
+//! the force and torque on every sphere there (the velocity Verlet step needs the forces of the
+//! level it starts from, and the ones recomputed from the saved state differ in the last bits
+//! where a contact slides at its Coulomb limit); `run --state` continues from it: the walls'
+//! drive phase, the sample times and the list-build period carry on, and the grains follow
+//! bitwise the path of one longer run on the same adapter. Files written before the level and
+//! the forces were recorded read as level 0 without forces (recomputed on loading).
 //!
 //! File layout (little endian): the line `VIBRODEM-STATE <version>`, one line of JSON (counts,
 //! material names, provenance), then the binary payload, then `END` and a 64-bit FNV-1a checksum of
@@ -63,6 +73,11 @@ pub struct State {
     pub walls: Vec<WallHistory>,
     pub n_walls: usize,
     pub info: String,
+    /// Time level of the state (t = step * run.dt_s): 0 for a prepared bed.
+    pub step: u64,
+    /// Force (N) and torque (N m) on every sphere (grains, then body members) at that level, as
+    /// the GPU holds them (f32), or empty: recomputed from the state when a run starts.
+    pub forces: Vec<[f32; 6]>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -75,6 +90,12 @@ struct Header {
     materials: Vec<String>,
     payload_bytes: usize,
     info: String,
+    /// absent in files written before it was recorded: level 0
+    #[serde(default)]
+    step: u64,
+    /// spheres with a force and torque after the wall histories (0: none; absent in older files)
+    #[serde(default)]
+    forces: usize,
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -153,6 +174,11 @@ impl State {
                 p.extend_from_slice(&v.to_le_bytes());
             }
         }
+        for f in &self.forces {
+            for v in f {
+                p.extend_from_slice(&v.to_le_bytes());
+            }
+        }
         let header = Header {
             grains: self.grains.len(),
             bodies: self.bodies.iter().map(|b| (b.name.clone(), b.members)).collect(),
@@ -162,6 +188,8 @@ impl State {
             materials: self.materials.clone(),
             payload_bytes: p.len(),
             info: self.info.clone(),
+            step: self.step,
+            forces: self.forces.len(),
         };
         let mut out = format!("{MAGIC} {VERSION}\n{}\n", serde_json::to_string(&header).unwrap()).into_bytes();
         let sum = fnv1a(&p);
@@ -229,10 +257,24 @@ impl State {
         for _ in 0..h.walls {
             walls.push(WallHistory { grain: r.u32()?, wall: r.u32()?, s_m: r.v3f()? });
         }
+        let mut forces = Vec::with_capacity(h.forces);
+        for _ in 0..h.forces {
+            forces.push([r.f32()?, r.f32()?, r.f32()?, r.f32()?, r.f32()?, r.f32()?]);
+        }
         if r.at != p.len() {
             return Err(e("payload longer than its header says".into()));
         }
-        Ok(State { materials: h.materials, grains, bodies, pairs, walls, n_walls: h.n_walls, info: h.info })
+        Ok(State {
+            materials: h.materials,
+            grains,
+            bodies,
+            pairs,
+            walls,
+            n_walls: h.n_walls,
+            info: h.info,
+            step: h.step,
+            forces,
+        })
     }
 
     pub fn load(path: &Path) -> Result<State> {
@@ -300,6 +342,7 @@ impl State {
         let gone = |i: u32| (first..first + m).contains(&i);
         let shift = |i: u32| if i >= first + m { i - m } else { i };
         let mut st = self.clone();
+        st.forces.clear(); // the body's members pushed on the grains
         st.bodies.remove(k);
         st.pairs.retain(|p| !gone(p.a) && !gone(p.b));
         for p in &mut st.pairs {
@@ -311,6 +354,7 @@ impl State {
     /// This state without wall `w` (walls after it move down by one).
     pub fn without_wall(&self, w: usize) -> State {
         let mut st = self.clone();
+        st.forces.clear(); // the wall pushed on the grains
         st.walls.retain(|h| h.wall as usize != w);
         for h in &mut st.walls {
             if h.wall as usize > w {
@@ -356,6 +400,8 @@ mod tests {
             walls: vec![WallHistory { grain: 1, wall: 0, s_m: [4e-8, 0.0, 0.0] }],
             n_walls: 2,
             info: "test".into(),
+            step: 4321,
+            forces: vec![[1.0, -2.0, 3.5e-7, 0.0, 1e-9, -4.0]; 5],
         }
     }
 

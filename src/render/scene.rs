@@ -243,9 +243,10 @@ fn parse_last_frame(text: &str, origin: &str) -> Result<DumpFrame> {
     Ok(DumpFrame { step, atoms })
 }
 
-/// Loads a snapshot's input: a state file (needs `scenario`), a run folder (its dump's last
-/// frame; the scenario from `scenario` or else its summary.json) or a dump file (the container
-/// only with `scenario`). Every failure is bad input naming the file.
+/// Loads a snapshot's input: a state file (needs `scenario`, unless it sits in a run folder,
+/// whose scenario.resolved.toml is then used), a run folder (its dump's last frame, or its
+/// final.state when it has no dump; the scenario from `scenario` or else the folder's) or a dump
+/// file (the container only with `scenario`). Every failure is bad input naming the file.
 pub fn load_input(input: &Path, scenario: Option<&Path>) -> Result<Frame> {
     load(input, scenario).map_err(bad_input)
 }
@@ -258,10 +259,20 @@ fn load(input: &Path, scenario: Option<&Path>) -> Result<Frame> {
         if !summary.exists() && !dump.exists() {
             bail!("{} is a folder but not a run folder (no summary.json, no dump.lammpstrj)", input.display());
         }
+        let fin = input.join(crate::run::FINAL);
+        if !dump.exists() && fin.exists() {
+            let scene = match scene {
+                Some(s) => s,
+                None => folder_scenario(input)?.map_or_else(|| run_scenario(&summary), Ok)?,
+            };
+            let st = State::load(&fin)?;
+            return Frame::from_state(&scene, &st, &fin.display().to_string());
+        }
         if !dump.exists() {
             bail!(
-                "run folder {} has no dump.lammpstrj: rerun with --dump-every N, or render a state file",
-                input.display()
+                "run folder {} has no dump.lammpstrj and no {}: rerun with --dump-every N, or render a state file",
+                input.display(),
+                crate::run::FINAL
             );
         }
         let scene = match scene {
@@ -274,6 +285,11 @@ fn load(input: &Path, scenario: Option<&Path>) -> Result<Frame> {
     let bytes = std::fs::read(input).with_context(|| format!("cannot read input {}", input.display()))?;
     let origin = input.display().to_string();
     if bytes.starts_with(crate::state::MAGIC.as_bytes()) {
+        let folder = input.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let scene = match scene {
+            Some(s) => Some(s),
+            None => folder_scenario(folder)?,
+        };
         let scene = scene.ok_or_else(|| {
             anyhow!("{origin} is a state file: pass --scenario FILE (the scenario it was prepared from) for its walls and bodies")
         })?;
@@ -289,6 +305,17 @@ fn load(input: &Path, scenario: Option<&Path>) -> Result<Frame> {
 
 fn not_input(origin: &str) -> anyhow::Error {
     anyhow!("{origin} is neither a state file (vibrodem prepare), a run folder nor a LAMMPS text dump")
+}
+
+/// The scenario a run folder recorded (scenario.resolved.toml: as run, overrides applied), if
+/// it has one.
+fn folder_scenario(dir: &Path) -> Result<Option<Scene>> {
+    let p = dir.join(crate::run::RESOLVED);
+    if !p.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
+    scenario::load_str(&text, &p.display().to_string(), Path::new("."), &[]).map(Some)
 }
 
 /// The scenario a run folder's summary.json names (as the run was given it: relative to the

@@ -180,6 +180,26 @@ impl<'g> Simulation<'g> {
     /// into the scene by `State::apply`): the bodies' motion and every contact history carry on.
     /// `states` is empty or one per replica.
     pub fn with_states(gpu: &'g Gpu, scenes: &[Scene], states: &[&State]) -> Result<Self> {
+        Self::set_up(gpu, scenes, states, 0, false)
+    }
+
+    /// As [`Simulation::with_states`], at the time level the states record (`State::step`, the
+    /// same in every replica): a run's final.state continues as one longer run would, the walls'
+    /// drive phase, the sample times and the list-build period carrying on, and the forces the
+    /// states hold (State::forces) replacing the ones recomputed from them, so that the first
+    /// half-kick is the one the longer run made.
+    pub fn continuing(gpu: &'g Gpu, scenes: &[Scene], states: &[&State]) -> Result<Self> {
+        let step = states.first().map_or(0, |s| s.step);
+        if states.iter().any(|s| s.step != step) {
+            bail!("the replicas' states are at different time levels");
+        }
+        Self::set_up(gpu, scenes, states, step, true)
+    }
+
+    fn set_up(gpu: &'g Gpu, scenes: &[Scene], states: &[&State], step: u64, forces: bool) -> Result<Self> {
+        if step > u32::MAX as u64 {
+            bail!("the state is at step {step}, past the {} steps a run may reach", u32::MAX);
+        }
         let s0 = scenes.first().ok_or_else(|| anyhow!("no scene"))?;
         pack::check_same_shape(scenes)?;
         if !states.is_empty() && states.len() != scenes.len() {
@@ -245,7 +265,7 @@ impl<'g> Simulation<'g> {
             n_bodies: s0.bodies.len(),
             dt_s: s0.dt_s,
             unit_m,
-            step: 0,
+            step,
             ids,
             layout,
             bufs,
@@ -261,7 +281,24 @@ impl<'g> Simulation<'g> {
             spec,
         };
         sim.prime()?;
+        if forces && !states.is_empty() && states.iter().all(|s| s.forces.len() == n) {
+            sim.restore_forces(states)?;
+        }
         Ok(sim)
+    }
+
+    /// Puts the states' forces and torques (laid out) in place of the ones `prime` computed, and
+    /// the bodies' totals from them.
+    fn restore_forces(&mut self, states: &[&State]) -> Result<()> {
+        let texels = |c: usize| -> Vec<f32> {
+            states.iter().flat_map(|s| s.forces.iter().flat_map(move |f| [f[c], f[c + 1], f[c + 2], 0.0])).collect()
+        };
+        self.mirror.upload(self.gpu, slot::T_FORCE, bytemuck::cast_slice(&texels(0)))?;
+        self.mirror.upload(self.gpu, slot::T_TORQUE, bytemuck::cast_slice(&texels(3)))?;
+        let level = self.step;
+        self.submit("restore forces", |sim, pass| sim.encode(pass, Pass::BodyStep, &sim.imm(level, 0)));
+        self.check_status(&[])?;
+        Ok(())
     }
 
     fn stride_of(spec: &Specialisation) -> usize {
@@ -696,6 +733,14 @@ impl<'g> Simulation<'g> {
             walls,
             n_walls: nw,
             info: info.to_string(),
+            step: self.step,
+            forces: (0..n)
+                .map(|i| {
+                    let g = st[replica][i];
+                    let (f, t) = (g.f_n.map(|x| x as f32), g.tau_n_m.map(|x| x as f32));
+                    [f[0], f[1], f[2], t[0], t[1], t[2]]
+                })
+                .collect(),
         })
     }
 

@@ -126,6 +126,11 @@ impl Layout {
             if st.grains.len() == n {
                 st.grains = self.order[r].iter().map(|&i| st.grains[i as usize].clone()).collect();
             }
+            if st.forces.len() >= n {
+                let mut f: Vec<[f32; 6]> = self.order[r].iter().map(|&i| st.forces[i as usize]).collect();
+                f.extend_from_slice(&st.forces[n..]);
+                st.forces = f;
+            }
             for p in &mut st.pairs {
                 *p = PairHistory::oriented(map(p.a), map(p.b), p.s_m);
             }

@@ -1,0 +1,137 @@
+//! A run folder is complete: every successful run ends with DIR/final.state, which `snapshot`
+//! draws, `export` reads, and `run --state` continues as one longer run would.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use vibrodem::state::State;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vibrodem"))
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vibrodem-runfolder-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SMALL: &str = include_str!("data/small_bed.toml");
+
+/// `vibrodem run` on `scen` (None: the bundled default scene).
+fn run(args: &[&str], scen: Option<&Path>, out: &Path) {
+    let o = bin().arg("run").args(scen).arg("--out").arg(out).args(args).output().unwrap();
+    assert!(o.status.success(), "run {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn series(dir: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    text.lines().map(|l| l.split(',').map(str::to_string).collect()).collect()
+}
+
+/// N steps, then N more from DIR/final.state, give bitwise the grains, bodies and tangential
+/// histories of one run of 2N steps on the same adapter: the state carries the time level, so
+/// the floor's drive phase, the sample times and the list-build period carry on, and it holds the
+/// forces of that level, which the first half-kick uses. What differs is the first sample of the
+/// continued run (see below) and the run's own counters in summary.json.
+#[test]
+fn a_run_continued_from_its_final_state_gives_the_grains_of_one_longer_run() {
+    let d = tmpdir("continue");
+    let (a, b, c) = (d.join("a"), d.join("b"), d.join("c"));
+    // the bundled default scene: 400 frictional grains poured into a box whose floor vibrates at
+    // 100 Hz; after 10000 steps (0.05 s) they are landing, hundreds of contacts with tangential
+    // histories, the floor mid-cycle (10000 steps are 5 periods and a list period of 4 divides
+    // neither 10000 + 1 nor the rebuild levels)
+    let n = 10_000u64;
+    run(&["--steps", &n.to_string()], None, &a);
+    let fa = a.join("final.state");
+    let sa = State::load(&fa).unwrap();
+    assert_eq!(sa.step, n, "final.state records the time level it was written at");
+    eprintln!("at step {n}: {} pair and {} wall histories", sa.pairs.len(), sa.walls.len());
+    assert!(sa.pairs.len() >= 20 && sa.walls.len() >= 20, "the test needs contacts with histories");
+    let st = fa.to_str().unwrap();
+    run(&["--steps", &n.to_string(), "--state", st], None, &b);
+    run(&["--steps", &(2 * n).to_string()], None, &c);
+    let (sb, sc) = (State::load(&b.join("final.state")).unwrap(), State::load(&c.join("final.state")).unwrap());
+    assert_eq!((sb.step, sc.step), (2 * n, 2 * n));
+    assert_eq!(sb.grains.len(), sc.grains.len());
+    for (g, h) in sb.grains.iter().zip(&sc.grains) {
+        assert_eq!(g, h, "grain {} differs between 400 + 400 steps and 800 steps", g.id);
+    }
+    assert_eq!(sb.bodies, sc.bodies);
+    assert_eq!(sb.pairs, sc.pairs, "pair histories differ");
+    assert_eq!(sb.walls, sc.walls, "wall histories differ");
+    // the state continued exactly moves differently from one restarted at level 0
+    assert_ne!(sa.grains, sc.grains);
+
+    // the series: the continued run samples at the levels the long run does, n..=2n, with
+    // the same values but for the energy accounts (a state does not carry them)
+    let (rb, rc) = (series(&b), series(&c));
+    let head = &rb[0];
+    assert_eq!(head, &rc[0]);
+    let t = head.iter().position(|h| h == "step").expect("a step column");
+    let from = rc.iter().position(|r| r[t] == n.to_string()).expect("the long run samples step n");
+    assert_eq!(rb.len() - 1, rc.len() - from, "the continued run samples levels n..=2n");
+    // the continued run's first sample (level n) differs in what the step that reached level n
+    // measured: the accounts since the previous sample (none before it: zero) and the walls'
+    // forces (recomputed from the state, where the longer run's came from the contact pass of
+    // that step, which also advanced the histories); every later sample is the same
+    let accounts: Vec<usize> =
+        (0..head.len()).filter(|&k| head[k].starts_with("E_") || head[k] == "floor_collisions").collect();
+    assert_eq!(accounts.len(), 5, "series columns: {head:?}");
+    let accounts: Vec<usize> = accounts
+        .into_iter()
+        .chain((0..head.len()).filter(|&k| head[k].starts_with("wall") && head[k].ends_with("_N")))
+        .collect();
+    for (row, (x, y)) in rb[1..].iter().zip(&rc[from..]).enumerate() {
+        for k in (0..head.len()).filter(|k| row > 0 || !accounts.contains(k)) {
+            assert_eq!(x[k], y[k], "column {} at step {}", head[k], x[t]);
+        }
+    }
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(b.join("summary.json")).unwrap()).unwrap();
+    assert_eq!((summary["first_step"].as_u64(), summary["last_step"].as_u64()), (Some(n), Some(2 * n)));
+    assert_eq!(summary["steps"].as_u64(), Some(n));
+
+    // a finished run is not resumed, and the message says how to go on
+    let o = bin().arg("run").arg("--resume").arg(&a).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("final.state") && err.contains("--state"), "{err}");
+    // continuing into the folder of the state would replace it: refused, nothing touched
+    let before = std::fs::read(&fa).unwrap();
+    let o = bin().arg("run").args(["--steps", "10", "--state", st, "--out"]).arg(&a).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("another --out"), "{err}");
+    assert_eq!(std::fs::read(&fa).unwrap(), before);
+}
+
+/// `snapshot DIR` draws final.state when the run wrote no dump (the scenario from the folder),
+/// a final.state in a run folder needs no --scenario, and `export` reads it.
+#[test]
+fn a_run_folder_without_a_dump_is_drawn_and_exported_from_its_final_state() {
+    let d = tmpdir("draw");
+    let scen = d.join("scene.toml");
+    std::fs::write(&scen, SMALL).unwrap();
+    let out = d.join("out");
+    run(&["--steps", "100"], Some(&scen), &out);
+    assert!(!out.join("dump.lammpstrj").exists());
+    for (input, png) in [(out.clone(), d.join("folder.png")), (out.join("final.state"), d.join("state.png"))] {
+        let o = bin().arg("snapshot").arg(&input).arg("--out").arg(&png).args(["--size", "160x120"]).output().unwrap();
+        assert!(o.status.success(), "snapshot {}: {}", input.display(), String::from_utf8_lossy(&o.stderr));
+        let img = std::fs::read(&png).unwrap();
+        assert!(img.starts_with(b"\x89PNG"), "{} is not a PNG", png.display());
+    }
+    let csv = d.join("grains.csv");
+    let o = bin().arg("export").arg(out.join("final.state")).args(["--format", "csv", "--out"]).arg(&csv).output();
+    let o = o.unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let st = State::load(&out.join("final.state")).unwrap();
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + st.grains.len());
+    // an empty folder is still refused, naming what it lacks
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = bin().arg("snapshot").arg(&empty).arg("--out").arg(d.join("x.png")).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
