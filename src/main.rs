@@ -145,7 +145,8 @@ enum Cmd {
         #[arg(long)]
         fix_fk_hz: Option<f64>,
     },
-    /// Run the paper's sweeps and write docs/reproduction.md (claims table, points, figures)
+    /// Run the paper's sweeps and write the profile's report (claims table, points, figures):
+    /// docs/reproduction-quick.md, docs/reproduction.md (standard) or docs/reproduction-full.md
     Report {
         /// The reduced profile for a CPU adapter (about 30 minutes): the same as --profile quick
         #[arg(long, conflicts_with = "profile")]
@@ -158,8 +159,14 @@ enum Cmd {
         /// Folder for states, sweeps and figures (resumable)
         #[arg(long, default_value = "out/report")]
         work: PathBuf,
-        #[arg(long, default_value = "docs/reproduction.md")]
-        out: PathBuf,
+        /// The report's file (default: the profile's own, docs/reproduction-quick.md,
+        /// docs/reproduction.md or docs/reproduction-full.md). A report written by a longer
+        /// profile is never overwritten without --force
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a report written by a longer profile
+        #[arg(long)]
+        force: bool,
         /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A,
         /// vane, lammps (K(f) of the bed without lid in both codes) or vane_lammps (the vane's
         /// <Omega> in both codes, ensembles); the last two need `lmp`. Killed, it
@@ -428,13 +435,18 @@ fn real_main() -> Result<()> {
             let report = vibrodem::model::fit_groups(&points, groups, fix_alpha, fix_fk_hz)?;
             print!("{report}");
         }
-        Cmd::Report { quick, profile, work, out, only, no_run } => {
+        Cmd::Report { quick, profile, work, out, force, only, no_run } => {
             let p = vibrodem::report::profile(if quick { "quick" } else { &profile })?;
             if let Some(part) = only.as_deref().filter(|x| !vibrodem::report::PARTS.contains(x)) {
                 return Err(vibrodem::error::bad_input(anyhow::anyhow!(
                     "report --only: `{part}` is not a sweep of the report (valid: {})",
                     vibrodem::report::PARTS.join(", ")
                 )));
+            }
+            let out = out.unwrap_or_else(|| PathBuf::from(vibrodem::report::default_out(p.name)));
+            if only.is_none() {
+                // before hours of sweeps, not after them
+                vibrodem::report::check_destination(p.name, &out, force)?;
             }
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());

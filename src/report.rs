@@ -1,13 +1,14 @@
-//! `vibrodem report`: runs the paper's sweeps, fits, draws, and writes docs/reproduction.md with a
-//! table of the claims of PHYSICS.md §5 and whether each holds. `--quick` uses the half-size bed
-//! of scenarios/quick/lid.toml, fewer points and shorter windows (each reduction is stated in the
+//! `vibrodem report`: runs the paper's sweeps, fits, draws, and writes the profile's report
+//! (docs/reproduction-quick.md, docs/reproduction.md, docs/reproduction-full.md) with a table
+//! of the claims of PHYSICS.md §5 and whether each holds. `--quick` uses the half-size bed of
+//! scenarios/quick/lid.toml, fewer points and shorter windows (each reduction is stated in the
 //! report); the full profile is the paper's bed and run lengths, for a GPU.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 
 use crate::gpu::Gpu;
 use crate::model;
@@ -98,6 +99,40 @@ pub const PARTS: [&str; 6] = ["gamma_n", "k_n", "A", "vane", "lammps", "vane_lam
 
 /// The report's profiles by name (`vibrodem report --profile NAME`).
 pub const PROFILES: [&str; 3] = ["quick", "standard", "full"];
+
+/// Where a profile's report goes unless `--out` says otherwise: each profile its own file.
+pub fn default_out(profile: &str) -> &'static str {
+    match profile {
+        "quick" => "docs/reproduction-quick.md",
+        "standard" => "docs/reproduction.md",
+        _ => "docs/reproduction-full.md",
+    }
+}
+
+/// The profile a report file was written from (its first line, `# Reproduction report (NAME
+/// profile)`), if it is one.
+pub fn report_profile(path: &Path) -> Option<&'static str> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let first = text.lines().next()?;
+    let name = first.strip_prefix("# Reproduction report (")?.strip_suffix(" profile)")?;
+    PROFILES.iter().copied().find(|p| *p == name)
+}
+
+/// Refuses to overwrite a report written from a longer profile (PROFILES runs from the shortest
+/// to the longest) unless `force`: a quick report must not replace the standard one, which took
+/// hours. Bad input, named in the message with the way out.
+pub fn check_destination(profile: &str, dest: &Path, force: bool) -> Result<()> {
+    let rank = |p: &str| PROFILES.iter().position(|x| *x == p).unwrap_or(0);
+    match report_profile(dest) {
+        Some(there) if rank(there) > rank(profile) && !force => Err(crate::error::bad_input(anyhow!(
+            "{} holds the report of the {there} profile, longer than {profile}: the {profile} report would \
+             overwrite it. Write it elsewhere with --out FILE (its own file is {}), or pass --force to overwrite",
+            dest.display(),
+            default_out(profile)
+        ))),
+        _ => Ok(()),
+    }
+}
 
 /// A profile by name: `quick` (half-size bed, minutes on a CPU adapter), `standard` (the paper's
 /// bed and lid, fewer points, windows long enough for the block-error plateau: hours on a CPU
