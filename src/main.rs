@@ -200,6 +200,13 @@ enum Cmd {
     },
     /// List the adapters wgpu can see
     Adapters,
+    /// Print the reference of every scenario key (unit, default, valid range) as markdown:
+    /// docs/scenarios.md is its output
+    ScenarioDoc {
+        /// Write it to this file instead of printing it
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Time the step on this adapter: the default scene and variants, side by side, as ratios
     Bench {
         /// Timed steps per configuration (after a quarter as many for warm-up)
@@ -572,6 +579,16 @@ fn real_main() -> Result<()> {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             let rows = vibrodem::bench::run(&gpu, steps)?;
             print!("{}", vibrodem::bench::table(&gpu, &rows));
+        }
+        Cmd::ScenarioDoc { out } => {
+            let text = scenario::keys::markdown();
+            match out {
+                Some(p) => {
+                    vibrodem::files::write_atomic(&p, text.as_bytes())?;
+                    println!("wrote {}", p.display());
+                }
+                None => print!("{text}"),
+            }
         }
         Cmd::Adapters => {
             let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());

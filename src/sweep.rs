@@ -159,19 +159,15 @@ pub struct Plan {
 pub fn plan(file: &ScenarioFile, origin: &str) -> Result<Plan> {
     let s = file.sweep.clone().unwrap_or_default();
     let p = Plan {
-        transient_s: s.transient_s.unwrap_or(0.1),
-        window_s: s.window_s.unwrap_or(0.5),
+        transient_s: s.transient_s.unwrap_or(scenario::keys::DEFAULT_SWEEP_TRANSIENT_S),
+        window_s: s.window_s.unwrap_or(scenario::keys::DEFAULT_SWEEP_WINDOW_S),
         tracers: s.tracers.unwrap_or(DEFAULT_TRACERS),
-        batch: s.batch.unwrap_or(16),
+        batch: s.batch.unwrap_or(scenario::keys::DEFAULT_SWEEP_BATCH),
     };
-    if !(p.transient_s >= 0.0) {
-        return Err(scenario::key_error(origin, "sweep.transient_s", p.transient_s, "must be >= 0 (s)"));
-    }
-    if !(p.window_s > 0.0) {
-        return Err(scenario::key_error(origin, "sweep.window_s", p.window_s, "must be > 0 (s)"));
-    }
-    if p.batch == 0 {
-        return Err(scenario::key_error(origin, "sweep.batch", 0, "must be >= 1"));
+    for (k, v) in
+        [("sweep.transient_s", p.transient_s), ("sweep.window_s", p.window_s), ("sweep.batch", p.batch as f64)]
+    {
+        scenario::keys::check(origin, k, k, v)?;
     }
     Ok(p)
 }

@@ -68,3 +68,45 @@ fn each_report_profile_writes_its_own_file_and_spares_a_longer_ones() {
     ok(report(&d, &["--quick", "--force"], Some(&standard)), "--force");
     assert_eq!(first_line(&standard), "# Reproduction report (quick profile)");
 }
+
+/// docs/scenarios.md is the output of `vibrodem scenario-doc`, byte for byte.
+#[test]
+fn docs_scenarios_md_is_the_generated_reference() {
+    let text = ok(bin().arg("scenario-doc").output().unwrap(), "scenario-doc");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scenarios.md");
+    let file = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        text == file,
+        "docs/scenarios.md is not the output of `vibrodem scenario-doc` (the scenario keys changed?): regenerate \
+         it with `cargo run --release -- scenario-doc --out docs/scenarios.md`"
+    );
+    assert!(text.lines().filter(|l| l.starts_with("| `")).count() >= 60, "too few keys");
+}
+
+/// A value out of range is refused with the range docs/scenarios.md gives for its key.
+#[test]
+fn a_bad_value_is_refused_with_the_range_the_reference_gives() {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scenarios.md")).unwrap();
+    let valid = |key: &str| -> String {
+        let row = doc.lines().find(|l| l.starts_with(&format!("| `{key}` |"))).unwrap_or_else(|| panic!("no {key}"));
+        row.split(" | ").nth(4).unwrap().to_string()
+    };
+    let scen = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small_bed.toml");
+    for (set, shown, key) in [
+        ("run.max_overlap_ratio=1.5", "run.max_overlap_ratio", "run.max_overlap_ratio"),
+        ("materials.grain.k_n=0", "materials.grain.k_n", "materials.NAME.k_n"),
+        ("walls.0.motion.frequency_hz=-1", "walls[0].motion.frequency_hz", "walls[].motion.frequency_hz"),
+        ("particles.random.count=0", "particles.random.count", "particles.random.count"),
+        ("run.max_neighbors=2000", "run.max_neighbors", "run.max_neighbors"),
+        ("prepare.check_every=0", "prepare.check_every", "prepare.check_every"),
+    ] {
+        let o = bin().arg("check").arg(&scen).args(["--set", set]).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{set}: {err}");
+        let want = valid(key);
+        assert!(
+            err.contains("small_bed.toml") && err.contains(&format!("`{shown}`")) && err.contains(&want),
+            "{set}: the message must name the file, the key and the range `{want}`: {err}"
+        );
+    }
+}

@@ -144,22 +144,15 @@ pub fn random_box(
     obstacles: &[([f64; 3], f64)],
 ) -> Result<Vec<Particle>> {
     let k = "particles.random";
-    if r.count == 0 || r.count > 50_000_000 {
-        return Err(key_error(file, &format!("{k}.count"), r.count, "must be in 1..=50000000"));
-    }
-    if !(r.radius_m > 0.0 && r.radius_m.is_finite()) {
-        return Err(key_error(file, &format!("{k}.radius_m"), r.radius_m, "must be > 0 (m)"));
-    }
+    use super::keys::check;
+    check(file, &format!("{k}.count"), "particles.random.count", r.count as f64)?;
+    check(file, &format!("{k}.radius_m"), "particles.random.radius_m", r.radius_m)?;
     let r_hi = r.radius_max_m.unwrap_or(r.radius_m);
     if !(r_hi >= r.radius_m && r_hi.is_finite()) {
         return Err(key_error(file, &format!("{k}.radius_max_m"), r_hi, "must be >= radius_m (m)"));
     }
-    if !(r.min_gap_m >= 0.0) {
-        return Err(key_error(file, &format!("{k}.min_gap_m"), r.min_gap_m, "must be >= 0 (m)"));
-    }
-    if !(r.speed_m_s >= 0.0 && r.speed_m_s.is_finite()) {
-        return Err(key_error(file, &format!("{k}.speed_m_s"), r.speed_m_s, "must be >= 0 (m/s)"));
-    }
+    check(file, &format!("{k}.min_gap_m"), "particles.random.min_gap_m", r.min_gap_m)?;
+    check(file, &format!("{k}.speed_m_s"), "particles.random.speed_m_s", r.speed_m_s)?;
     let mass_of: Box<dyn Fn(f64) -> f64> = match (r.mass_kg, r.density_kg_m3) {
         (Some(m), None) if m > 0.0 => Box::new(move |_| m),
         (None, Some(rho)) if rho > 0.0 => {

@@ -2,6 +2,7 @@
 //! and the resolved [`Scene`] the engine runs.
 
 pub mod insert;
+pub mod keys;
 pub mod schema;
 pub mod stability;
 
@@ -366,26 +367,10 @@ fn check_vec(file: &str, key: &str, v: [f64; 3]) -> Result<()> {
     Ok(())
 }
 
-fn positive(file: &str, key: &str, v: f64, unit: &str) -> Result<()> {
-    if !(v.is_finite() && v > 0.0) {
-        return Err(key_error(file, key, v, &format!("must be > 0 ({unit})")));
-    }
-    Ok(())
-}
-
-fn non_negative(file: &str, key: &str, v: f64, unit: &str) -> Result<()> {
-    if !(v.is_finite() && v >= 0.0) {
-        return Err(key_error(file, key, v, &format!("must be >= 0 ({unit})")));
-    }
-    Ok(())
-}
-
 fn contact(file: &str, key: &str, c: &schema::ContactSection) -> Result<PairCoeffs> {
-    positive(file, &format!("{key}.k_n"), c.k_n, "Pa")?;
-    non_negative(file, &format!("{key}.k_t"), c.k_t, "Pa")?;
-    non_negative(file, &format!("{key}.gamma_n"), c.gamma_n, "1/(m s)")?;
-    non_negative(file, &format!("{key}.gamma_t"), c.gamma_t, "1/(m s)")?;
-    non_negative(file, &format!("{key}.mu"), c.mu, "dimensionless")?;
+    for (name, v) in [("k_n", c.k_n), ("k_t", c.k_t), ("gamma_n", c.gamma_n), ("gamma_t", c.gamma_t), ("mu", c.mu)] {
+        keys::check(file, &format!("{key}.{name}"), &format!("materials.NAME.{name}"), v)?;
+    }
     if c.mu > 0.0 && c.k_t == 0.0 {
         return Err(key_error(file, &format!("{key}.k_t"), c.k_t, "must be > 0 (Pa) when mu > 0"));
     }
@@ -412,8 +397,8 @@ fn resolve(f: ScenarioFile, file: &str, base_dir: &Path) -> Result<Scene> {
     let member_r = bodies.iter().flat_map(|b| b.members.iter().map(|m| m.1));
     let r_max = particles.iter().map(|p| p.radius_m).chain(member_r.clone()).fold(0.0, f64::max);
     let r_min = particles.iter().map(|p| p.radius_m).chain(member_r).fold(f64::INFINITY, f64::min);
-    let skin_m = f.run.skin_m.unwrap_or(0.2 * r_max);
-    positive(file, "run.skin_m", skin_m, "m")?;
+    let skin_m = f.run.skin_m.unwrap_or(keys::DEFAULT_SKIN_OF_RADIUS * r_max);
+    keys::check(file, "run.skin_m", "run.skin_m", skin_m)?;
     let max_neighbors = capacity(&f.run, file, r_max, r_min, skin_m)?;
 
     let any_friction = pairs.iter().any(|p| p.mu > 0.0 && p.k_t > 0.0);
@@ -464,20 +449,18 @@ struct RunKeys {
 
 fn resolve_run(f: &ScenarioFile, file: &str) -> Result<RunKeys> {
     let run = &f.run;
-    positive(file, "run.dt_s", run.dt_s, "s")?;
-    if run.steps == 0 {
-        return Err(key_error(file, "run.steps", 0, "must be >= 1"));
+    for (k, v) in [
+        ("run.dt_s", run.dt_s),
+        ("run.steps", run.steps as f64),
+        ("run.sample_every", run.sample_every as f64),
+        ("run.max_overlap_ratio", run.max_overlap_ratio),
+    ] {
+        keys::check(file, k, k, v)?;
     }
-    if run.sample_every == 0 {
-        return Err(key_error(file, "run.sample_every", 0, "must be >= 1 (steps)"));
-    }
-    if run.steps > u32::MAX as u64 {
-        return Err(key_error(file, "run.steps", run.steps, &format!("must be <= {} per run", u32::MAX)));
+    if let Some(v) = run.impact_speed_m_s {
+        keys::check(file, "run.impact_speed_m_s", "run.impact_speed_m_s", v)?;
     }
     check_vec(file, "run.gravity_m_s2", run.gravity_m_s2)?;
-    if !(run.max_overlap_ratio > 0.0 && run.max_overlap_ratio < 1.0) {
-        return Err(key_error(file, "run.max_overlap_ratio", run.max_overlap_ratio, "must be in (0, 1)"));
-    }
     check_vec(file, "domain.lo_m", f.domain.lo_m)?;
     check_vec(file, "domain.hi_m", f.domain.hi_m)?;
     if (0..3).any(|k| f.domain.hi_m[k] <= f.domain.lo_m[k]) {
@@ -539,10 +522,8 @@ fn material_index(file: &str, names: &[String], key: &str, m: &str) -> Result<us
 
 fn resolve_motion(file: &str, key: &str, m: Option<&schema::MotionSection>) -> Result<Option<Motion>> {
     let Some(m) = m else { return Ok(None) };
-    non_negative(file, &format!("{key}.motion.amplitude_m"), m.amplitude_m, "m")?;
-    non_negative(file, &format!("{key}.motion.frequency_hz"), m.frequency_hz, "Hz")?;
-    if !m.phase_rad.is_finite() {
-        return Err(key_error(file, &format!("{key}.motion.phase_rad"), m.phase_rad, "must be finite (rad)"));
+    for (k, v) in [("amplitude_m", m.amplitude_m), ("frequency_hz", m.frequency_hz), ("phase_rad", m.phase_rad)] {
+        keys::check(file, &format!("{key}.motion.{k}"), &format!("walls[].motion.{k}"), v)?;
     }
     let axis = unit(file, &format!("{key}.motion.axis"), m.axis)?;
     Ok(Some(Motion { amplitude_m: m.amplitude_m, frequency_hz: m.frequency_hz, phase_rad: m.phase_rad, axis }))
@@ -571,13 +552,11 @@ fn resolve_walls(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<W
                 (WallKind::Plane, unit(file, &format!("{key}.normal"), *normal)?)
             }
             schema::WallSection::Cylinder { radius_m, axis, .. } => {
-                positive(file, &format!("{key}.radius_m"), *radius_m, "m")?;
+                keys::check(file, &format!("{key}.radius_m"), "walls[].radius_m", *radius_m)?;
                 (WallKind::Cylinder { radius_m: *radius_m }, axis_of(axis)?)
             }
             schema::WallSection::Cone { half_angle_deg: ha, axis, apex_up, .. } => {
-                if !(*ha > 0.0 && *ha <= 90.0) {
-                    return Err(key_error(file, &format!("{key}.half_angle_deg"), ha, "must be in (0, 90] (deg)"));
-                }
+                keys::check(file, &format!("{key}.half_angle_deg"), "walls[].half_angle_deg", *ha)?;
                 if *ha == 90.0 {
                     (WallKind::Plane, axis_of(axis)?) // a flat floor: the plane through the apex
                 } else {
@@ -601,8 +580,8 @@ fn resolve_bodies(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<
         let key = format!("bodies[{k}]");
         let c = b.common();
         check_vec(file, &format!("{key}.center_m"), c.center_m)?;
-        positive(file, &format!("{key}.sphere_radius_m"), c.sphere_radius_m, "m")?;
-        positive(file, &format!("{key}.mass_kg"), c.mass_kg, "kg")?;
+        keys::check(file, &format!("{key}.sphere_radius_m"), "bodies[].sphere_radius_m", c.sphere_radius_m)?;
+        keys::check(file, &format!("{key}.mass_kg"), "bodies[].mass_kg", c.mass_kg)?;
         let material = material_index(file, names, &format!("{key}.material"), c.material)?;
         let members = match b {
             schema::BodySection::Disc { disc_radius_m: d, .. } => {
@@ -612,12 +591,14 @@ fn resolve_bodies(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<
                 Body::disc_members(*d, c.sphere_radius_m)
             }
             schema::BodySection::Vane { rows, columns, .. } => {
-                if *rows == 0 || *columns == 0 || rows * columns > 100_000 {
+                keys::check(file, &format!("{key}.rows"), "bodies[].rows", *rows as f64)?;
+                keys::check(file, &format!("{key}.columns"), "bodies[].columns", *columns as f64)?;
+                if (*rows as u64) * (*columns as u64) > keys::MAX_BODY_SPHERES as u64 {
                     return Err(key_error(
                         file,
                         &format!("{key}.rows/columns"),
                         format!("{rows} x {columns}"),
-                        "must be >= 1 and at most 100000 spheres",
+                        &format!("must be at most {} spheres", keys::MAX_BODY_SPHERES),
                     ));
                 }
                 Body::vane_members(*rows, *columns, c.sphere_radius_m)
@@ -637,7 +618,7 @@ fn resolve_bodies(f: &ScenarioFile, file: &str, names: &[String]) -> Result<Vec<
                         "a rotating body needs inertia_kg_m2 > 0",
                     )
                 })?;
-                positive(file, &format!("{key}.inertia_kg_m2"), i, "kg m^2")?;
+                keys::check(file, &format!("{key}.inertia_kg_m2"), "bodies[].inertia_kg_m2", i)?;
                 i
             }
             Dof::TranslateZ | Dof::Fixed => 0.0,
@@ -725,8 +706,8 @@ fn resolve_particles(
     let mut ids = std::collections::HashSet::new();
     for (k, q) in particles.iter().enumerate() {
         let key = format!("particles[{k}] (id {})", q.id);
-        positive(file, &format!("{key}.radius_m"), q.radius_m, "m")?;
-        positive(file, &format!("{key}.mass_kg"), q.mass_kg, "kg")?;
+        keys::check(file, &format!("{key}.radius_m"), "particles.list[].radius_m", q.radius_m)?;
+        keys::check(file, &format!("{key}.mass_kg"), "particles.list[].mass_kg", q.mass_kg)?;
         check_vec(file, &format!("{key}.x_m"), q.x_m)?;
         check_vec(file, &format!("{key}.v_m_s"), q.v_m_s)?;
         check_vec(file, &format!("{key}.w_rad_s"), q.w_rad_s)?;
@@ -787,28 +768,29 @@ fn capacity(run: &schema::RunSection, file: &str, r_max: f64, r_min: f64, skin_m
     let pack = |vol: f64| (0.74 * vol / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3))).ceil() as u32;
     let est_nbr = (pack(4.0 / 3.0 * std::f64::consts::PI * (cut + r_min).powi(3)) + 8).clamp(16, 512);
     let max_neighbors = run.max_neighbors.unwrap_or(est_nbr);
-    if !(1..=1024).contains(&max_neighbors) {
-        return Err(key_error(file, "run.max_neighbors", max_neighbors, "must be in 1..=1024"));
-    }
+    keys::check(file, "run.max_neighbors", "run.max_neighbors", max_neighbors as f64)?;
     Ok(max_neighbors)
 }
 
 fn resolve_prepare(f: &ScenarioFile, file: &str, n_grains: usize) -> Result<Prepare> {
     let p = f.prepare.clone().unwrap_or_default();
     let dt = p.dt_s.unwrap_or(f.run.dt_s);
-    positive(file, "prepare.dt_s", dt, "s")?;
     let pr = Prepare {
         dt_s: dt,
-        max_steps: p.max_steps.unwrap_or(2_000_000),
-        check_every: p.check_every.unwrap_or(2000),
-        settled_ke_j: p.settled_ke_j.unwrap_or(1e-9 * n_grains.max(1) as f64),
+        max_steps: p.max_steps.unwrap_or(keys::DEFAULT_PREPARE_MAX_STEPS),
+        check_every: p.check_every.unwrap_or(keys::DEFAULT_PREPARE_CHECK_EVERY),
+        settled_ke_j: p.settled_ke_j.unwrap_or(keys::DEFAULT_SETTLED_KE_PER_GRAIN_J * n_grains.max(1) as f64),
         allow_large_dt: f.run.allow_large_dt,
         impact_speed_m_s: f.run.impact_speed_m_s,
     };
-    if pr.check_every == 0 || pr.max_steps == 0 {
-        return Err(key_error(file, "prepare.check_every / prepare.max_steps", 0, "must be >= 1 (steps)"));
+    for (k, v) in [
+        ("prepare.dt_s", dt),
+        ("prepare.max_steps", pr.max_steps as f64),
+        ("prepare.check_every", pr.check_every as f64),
+        ("prepare.settled_ke_j", pr.settled_ke_j),
+    ] {
+        keys::check(file, k, k, v)?;
     }
-    positive(file, "prepare.settled_ke_j", pr.settled_ke_j, "J")?;
     Ok(pr)
 }
 

@@ -4,6 +4,8 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use super::keys;
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
@@ -85,17 +87,18 @@ pub struct RunSection {
     pub grain_order: GrainOrderKey,
 }
 
+// the defaults are the reference's (keys.rs), which docs/scenarios.md prints
 fn default_sample_every() -> u64 {
-    100
+    keys::DEFAULT_SAMPLE_EVERY
 }
 fn default_seed() -> u64 {
-    1
+    keys::DEFAULT_SEED
 }
 fn default_gravity() -> [f64; 3] {
-    [0.0, 0.0, -9.81]
+    keys::DEFAULT_GRAVITY_M_S2
 }
 fn default_max_overlap() -> f64 {
-    0.05
+    keys::DEFAULT_MAX_OVERLAP_RATIO
 }
 /// The order of the grains in GPU memory: by grid cell along a Morton curve (neighbours close in
 /// memory), as listed, or (auto) by cell from src/sim/order.rs's CELL_ORDER_FROM grains.
@@ -242,7 +245,7 @@ pub struct MotionSection {
 }
 
 fn default_axis() -> [f64; 3] {
-    [0.0, 0.0, 1.0]
+    keys::DEFAULT_AXIS
 }
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -393,10 +396,10 @@ impl BodySection {
 }
 
 fn default_rows() -> u32 {
-    4
+    keys::DEFAULT_VANE_ROWS
 }
 fn default_columns() -> u32 {
-    10
+    keys::DEFAULT_VANE_COLUMNS
 }
 
 /// "z": translation along z only (a lid); "rot_z": rotation about the vertical axis through
