@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 
 use crate::gpu::Gpu;
 use crate::observe::field;
@@ -75,6 +75,10 @@ fn settle(
 /// lets it (and the grains under it) settle; saves the state.
 pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<Prepared> {
     let t0 = Instant::now();
+    // the state's folder first: a settling of minutes must not end in "cannot create"
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
+    }
     // the settling step is checked like run.dt_s (a sweep's points need not satisfy it)
     let rep = crate::scenario::stability::check(&settling_scene(scene), scene.prepare.impact_speed_m_s);
     if !rep.ok {
