@@ -110,3 +110,38 @@ fn a_bad_value_is_refused_with_the_range_the_reference_gives() {
         );
     }
 }
+
+/// docs/design.md's map of the code names every file of src/ and shaders/, and every file it
+/// names there exists.
+#[test]
+fn the_map_of_the_code_is_true_to_the_tree() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let design = std::fs::read_to_string(root.join("docs/design.md")).unwrap();
+    let named: Vec<String> = design
+        .split_whitespace()
+        .map(|w| w.trim_matches(|c: char| "`(),;:*".contains(c)).trim_end_matches('.').to_string())
+        .filter(|w| {
+            (w.starts_with("src/") || w.starts_with("shaders/")) && (w.ends_with(".rs") || w.ends_with(".wgsl"))
+        })
+        .collect();
+    for n in &named {
+        assert!(root.join(n).exists(), "docs/design.md names {n}, which is not in the tree");
+    }
+    fn files(dir: &Path, base: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                files(&p, base, out);
+            } else {
+                out.push(p.strip_prefix(base).unwrap().display().to_string());
+            }
+        }
+    }
+    let mut all = Vec::new();
+    files(&root.join("src"), root, &mut all);
+    files(&root.join("shaders"), root, &mut all);
+    assert!(all.len() > 50, "{all:?}");
+    for f in all {
+        assert!(named.contains(&f), "docs/design.md's map of the code does not name {f}");
+    }
+}
