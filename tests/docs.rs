@@ -111,6 +111,76 @@ fn a_bad_value_is_refused_with_the_range_the_reference_gives() {
     }
 }
 
+/// The commands of README.md's five-minute tour, in order, as written but at reduced size (few
+/// steps, short windows), from a folder holding the repository's scenarios; the ones README
+/// marks *long* or *on a GPU* are left out. Each must succeed and leave what it says.
+#[test]
+fn the_readme_tour_works_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    assert!(readme.lines().count() <= 300, "README.md has {} lines, the house rule is 300", readme.lines().count());
+    let tour = readme.split("## A five-minute tour").nth(1).expect("a tour section");
+    let tour = tour.split("\n## ").next().unwrap();
+    let (mut commands, mut para, mut skipped) = (Vec::new(), String::new(), 0);
+    for line in tour.lines() {
+        if let Some(cmd) = line.strip_prefix("    vibrodem ") {
+            if para.contains("*long*") || para.contains("*on a GPU*") {
+                skipped += 1;
+            } else {
+                commands.push(cmd.split_whitespace().map(str::to_string).collect::<Vec<_>>());
+            }
+        } else if line.trim().is_empty() {
+            if !para.is_empty() && !para.ends_with('\n') {
+                para.push('\n');
+            }
+        } else {
+            if para.ends_with('\n') {
+                para.clear();
+            }
+            para.push_str(line);
+            para.push(' ');
+        }
+    }
+    assert!(commands.len() >= 9 && skipped >= 3, "{} commands, {skipped} skipped: {commands:?}", commands.len());
+    let d = tmpdir("tour");
+    std::os::unix::fs::symlink(root.join("scenarios"), d.join("scenarios")).unwrap();
+    for mut args in commands {
+        // reduced size: a looser settling, fewer steps, shorter sweep windows
+        match args[0].as_str() {
+            "prepare" => args.extend(["--set", "prepare.settled_ke_j=1e-4"].map(String::from)),
+            "run" => {
+                for (opt, v) in [("--steps", "2000"), ("--dump-every", "1000")] {
+                    match args.iter().position(|a| a == opt) {
+                        Some(k) => args[k + 1] = v.into(),
+                        None if opt == "--steps" => args.extend([opt.to_string(), v.to_string()]),
+                        None => {}
+                    }
+                }
+            }
+            "sweep" => {
+                args.extend(["--set", "sweep.transient_s=0.005", "--set", "sweep.window_s=0.01"].map(String::from))
+            }
+            _ => {}
+        }
+        let o = bin().current_dir(&d).args(&args).output().unwrap();
+        ok(o, &format!("vibrodem {}", args.join(" ")));
+    }
+    for f in [
+        "out/tour/bed.state",
+        "out/tour/run/final.state",
+        "out/tour/run/dump.lammpstrj",
+        "out/tour/run2/final.state",
+        "out/tour/sweep/points.csv",
+        "out/tour/sweep/K_vs_f.png",
+        "out/tour/sweep/fit.json",
+        "out/tour/run.png",
+        "out/tour/top.png",
+        "out/tour/bed.vtu",
+    ] {
+        assert!(d.join(f).exists(), "the tour did not leave {f}");
+    }
+}
+
 /// docs/design.md's map of the code names every file of src/ and shaders/, and every file it
 /// names there exists.
 #[test]
