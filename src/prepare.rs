@@ -123,6 +123,7 @@ pub fn prepare(gpu: &Gpu, scene: &Scene, out: &Path, progress: bool) -> Result<P
     // not their time: the container was at rest)
     state.step = 0;
     state.forces.clear();
+    state.order.clear();
     state.info = format!(
         "prepared from {} ({}) in {steps} steps of {:e} s; kinetic energy {ke:.3e} J",
         scene.source, scene.name, scene.prepare.dt_s

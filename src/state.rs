@@ -6,10 +6,11 @@
 //! time: the container was at rest). A run's final.state records the level the run reached and
 //! the force and torque on every sphere there (the velocity Verlet step needs the forces of the
 //! level it starts from, and the ones recomputed from the saved state differ in the last bits
-//! where a contact slides at its Coulomb limit); `run --state` continues from it: the walls'
-//! drive phase, the sample times and the list-build period carry on, and the grains follow
-//! bitwise the path of one longer run on the same adapter. Files written before the level and
-//! the forces were recorded read as level 0 without forces (recomputed on loading).
+//! where a contact slides at its Coulomb limit) and the grains' order in GPU memory (src/sim/
+//! order.rs: the force sums run over lists sorted by it); `run --state` continues from it: the
+//! walls' drive phase, the sample times and the list-build period carry on, and the grains follow
+//! bitwise the path of one longer run on the same adapter. Files written before these were
+//! recorded read as level 0, without forces (recomputed on loading) and without an order.
 //!
 //! File layout (little endian): the line `VIBRODEM-STATE <version>`, one line of JSON (counts,
 //! material names, provenance), then the binary payload, then `END` and a 64-bit FNV-1a checksum of
@@ -78,6 +79,10 @@ pub struct State {
     /// Force (N) and torque (N m) on every sphere (grains, then body members) at that level, as
     /// the GPU holds them (f32), or empty: recomputed from the state when a run starts.
     pub forces: Vec<[f32; 6]>,
+    /// The grains' order in GPU memory when the state was written (layout position -> grain
+    /// index), or empty (as listed). A run that continues the state keeps it: the force sums
+    /// run over lists sorted by that position, so a fresh sort would change their last bits.
+    pub order: Vec<u32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -96,6 +101,9 @@ struct Header {
     /// spheres with a force and torque after the wall histories (0: none; absent in older files)
     #[serde(default)]
     forces: usize,
+    /// grains in the layout order after the forces (0: as listed; absent in older files)
+    #[serde(default)]
+    order: usize,
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -179,6 +187,9 @@ impl State {
                 p.extend_from_slice(&v.to_le_bytes());
             }
         }
+        for i in &self.order {
+            p.extend_from_slice(&i.to_le_bytes());
+        }
         let header = Header {
             grains: self.grains.len(),
             bodies: self.bodies.iter().map(|b| (b.name.clone(), b.members)).collect(),
@@ -190,6 +201,7 @@ impl State {
             info: self.info.clone(),
             step: self.step,
             forces: self.forces.len(),
+            order: self.order.len(),
         };
         let mut out = format!("{MAGIC} {VERSION}\n{}\n", serde_json::to_string(&header).unwrap()).into_bytes();
         let sum = fnv1a(&p);
@@ -261,8 +273,20 @@ impl State {
         for _ in 0..h.forces {
             forces.push([r.f32()?, r.f32()?, r.f32()?, r.f32()?, r.f32()?, r.f32()?]);
         }
+        let mut order = Vec::with_capacity(h.order);
+        for _ in 0..h.order {
+            order.push(r.u32()?);
+        }
         if r.at != p.len() {
             return Err(e("payload longer than its header says".into()));
+        }
+        if !order.is_empty() {
+            let mut seen = vec![false; grains.len()];
+            let perm = order.len() == grains.len()
+                && order.iter().all(|&i| (i as usize) < seen.len() && !std::mem::replace(&mut seen[i as usize], true));
+            if !perm {
+                return Err(e("its grain order is not a permutation of its grains".into()));
+            }
         }
         Ok(State {
             materials: h.materials,
@@ -274,6 +298,7 @@ impl State {
             info: h.info,
             step: h.step,
             forces,
+            order,
         })
     }
 
@@ -402,6 +427,7 @@ mod tests {
             info: "test".into(),
             step: 4321,
             forces: vec![[1.0, -2.0, 3.5e-7, 0.0, 1e-9, -4.0]; 5],
+            order: vec![1, 0],
         }
     }
 
@@ -416,5 +442,16 @@ mod tests {
         let k = bad.len() - 30;
         bad[k] ^= 1;
         assert!(State::from_bytes(&bad, "bed.state").unwrap_err().to_string().contains("checksum"));
+    }
+
+    #[test]
+    fn a_grain_order_that_is_not_a_permutation_is_refused() {
+        for order in [vec![0, 0], vec![0, 2], vec![0]] {
+            let st = State { order, ..sample() };
+            let e = State::from_bytes(&st.to_bytes(), "bed.state").unwrap_err().to_string();
+            assert!(e.contains("bed.state") && e.contains("not a permutation"), "{e}");
+        }
+        let st = State { order: Vec::new(), ..sample() };
+        assert_eq!(State::from_bytes(&st.to_bytes(), "x").unwrap(), st);
     }
 }

@@ -31,68 +31,97 @@ fn series(dir: &Path) -> Vec<Vec<String>> {
 }
 
 /// N steps, then N more from DIR/final.state, give bitwise the grains, bodies and tangential
-/// histories of one run of 2N steps on the same adapter: the state carries the time level, so
-/// the floor's drive phase, the sample times and the list-build period carry on, and it holds the
-/// forces of that level, which the first half-kick uses. What differs is the first sample of the
-/// continued run (see below) and the run's own counters in summary.json.
-#[test]
-fn a_run_continued_from_its_final_state_gives_the_grains_of_one_longer_run() {
-    let d = tmpdir("continue");
+/// histories of one run of 2N steps on the same adapter: the state carries the time level (the
+/// floor's drive phase, the sample times and the list-build period carry on), the forces of that
+/// level (which the first half-kick uses) and the grains' order in GPU memory (the force sums
+/// run over lists sorted by it). What differs is the first sample of the continued run (see
+/// below) and the run's own counters in summary.json. `extra` are options of all three runs.
+fn continued_equals_one_longer_run(name: &str, n: u64, extra: &[&str]) -> (State, State) {
+    let d = tmpdir(name);
     let (a, b, c) = (d.join("a"), d.join("b"), d.join("c"));
-    // the bundled default scene: 400 frictional grains poured into a box whose floor vibrates at
-    // 100 Hz; after 10000 steps (0.05 s) they are landing, hundreds of contacts with tangential
-    // histories, the floor mid-cycle (10000 steps are 5 periods and a list period of 4 divides
-    // neither 10000 + 1 nor the rebuild levels)
-    let n = 10_000u64;
-    run(&["--steps", &n.to_string()], None, &a);
+    let steps = |k: u64| {
+        [&["--steps".to_string(), k.to_string()][..], &extra.iter().map(|x| x.to_string()).collect::<Vec<_>>()].concat()
+    };
+    let run_s = |args: Vec<String>, out: &Path| run(&args.iter().map(String::as_str).collect::<Vec<_>>(), None, out);
+    run_s(steps(n), &a);
     let fa = a.join("final.state");
     let sa = State::load(&fa).unwrap();
     assert_eq!(sa.step, n, "final.state records the time level it was written at");
-    eprintln!("at step {n}: {} pair and {} wall histories", sa.pairs.len(), sa.walls.len());
+    eprintln!("{name}: at step {n}: {} pair and {} wall histories", sa.pairs.len(), sa.walls.len());
     assert!(sa.pairs.len() >= 20 && sa.walls.len() >= 20, "the test needs contacts with histories");
-    let st = fa.to_str().unwrap();
-    run(&["--steps", &n.to_string(), "--state", st], None, &b);
-    run(&["--steps", &(2 * n).to_string()], None, &c);
+    run_s([steps(n), vec!["--state".into(), fa.display().to_string()]].concat(), &b);
+    run_s(steps(2 * n), &c);
     let (sb, sc) = (State::load(&b.join("final.state")).unwrap(), State::load(&c.join("final.state")).unwrap());
     assert_eq!((sb.step, sc.step), (2 * n, 2 * n));
     assert_eq!(sb.grains.len(), sc.grains.len());
     for (g, h) in sb.grains.iter().zip(&sc.grains) {
-        assert_eq!(g, h, "grain {} differs between 400 + 400 steps and 800 steps", g.id);
+        assert_eq!(g, h, "{name}: grain {} differs between {n} + {n} steps and {} steps", g.id, 2 * n);
     }
     assert_eq!(sb.bodies, sc.bodies);
-    assert_eq!(sb.pairs, sc.pairs, "pair histories differ");
-    assert_eq!(sb.walls, sc.walls, "wall histories differ");
+    assert_eq!(sb.pairs, sc.pairs, "{name}: pair histories differ");
+    assert_eq!(sb.walls, sc.walls, "{name}: wall histories differ");
+    assert_eq!(sb.order, sc.order, "{name}: the layout differs");
     // the state continued exactly moves differently from one restarted at level 0
     assert_ne!(sa.grains, sc.grains);
 
-    // the series: the continued run samples at the levels the long run does, n..=2n, with
-    // the same values but for the energy accounts (a state does not carry them)
+    // the series: the continued run samples at level n, then at the levels the long run does
+    // after n, with the same values, but for what a sample measures since the previous one:
+    // - its first sample (level n) measured nothing yet: the accounts since the previous sample
+    //   are zero, and the walls' forces are recomputed from the state (the longer run's came
+    //   from the contact pass of the step that reached level n, which also advanced the histories);
+    // - where level n is not a sample level of the longer run, its next sample's accounts cover
+    //   the steps from level n, the longer run's those from its previous sample.
     let (rb, rc) = (series(&b), series(&c));
     let head = &rb[0];
     assert_eq!(head, &rc[0]);
     let t = head.iter().position(|h| h == "step").expect("a step column");
-    let from = rc.iter().position(|r| r[t] == n.to_string()).expect("the long run samples step n");
-    assert_eq!(rb.len() - 1, rc.len() - from, "the continued run samples levels n..=2n");
-    // the continued run's first sample (level n) differs in what the step that reached level n
-    // measured: the accounts since the previous sample (none before it: zero) and the walls'
-    // forces (recomputed from the state, where the longer run's came from the contact pass of
-    // that step, which also advanced the histories); every later sample is the same
     let accounts: Vec<usize> =
         (0..head.len()).filter(|&k| head[k].starts_with("E_") || head[k] == "floor_collisions").collect();
     assert_eq!(accounts.len(), 5, "series columns: {head:?}");
-    let accounts: Vec<usize> = accounts
-        .into_iter()
-        .chain((0..head.len()).filter(|&k| head[k].starts_with("wall") && head[k].ends_with("_N")))
-        .collect();
-    for (row, (x, y)) in rb[1..].iter().zip(&rc[from..]).enumerate() {
-        for k in (0..head.len()).filter(|k| row > 0 || !accounts.contains(k)) {
-            assert_eq!(x[k], y[k], "column {} at step {}", head[k], x[t]);
+    let walls: Vec<usize> = (0..head.len()).filter(|&k| head[k].starts_with("wall")).collect();
+    assert!(walls.len() >= 3, "series columns: {head:?}");
+    assert_eq!(rb[1][t], n.to_string(), "the continued run's first sample is at level n");
+    let n_sampled = rc[1..].iter().any(|r| r[t] == n.to_string());
+    let after: Vec<&Vec<String>> = rc[1..].iter().filter(|r| r[t].parse::<u64>().unwrap() > n).collect();
+    assert_eq!(rb.len() - 2, after.len(), "{name}: the continued run samples the long run's levels after n");
+    for (row, (x, y)) in rb[2..].iter().zip(after).enumerate() {
+        for k in (0..head.len()).filter(|k| row > 0 || n_sampled || !accounts.contains(k)) {
+            assert_eq!(x[k], y[k], "{name}: column {} at step {}", head[k], x[t]);
+        }
+    }
+    for k in &accounts {
+        assert_eq!(rb[1][*k].parse::<f64>().unwrap(), 0.0, "{name}: {} of the first sample", head[*k]);
+    }
+    if let Some(y) = rc[1..].iter().find(|r| r[t] == n.to_string()) {
+        for k in (0..head.len()).filter(|k| !accounts.contains(k) && !walls.contains(k)) {
+            assert_eq!(rb[1][k], y[k], "{name}: column {} at step {n}", head[k]);
         }
     }
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(b.join("summary.json")).unwrap()).unwrap();
     assert_eq!((summary["first_step"].as_u64(), summary["last_step"].as_u64()), (Some(n), Some(2 * n)));
     assert_eq!(summary["steps"].as_u64(), Some(n));
+    (sa, sb)
+}
 
+#[test]
+fn a_run_continued_from_its_final_state_gives_the_grains_of_one_longer_run() {
+    // the bundled default scene: 400 frictional grains poured into a box whose floor vibrates at
+    // 100 Hz; after 10250 steps (5.125 periods: the floor mid-cycle; a level that is not a
+    // multiple of the list-build period, 4, nor of the sample interval, 200) they are landing,
+    // with dozens of contacts with tangential histories
+    let n = 10_250u64;
+    let (sa, _) = continued_equals_one_longer_run("continue", n, &[]);
+    assert!(sa.order.is_empty(), "400 grains are laid out as listed");
+    // the same, laid out in cell order (as beds from 10000 grains are): the continued run keeps
+    // the order the first one sorted its grains in, not a fresh sort of where they are now
+    let (sa, sb) = continued_equals_one_longer_run("continue_cells", n, &["--set", "run.grain_order=cells"]);
+    assert!(!sa.order.is_empty() && sa.order == sb.order, "the continued run keeps the layout");
+
+    let d = tmpdir("continue_misc");
+    let a = d.join("a");
+    run(&["--steps", "100"], None, &a);
+    let fa = a.join("final.state");
+    let st = fa.to_str().unwrap();
     // a finished run is not resumed, and the message says how to go on
     let o = bin().arg("run").arg("--resume").arg(&a).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

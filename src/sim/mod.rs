@@ -209,7 +209,9 @@ impl<'g> Simulation<'g> {
         let r = scenes.len();
         let grid = neighbor::plan_grid(s0);
         // the grains in space order; everything below sees the scenes and states as laid out
-        let layout = order::Layout::new(scenes, &grid);
+        // a continued state keeps the order it was laid out in (forces: continuing)
+        let layout =
+            if forces { order::Layout::keeping(scenes, &grid, states) } else { order::Layout::new(scenes, &grid) };
         let (scenes, laid_states): (Vec<Scene>, Vec<Option<State>>) =
             scenes.iter().enumerate().map(|(r, s)| layout.lay_out(r, s, states.get(r).copied())).unzip();
         let states: Vec<&State> = laid_states.iter().flatten().collect();
@@ -741,6 +743,7 @@ impl<'g> Simulation<'g> {
                     [f[0], f[1], f[2], t[0], t[1], t[2]]
                 })
                 .collect(),
+            order: self.layout.recorded(replica),
         })
     }
 

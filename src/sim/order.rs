@@ -76,6 +76,28 @@ impl Layout {
         Layout { order, n_grains: scenes.first().map_or(0, |s| s.particles.len()) }
     }
 
+    /// As [`Layout::new`], but a replica whose state records the order it was laid out in
+    /// (State::order, one entry per grain) keeps that order: a continued run lays its grains
+    /// out as the run that wrote the state did.
+    pub fn keeping(scenes: &[Scene], grid: &Grid, states: &[&State]) -> Layout {
+        let mut l = Layout::new(scenes, grid);
+        for (r, st) in states.iter().enumerate() {
+            if st.order.len() == l.n_grains && l.n_grains > 0 {
+                l.order[r] = st.order.clone();
+            }
+        }
+        l
+    }
+
+    /// Layout position -> input index of replica `r`'s grains, or empty when laid out as listed.
+    pub fn recorded(&self, r: usize) -> Vec<u32> {
+        if self.is_identity(r) {
+            Vec::new()
+        } else {
+            self.order[r].clone()
+        }
+    }
+
     /// Input index of the sphere at layout position `l` of replica `r`.
     pub fn input_index(&self, r: usize, l: usize) -> usize {
         if l < self.n_grains {
