@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run a scenario (default: the bundled small vibrated bed) and write series.csv, summary.json
+    /// Run a scenario (default: the bundled small vibrated bed) and write series.csv, summary.json, final.state
     Run {
         /// Scenario TOML file; omitted: the embedded default scene
         scenario: Option<PathBuf>,
