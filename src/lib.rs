@@ -1,5 +1,5 @@
 //! vibrodem: a GPU discrete-element engine (wgpu/WGSL) for dense vibrated granular matter.
-//! See README.md for the map of the code.
+//! See docs/design.md for the design and the map of the code.
 
 // Validation writes `!(x > 0.0)` on purpose: NaN fails it, where `x <= 0.0` would let NaN through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
