@@ -113,7 +113,8 @@ fn a_bad_value_is_refused_with_the_range_the_reference_gives() {
 
 /// The commands of README.md's five-minute tour, in order, as written but at reduced size (few
 /// steps, short windows), from a folder holding the repository's scenarios; the ones README
-/// marks *long* or *on a GPU* are left out. Each must succeed and leave what it says.
+/// marks *long* or *on a GPU* are left out (the report, the selftest and the benchmark, which take
+/// minutes to hours on a CPU adapter). Each must succeed and leave what it says.
 #[test]
 fn the_readme_tour_works_as_written() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -121,11 +122,11 @@ fn the_readme_tour_works_as_written() {
     assert!(readme.lines().count() <= 300, "README.md has {} lines, the house rule is 300", readme.lines().count());
     let tour = readme.split("## A five-minute tour").nth(1).expect("a tour section");
     let tour = tour.split("\n## ").next().unwrap();
-    let (mut commands, mut para, mut skipped) = (Vec::new(), String::new(), 0);
+    let (mut commands, mut para, mut skipped) = (Vec::new(), String::new(), Vec::new());
     for line in tour.lines() {
         if let Some(cmd) = line.strip_prefix("    vibrodem ") {
             if para.contains("*long*") || para.contains("*on a GPU*") {
-                skipped += 1;
+                skipped.push(cmd.split_whitespace().next().unwrap_or("").to_string());
             } else {
                 commands.push(cmd.split_whitespace().map(str::to_string).collect::<Vec<_>>());
             }
@@ -141,7 +142,10 @@ fn the_readme_tour_works_as_written() {
             para.push(' ');
         }
     }
-    assert!(commands.len() >= 9 && skipped >= 3, "{} commands, {skipped} skipped: {commands:?}", commands.len());
+    assert!(commands.len() >= 9, "{} commands: {commands:?}", commands.len());
+    for long in ["report", "selftest", "bench"] {
+        assert!(skipped.iter().any(|c| c == long), "README's tour must mark `vibrodem {long}` *long* or *on a GPU*");
+    }
     let d = tmpdir("tour");
     std::os::unix::fs::symlink(root.join("scenarios"), d.join("scenarios")).unwrap();
     for mut args in commands {
