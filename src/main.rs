@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run a scenario (default: the bundled small vibrated bed) and write series.csv, summary.json
+    /// Run a scenario (default: the bundled small vibrated bed) and write series.csv, summary.json, final.state
     Run {
         /// Scenario TOML file; omitted: the embedded default scene
         scenario: Option<PathBuf>,
@@ -53,7 +53,8 @@ enum Cmd {
         /// Warn instead of refusing a time step the stability check finds too large
         #[arg(long)]
         allow_large_dt: bool,
-        /// Start from a state saved by `vibrodem prepare` (replaces the scenario's grains)
+        /// Start from a state: one `vibrodem prepare` saved, or a run's DIR/final.state (replaces
+        /// the scenario's grains; continues at the state's time level, --steps more steps)
         #[arg(long)]
         state: Option<PathBuf>,
         #[command(flatten)]
@@ -116,15 +117,17 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Render a state file, a run folder (its dump's last frame) or a LAMMPS dump to a PNG
+    /// Render a state file, a run folder (its dump's last frame, or its final.state when it has
+    /// no dump) or a LAMMPS dump to a PNG
     Snapshot {
-        /// State file (vibrodem prepare), run folder or dump file
+        /// State file (vibrodem prepare, a run's final.state), run folder or dump file
         input: PathBuf,
         /// PNG file to write
         #[arg(long)]
         out: PathBuf,
-        /// The scenario of the input: required for a state file; for a run folder it defaults
-        /// to the one its summary.json names; a dump without it is drawn without the container
+        /// The scenario of the input: for a run folder, or a state file in one, it defaults to
+        /// the folder's scenario.resolved.toml (else the one its summary.json names); required
+        /// for any other state file; a dump without it is drawn without the container
         #[arg(long)]
         scenario: Option<PathBuf>,
         #[command(flatten)]
@@ -142,7 +145,8 @@ enum Cmd {
         #[arg(long)]
         fix_fk_hz: Option<f64>,
     },
-    /// Run the paper's sweeps and write docs/reproduction.md (claims table, points, figures)
+    /// Run the paper's sweeps and write the profile's report (claims table, points, figures):
+    /// docs/reproduction-quick.md, docs/reproduction.md (standard) or docs/reproduction-full.md
     Report {
         /// The reduced profile for a CPU adapter (about 30 minutes): the same as --profile quick
         #[arg(long, conflicts_with = "profile")]
@@ -155,8 +159,14 @@ enum Cmd {
         /// Folder for states, sweeps and figures (resumable)
         #[arg(long, default_value = "out/report")]
         work: PathBuf,
-        #[arg(long, default_value = "docs/reproduction.md")]
-        out: PathBuf,
+        /// The report's file (default: the profile's own, docs/reproduction-quick.md,
+        /// docs/reproduction.md or docs/reproduction-full.md). A report written by a longer
+        /// profile is never overwritten without --force
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a report written by a longer profile
+        #[arg(long)]
+        force: bool,
         /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A,
         /// vane, lammps (K(f) of the bed without lid in both codes) or vane_lammps (the vane's
         /// <Omega> in both codes, ensembles); the last two need `lmp`. Killed, it
@@ -206,6 +216,13 @@ enum Cmd {
         /// Run only these checks (repeatable): numerics, grazing, non-finite, hertz, ...
         #[arg(long)]
         only: Vec<String>,
+    },
+    /// Print the reference of every scenario key (unit, default, valid range) as markdown:
+    /// docs/scenarios.md is its output
+    ScenarioDoc {
+        /// Write it to this file instead of printing it
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Time the step on this adapter: the default scene and variants, side by side, as ratios
     Bench {
@@ -259,7 +276,7 @@ fn print_run(r: &run::RunResult, gpu: &Gpu, out: &std::path::Path) {
             f["contacts"]
         );
     }
-    println!("wrote {}/series.csv, {}/summary.json", out.display(), out.display());
+    println!("wrote {0}/series.csv, {0}/summary.json, {0}/final.state", out.display());
 }
 
 fn load(path: Option<&PathBuf>, set: &[String]) -> Result<scenario::Scene> {
@@ -442,13 +459,18 @@ fn real_main() -> Result<()> {
             let report = vibrodem::model::fit_groups(&points, groups, fix_alpha, fix_fk_hz)?;
             print!("{report}");
         }
-        Cmd::Report { quick, profile, work, out, only, no_run } => {
+        Cmd::Report { quick, profile, work, out, force, only, no_run } => {
             let p = vibrodem::report::profile(if quick { "quick" } else { &profile })?;
             if let Some(part) = only.as_deref().filter(|x| !vibrodem::report::PARTS.contains(x)) {
                 return Err(vibrodem::error::bad_input(anyhow::anyhow!(
                     "report --only: `{part}` is not a sweep of the report (valid: {})",
                     vibrodem::report::PARTS.join(", ")
                 )));
+            }
+            let out = out.unwrap_or_else(|| PathBuf::from(vibrodem::report::default_out(p.name)));
+            if only.is_none() {
+                // before hours of sweeps, not after them
+                vibrodem::report::check_destination(p.name, &out, force)?;
             }
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             eprintln!("adapter: {}", gpu.describe());
@@ -574,6 +596,16 @@ fn real_main() -> Result<()> {
             let gpu = Gpu::new(cli.adapter.as_deref())?;
             let rows = vibrodem::bench::run(&gpu, steps)?;
             print!("{}", vibrodem::bench::table(&gpu, &rows));
+        }
+        Cmd::ScenarioDoc { out } => {
+            let text = scenario::keys::markdown();
+            match out {
+                Some(p) => {
+                    vibrodem::files::write_atomic(&p, text.as_bytes())?;
+                    println!("wrote {}", p.display());
+                }
+                None => print!("{text}"),
+            }
         }
         Cmd::Adapters { chosen: true } => {
             println!("{}", Gpu::new(cli.adapter.as_deref())?.describe());
