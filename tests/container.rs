@@ -61,17 +61,19 @@ fn frictionless_grain_slides_to_the_corner_and_stays() {
     let beta = (RISE / R_CYL).atan();
     // resting in the corner: touching the cylinder (rho = R_cyl - R) and the cone
     let rho_rest = R_CYL - GRAIN_R;
-    let z_rest = floor_z(rho_rest) + GRAIN_R / beta.cos() - (GRAIN_R * beta.tan()) * beta.sin() * 0.0;
+    // and the cone: its centre R from the surface line, z = floor_z(rho) + R / cos(b) (less its
+    // ~1 um static overlap)
+    let z_rest = floor_z(rho_rest) + GRAIN_R / beta.cos();
     let k_end = series[0].last().unwrap().get(field::K);
     eprintln!(
-        "grain at rho = {rho:.6} m (corner {rho_rest:.6}), z = {:.6} m, K = {k_end:.3e} J, wall contacts {}",
+        "grain at rho = {rho:.6} m (corner {rho_rest:.6}), z = {:.6} m (corner {z_rest:.6}), K = {k_end:.3e} J, wall contacts {}",
         g.x_m[2],
         series[0].last().unwrap().get(field::WALL_CONTACTS)
     );
     assert!((rho - rho_rest).abs() < 2e-5, "not at the corner");
     assert_eq!(series[0].last().unwrap().get(field::WALL_CONTACTS), 2.0, "touches cone and cylinder");
+    assert!((g.x_m[2] - z_rest).abs() < 2e-5, "not at the corner's height");
     assert!(k_end < 1e-9);
-    let _ = z_rest;
 }
 
 #[test]

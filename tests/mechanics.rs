@@ -87,6 +87,8 @@ fn settled_bed_floor_carries_its_weight() {
         100.0 * (fz / weight - 1.0)
     );
     assert!((fz / weight - 1.0).abs() < 0.005);
+    // frictionless walls with horizontal normals carry no vertical force at all
+    assert!(side < 1e-9 * weight, "the frictionless side walls carry {side:e} N of the weight");
 }
 
 /// Elastic or dissipative gas of `n` grains in a closed box, no gravity.
@@ -132,6 +134,7 @@ fn elastic_gas_conserves_energy_and_momentum() {
     let dp = (0..3).map(|a| (last.get(field::PX + a) - p0.get(field::PX + a)).abs()).fold(0.0, f64::max) / p_scale;
     eprintln!("free gas: |dP| / sum m|v| = {dp:.3e} after 2e4 steps (max {contacts_seen} contacts at a sample)");
     assert!(dp < 1e-5, "momentum not conserved: {dp:e}");
+    assert!(contacts_seen >= 1.0, "the free gas never collided: the momentum check proves nothing");
 }
 
 #[test]
