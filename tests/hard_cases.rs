@@ -147,9 +147,9 @@ fn continuing(mut s: Scene, st: &State) -> (Scene, Simulation<'static>) {
 }
 
 #[test]
-fn a_bed_at_rest_stays_at_rest() {
-    // The settled bed in a still container for 200,000 steps (0.54 s; the issue asks 1e6: 1/5
-    // of it here, for CI). No creep: over the second half every grain stays within 1 um of
+fn a_bed_at_rest_stays_at_rest_for_2e5_steps() {
+    // The settled bed in a still container for 200,000 steps (0.54 s: what CI's time allows;
+    // 1e6 steps would take 4 minutes of lavapipe). No creep: over the second half every grain stays within 1 um of
     // where it was, less than it moved in the first (what is left of the settling decays), and
     // the kinetic energy stays at its floor (below the settled threshold, 1e-7 J).
     let (s, mut sim) = continuing(apparatus(60, 0.0, 0.0, &[]), &settled());
@@ -194,9 +194,10 @@ fn funnel_or_cone(apex_up: bool, grains: &str, amp: f64) -> String {
 
 #[test]
 fn a_single_grain_follows_the_f64_reference() {
-    // One grain (a batch of one sphere: every reduction and dispatch at its smallest), dropped on
-    // the apex-up cone off its axis, bounces and rolls down: it follows the f64 reference of
-    // the same force law for 5000 steps (13.5 ms), to 1e-6 m.
+    // One grain (a batch of one sphere: every reduction and dispatch at its smallest), dropped
+    // from rest 5 mm above the apex-up cone, off its axis: it follows the f64 reference of the
+    // same force law for 5000 steps (13.5 ms, in which it falls 0.89 mm, still in flight), to
+    // 1e-6 m. Landing on the cone and rolling down it at 5/7 g sin(beta): tests/curved_walls.rs.
     let t = funnel_or_cone(true, &particle([0.004, 0.001, 0.006], [0.0; 3], [0.0; 3]), 0.0);
     let s = scene(&t);
     let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();

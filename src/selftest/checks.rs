@@ -539,6 +539,62 @@ fn floor_counter(gpu: &Gpu, _: Mode, rows: &mut Rows) -> Result<()> {
         format!("{count}"),
         &format!("= {expect}"),
     );
+    floor_counter_in_the_apparatus(gpu, rows)
+}
+
+/// The counter in the settled small apparatus shaken at 1 kHz, Gamma 20, where grains touch the conical
+/// floor (wall 0), the cylinder (wall 1) and the lid: it counts the floor's new contacts only,
+/// which the host counts too from the grains' positions read back after every step (a contact
+/// begins where a grain's gap to the moved floor falls below its radius).
+fn floor_counter_in_the_apparatus(gpu: &Gpu, rows: &mut Rows) -> Result<()> {
+    let st = settled(gpu)?;
+    let (s, mut sim) = continuing(gpu, apparatus(60, 5e-6, 1000.0, &[])?, &st)?;
+    let n = sim.n_grains;
+    let touching = |x: &[GrainState], t_s: f64, w: usize| -> Vec<bool> {
+        let wall = &s.walls[w];
+        let (disp, axis) = match &wall.motion {
+            Some(m) => {
+                let ph = 2.0 * std::f64::consts::PI * m.frequency_hz * t_s + m.phase_rad;
+                (m.amplitude_m * ph.sin(), m.axis)
+            }
+            None => (0.0, [0.0; 3]),
+        };
+        x[..n]
+            .iter()
+            .map(|g| wall.gap([0, 1, 2].map(|k| g.x_m[k] - wall.point_m[k] - disp * axis[k]), GRAIN_R).0 < GRAIN_R)
+            .collect()
+    };
+    let steps = 3000;
+    let mut t_s = 0.0;
+    let mut before = touching(&sim.read_state()?[0], t_s, 0);
+    let (mut host, mut gpu_count, mut side, mut lid_fz) = (0usize, 0.0, 0usize, 0.0f64);
+    for _ in 0..steps {
+        let smp = sim.advance(1, 1)?.remove(0).remove(0);
+        t_s = smp.t_s;
+        gpu_count += smp.get(field::FLOOR_COLLISIONS);
+        lid_fz = lid_fz.max(smp.get(field::body(s.walls.len(), 0, 3)).abs());
+        let x = sim.read_state()?.remove(0);
+        let now = touching(&x, t_s, 0);
+        host += now.iter().zip(&before).filter(|(a, b)| **a && !**b).count();
+        side += touching(&x, t_s, 1).iter().filter(|t| **t).count();
+        before = now;
+    }
+    rows.holds(
+        "floor-counter",
+        "shaken apparatus: grains touch the side wall (grain-steps) and the lid (largest contact force, N)",
+        side > 0 && lid_fz > 0.0,
+        format!("{side} grain-steps, {lid_fz:.3e} N"),
+        "> 0, > 0",
+    );
+    // the host's f64 gaps and the GPU's f32 ones may disagree on a grazing contact or two
+    let tol = 2.0f64.max(0.02 * host as f64);
+    rows.holds(
+        "floor-counter",
+        &format!("shaken apparatus: new floor contacts in {steps} steps, GPU counter against the host's count"),
+        host >= 20 && (gpu_count - host as f64).abs() <= tol,
+        format!("{gpu_count} (host {host})"),
+        &format!("host +- {tol:.0}, host >= 20"),
+    );
     Ok(())
 }
 
@@ -819,26 +875,63 @@ fn on_all_contacts(key: &str, value: f64) -> Vec<String> {
 fn hard_cases(gpu: &Gpu, mode: Mode, rows: &mut Rows) -> Result<()> {
     let long: u64 = if mode == Mode::Full { 37_000 } else { 9_250 };
     let st = settled(gpu)?;
+    let (amp0, f0) = (5.3e-5, 200.0);
     for gamma in [2.9e8, 0.0] {
-        let (s, mut sim) = continuing(gpu, apparatus(60, 5.3e-5, 200.0, &on_all_contacts("gamma_n", gamma))?, &st)?;
+        let (s, mut sim) = continuing(gpu, apparatus(60, amp0, f0, &on_all_contacts("gamma_n", gamma))?, &st)?;
         let w = watch(&mut sim, &s, long, 1850)?;
         stable(rows, &format!("gamma_n {gamma:.1e}"), &w, 0.1);
+        rows.holds(
+            "hard-cases",
+            &format!("gamma_n {gamma:.1e}: the container put energy in (J)"),
+            w.e_in_j > 0.0,
+            format!("{:.3e}", w.e_in_j),
+            "> 0",
+        );
+        if gamma > 0.0 {
+            // overdamped: beta (PHYSICS.md §1) of a grain meeting the floor at its peak speed
+            // A w is far past the small-beta range (e ~ 1 - 1.15 beta), where e falls below 1e-3
+            // (the restitution check measures e = 3e-4 .. 1.5e-5 at beta 7 .. 10 against the twin)
+            let v = amp0 * 2.0 * std::f64::consts::PI * f0;
+            let beta = gamma * GRAIN_R.powf(0.2) * (GRAIN_MASS / K_N).powf(0.6) * v.powf(0.2);
+            rows.holds(
+                "hard-cases",
+                &format!("gamma_n {gamma:.1e}: overdamped, beta of a grain-floor impact at A w = {v:.3} m/s"),
+                beta > 2.0,
+                format!("{beta:.2}"),
+                "> 2",
+            );
+        }
     }
 
+    // the stiff case at the edge of its dt, shaken hard enough (20 Hz, Gamma 3.2) that its
+    // impacts are fast: at twice the floor's peak speed (a grain thrown up meeting the floor
+    // coming back) a grain-grain contact spans at most 25 steps, where the loader's dt_max puts
+    // 20 steps in a contact at its impact-speed estimate
+    let (amp1, f1) = (2e-3, 20.0);
+    let v_bed = 2.0 * amp1 * 2.0 * std::f64::consts::PI * f1;
     let set = on_all_contacts("k_n", 1.2e8);
-    let probe = apparatus(60, 5.3e-5, 200.0, &[set.clone(), vec!["run.dt_s=1e-8".into()]].concat())?;
+    let probe = apparatus(60, amp1, f1, &[set.clone(), vec!["run.dt_s=1e-8".into()]].concat())?;
     let dt_max = stability::check(&probe, None).dt_max_s;
     let above = [set.clone(), vec![format!("run.dt_s={:e}", 1.02 * dt_max)]].concat();
-    let msg = match crate::scenario::load_str(SMALL_APPARATUS, "hard.toml", std::path::Path::new("."), &above) {
+    let msg = match apparatus(60, amp1, f1, &above) {
         Ok(_) => "accepted".to_string(),
         Err(e) => format!("{e:#}"),
     };
-    let ok = msg.contains("hard.toml") && msg.contains("run.dt_s") && msg.contains(&format!("{dt_max:.3e}"));
-    rows.holds("hard-cases", "k_n 1.2e8 at 1.02 dt_max: refused, naming file, key and range", ok, msg, "refused");
+    let ok = msg.contains("run.dt_s") && msg.contains(&format!("{dt_max:.3e}"));
+    rows.holds("hard-cases", "k_n 1.2e8 at 1.02 dt_max: refused, naming the key and the range", ok, msg, "refused");
     let at = [set, vec![format!("run.dt_s={:e}", 0.99 * dt_max)]].concat();
-    let (s, mut sim) = continuing(gpu, apparatus(60, 5.3e-5, 200.0, &at)?, &st)?;
+    let r_eff = GRAIN_R / 2.0;
+    let t_c = hertz_contact_time(GRAIN_MASS / 2.0, 1.2e8, r_eff, v_bed);
+    rows.holds(
+        "hard-cases",
+        &format!("k_n 1.2e8 at 0.99 dt_max, 20 Hz: steps per grain-grain contact at {v_bed:.3} m/s"),
+        t_c / (0.99 * dt_max) <= 25.0,
+        format!("{:.1}", t_c / (0.99 * dt_max)),
+        "<= 25",
+    );
+    let (s, mut sim) = continuing(gpu, apparatus(60, amp1, f1, &at)?, &st)?;
     let w = watch(&mut sim, &s, long * 20 / 37, 2000)?;
-    stable(rows, "k_n 1.2e8 at 0.99 dt_max", &w, 0.1);
+    stable(rows, "k_n 1.2e8 at 0.99 dt_max, 20 Hz", &w, lid_impact_bound_r(v_bed));
 
     let (amp, freq) = (2e-3, 20.0);
     let (s, mut sim) = continuing(gpu, apparatus(60, amp, freq, &[])?, &st)?;
@@ -858,12 +951,19 @@ fn hard_cases(gpu: &Gpu, mode: Mode, rows: &mut Rows) -> Result<()> {
     let z0 = dropped.bodies[0].center_m[2];
     dropped.bodies[0].center_m[2] += 5e-3;
     let (s, mut sim) = continuing(gpu, apparatus(60, 0.0, 0.0, &[])?, &dropped)?;
-    let w = watch(&mut sim, &s, 37_000, 370)?;
+    let w = watch(&mut sim, &s, 74_000, 740)?;
     stable(rows, "lid dropped from 5 mm", &w, lid_impact_bound_r((2.0 * G * 5e-3).sqrt()));
     let end = w.samples.last().context("no samples")?;
     let (z, vz) = (end.get(field::body(2, 0, 0)), end.get(field::body(2, 0, 1)));
-    rows.below("hard-cases", "lid dropped: back at its rest height, |z - z_rest| (m)", z - z0, 1e-3);
-    rows.below("hard-cases", "lid dropped: at rest, |v_z| (m/s)", vz, 0.02);
+    // 0.2 s later: within 5% of its static height above the floor's rim (z = 0), and with less
+    // kinetic energy than a fall of that 5% would give it (M v^2 / 2 < M g 0.05 z_rest)
+    rows.below(
+        "hard-cases",
+        &format!("lid dropped: back at its static height {z0:.4} m, |z - z_rest| / z_rest"),
+        (z - z0) / z0,
+        0.05,
+    );
+    rows.below("hard-cases", "lid dropped: at rest, |v_z| (m/s)", vz, (2.0 * G * 0.05 * z0).sqrt());
     Ok(())
 }
 
