@@ -995,14 +995,23 @@ fn claim_model(p: &Profile, r: &Results) -> Row {
         let start = free.params;
         let d = verdict::bootstrap(&kk, &se, 80 + j as u64, |k| peak_log_ratio(&ff, k, amp, &start, true));
         v8 = v8.and(if !edge.is_empty() { Verdict::NotResolved } else { d.within(-half_step, half_step) });
+        // in the overdamped regime only a / f_k^2 is identified: f_k then runs off with an error
+        // larger than itself
+        let fk = if free.errors[2] < 1.0 {
+            format!("{:.0} +- {:.0} Hz", free.params.f_k_hz, free.errors[2] * free.params.f_k_hz)
+        } else {
+            format!(
+                "not identified (it runs off to {:.1e} Hz; only a / f_k^2 = {:.3e} is)",
+                free.params.f_k_hz,
+                free.params.a / free.params.f_k_hz.powi(2)
+            )
+        };
         txt.push(format!(
-            "gamma_n {gm:.1e}: measured peak {edge}{} Hz; f_k free: model peak {:.0} Hz, f_k = {:.0} +- {:.0} Hz \
-             (paper {PAPER_FK_HZ:.0}), m_eff = {:.0} +- {:.0} g (paper {:.1}), chi2/dof {:.2e}, ln(model / measured) = {}; \
+            "gamma_n {gm:.1e}: measured peak {edge}{} Hz; f_k free: model peak {:.0} Hz, f_k {fk} (paper \
+             {PAPER_FK_HZ:.0}), m_eff = {:.0} +- {:.0} g (paper {:.1}), chi2/dof {:.2e}, ln(model / measured) = {}; \
              f_k held: model peak {:.0} Hz, chi2/dof {:.2e}",
             measured.show(3),
             free.peak_hz,
-            free.params.f_k_hz,
-            free.errors[2] * free.params.f_k_hz,
             free.params.m_eff_kg * 1e3,
             free.errors[3] * free.params.m_eff_kg * 1e3,
             PAPER_M_EFF_KG * 1e3,
@@ -1149,21 +1158,28 @@ fn write_channels(s: &mut String, p: &Profile, r: &Results, work: &Path, figdir:
     if !para.is_empty() {
         let _ = writeln!(s, "Past the peak: {}.\n", para.join("; "));
     }
+    // the shares of the losses (the sticking tangential channel, a few % either way, left out)
     let mut data = Vec::new();
     for (gm, ch, _) in &groups {
-        let pts = |m: fn(&Channels) -> Mean| ch.iter().map(|c| (c.f_hz, m(c).mean, m(c).se)).collect::<Vec<_>>();
-        data.push(crate::plot::Series { label: format!("normal damping, {gm:.0e}"), points: pts(|c| c.damp_n) });
-        data.push(crate::plot::Series { label: format!("sticking, {gm:.0e}"), points: pts(|c| c.stick) });
-        data.push(crate::plot::Series { label: format!("sliding, {gm:.0e}"), points: pts(|c| c.sliding) });
+        let share = |m: fn(&Channels) -> Mean| {
+            ch.iter()
+                .map(|c| {
+                    let t = c.damp_n.mean + c.stick.mean + c.sliding.mean;
+                    (c.f_hz, m(c).mean / t, m(c).se / t)
+                })
+                .collect::<Vec<_>>()
+        };
+        data.push(crate::plot::Series { label: format!("normal damping, {gm:.0e}"), points: share(|c| c.damp_n) });
+        data.push(crate::plot::Series { label: format!("sliding, {gm:.0e}"), points: share(|c| c.sliding) });
     }
     let fig = figdir.join(format!("{}_loss_channels.png", p.name));
     crate::plot::render(
         &crate::plot::Figure {
-            title: "Power lost by channel, per gamma_n",
+            title: "Share of the losses by channel, per gamma_n (1/(m s))",
             x_label: "f (Hz)",
-            y_label: "power (W)",
+            y_label: "share of the power lost",
             log_x: true,
-            log_y: true,
+            log_y: false,
             data,
             curves: vec![],
         },
