@@ -6,88 +6,21 @@
 mod common;
 use common::*;
 
-use vibrodem::observe::{field, Sample};
+use vibrodem::observe::field;
 use vibrodem::reference::Reference;
 use vibrodem::scenario::stability::{self, hertz_contact_time, hertz_max_overlap};
 use vibrodem::scenario::Scene;
+use vibrodem::selftest::checks::Watch;
 use vibrodem::sim::Simulation;
 use vibrodem::state::State;
 
 const G: f64 = 9.81;
 const PAPER_DT: f64 = 2.7e-6;
 
-/// What a watched run saw.
-#[derive(Debug, Default)]
-struct Watch {
-    /// smallest wall gap over all samples, in radii (negative: overlap)
-    worst_gap_r: f64,
-    /// smallest height of the lid's plane (its spheres' centres) above a grain centre (m); +inf
-    /// without lid. A grain nested in the hollow of three lid spheres sits 2.77 mm below it: one
-    /// that went through would be above it.
-    under_lid_m: f64,
-    /// largest grain-grain overlap, in radii
-    max_overlap_r: f64,
-    /// mechanical energy at the end minus at the start (J), and the work the container and
-    /// torques put in meanwhile (J)
-    d_mech_j: f64,
-    e_in_j: f64,
-    samples: Vec<Sample>,
-}
-
-/// Mechanical energy of a sample: grains' kinetic + potential + elastic, and each z-body's.
-fn mechanical(s: &Sample, scene: &Scene) -> f64 {
-    let mut e = s.energy();
-    let nw = scene.walls.len();
-    for (b, body) in scene.bodies.iter().enumerate() {
-        let (z, vz) = (s.get(field::body(nw, b, 0)), s.get(field::body(nw, b, 1)));
-        e += 0.5 * body.mass_kg * vz * vz + body.mass_kg * G * z;
-    }
-    e
-}
-
-/// Steps between the samples of a watched run.
-const SAMPLE: u64 = 5;
-
 /// Runs `steps` in chunks of `chunk`, checking every grain's gap to every (moving) wall and to
-/// the lid (body 0, if `lid`) after each chunk from the host's own geometry.
-fn watch(sim: &mut Simulation, scene: &Scene, steps: u64, chunk: u64, lid: bool) -> Watch {
-    let mut w = Watch { worst_gap_r: f64::INFINITY, under_lid_m: f64::INFINITY, ..Default::default() };
-    let first = sim.sample_now().unwrap().remove(0);
-    let mut done = 0;
-    while done < steps {
-        let n = chunk.min(steps - done);
-        // sampled every SAMPLE steps: a contact lasts ~100, so its peak overlap is seen to ~1%
-        let got = sim.advance(n, SAMPLE.min(n)).unwrap().remove(0);
-        done += n;
-        let last = got.last().unwrap().clone();
-        let state = sim.read_state().unwrap().remove(0);
-        for g in &state[..sim.n_grains] {
-            for x in g.x_m.iter().chain(&g.v_m_s) {
-                assert!(x.is_finite(), "a grain's position or velocity is not finite at t = {} s", last.t_s);
-            }
-            for wall in &scene.walls {
-                let (disp, axis) = match &wall.motion {
-                    Some(m) => {
-                        let ph = 2.0 * std::f64::consts::PI * m.frequency_hz * last.t_s + m.phase_rad;
-                        (m.amplitude_m * ph.sin(), m.axis)
-                    }
-                    None => (0.0, [0.0; 3]),
-                };
-                let rel = [0, 1, 2].map(|k| g.x_m[k] - wall.point_m[k] - disp * axis[k]);
-                let (h, _, _) = wall.gap(rel, GRAIN_R);
-                w.worst_gap_r = w.worst_gap_r.min((h - GRAIN_R) / GRAIN_R);
-            }
-            if lid {
-                let lid_z = last.get(field::body(scene.walls.len(), 0, 0));
-                w.under_lid_m = w.under_lid_m.min(lid_z - g.x_m[2]);
-            }
-        }
-        w.e_in_j += got.iter().map(|s| s.get(field::E_IN)).sum::<f64>();
-        w.max_overlap_r = got.iter().map(|s| s.get(field::MAX_OVERLAP) / GRAIN_R).fold(w.max_overlap_r, f64::max);
-        w.samples.extend(got);
-    }
-    w.d_mech_j = mechanical(w.samples.last().unwrap(), scene) - mechanical(&first, scene);
-    w
+/// the lid after each chunk from the host's own geometry (the selftest's watch).
+fn watch(sim: &mut Simulation, scene: &Scene, steps: u64, chunk: u64) -> Watch {
+    vibrodem::selftest::checks::watch(sim, scene, steps, chunk).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// The stability verdict every watched case must pass: `bound_r` is the stated overlap bound.
@@ -102,6 +35,7 @@ fn assert_stable(what: &str, w: &Watch, bound_r: f64, lid: bool) {
         w.d_mech_j,
         w.e_in_j
     );
+    assert!(!w.non_finite, "{what}: a grain's position or velocity is not finite");
     assert!(w.worst_gap_r > -bound_r, "{what}: a grain overlaps a wall by more than {bound_r} R");
     assert!(w.max_overlap_r < bound_r, "{what}: a grain-grain overlap exceeds {bound_r} R");
     if lid {
@@ -161,9 +95,9 @@ fn a_bed_at_rest_stays_at_rest_for_2e5_steps() {
             .fold(0.0, f64::max)
     };
     let x0 = at(&sim);
-    let w1 = watch(&mut sim, &s, 100_000, 20_000, true);
+    let w1 = watch(&mut sim, &s, 100_000, 20_000);
     let x1 = at(&sim);
-    let w2 = watch(&mut sim, &s, 100_000, 20_000, true);
+    let w2 = watch(&mut sim, &s, 100_000, 20_000);
     let x2 = at(&sim);
     let n = sim.n_grains;
     let (first, second) = (moved(&x0[..n], &x1[..n]), moved(&x1[..n], &x2[..n]));
@@ -229,7 +163,7 @@ fn grains_jammed_at_the_funnel_apex_and_in_the_floor_wall_corner_stay_put_under_
     {
         let s = scene(&funnel_or_cone(apex_up, &particle(x, [0.0; 3], [0.0; 3]), 5.3e-5));
         let mut sim = Simulation::new(gpu(), std::slice::from_ref(&s)).unwrap();
-        let w = watch(&mut sim, &s, 37_000, 1000, false);
+        let w = watch(&mut sim, &s, 37_000, 1000);
         assert_stable(what, &w, 0.1, false);
         let g = sim.read_state().unwrap()[0][0];
         let moved = (0..3).map(|k| (g.x_m[k] - x[k]).powi(2)).sum::<f64>().sqrt();

@@ -551,18 +551,7 @@ fn floor_counter_in_the_apparatus(gpu: &Gpu, rows: &mut Rows) -> Result<()> {
     let (s, mut sim) = continuing(gpu, apparatus(60, 5e-6, 1000.0, &[])?, &st)?;
     let n = sim.n_grains;
     let touching = |x: &[GrainState], t_s: f64, w: usize| -> Vec<bool> {
-        let wall = &s.walls[w];
-        let (disp, axis) = match &wall.motion {
-            Some(m) => {
-                let ph = 2.0 * std::f64::consts::PI * m.frequency_hz * t_s + m.phase_rad;
-                (m.amplitude_m * ph.sin(), m.axis)
-            }
-            None => (0.0, [0.0; 3]),
-        };
-        x[..n]
-            .iter()
-            .map(|g| wall.gap([0, 1, 2].map(|k| g.x_m[k] - wall.point_m[k] - disp * axis[k]), GRAIN_R).0 < GRAIN_R)
-            .collect()
+        x[..n].iter().map(|g| wall_gap_at(&s.walls[w], g.x_m, t_s) < GRAIN_R).collect()
     };
     let steps = 3000;
     let mut t_s = 0.0;
@@ -708,24 +697,39 @@ fn energy(gpu: &Gpu, _: Mode, rows: &mut Rows) -> Result<()> {
 
 // ------------------------------------------------------------------------------- hard cases
 
-/// What a watched run saw.
+/// What a watched run saw (tests/hard_cases.rs watches its own cases with it too).
 #[derive(Debug, Default)]
-struct Watch {
+pub struct Watch {
     /// smallest wall gap over all samples, in radii (negative: overlap)
-    worst_gap_r: f64,
+    pub worst_gap_r: f64,
     /// smallest height of the lid's plane above a grain centre (m): a grain nested in the hollow
-    /// of three lid spheres sits 2.77 mm below it; one that went through would be above it
-    under_lid_m: f64,
-    max_overlap_r: f64,
-    non_finite: bool,
+    /// of three lid spheres sits 2.77 mm below it; one that went through would be above it (+inf
+    /// without a lid: a body that moves along z)
+    pub under_lid_m: f64,
+    /// largest grain-grain overlap, in radii
+    pub max_overlap_r: f64,
+    pub non_finite: bool,
     /// mechanical energy at the end minus at the start (J), and the work put in meanwhile (J)
-    d_mech_j: f64,
-    e_in_j: f64,
-    samples: Vec<Sample>,
+    pub d_mech_j: f64,
+    pub e_in_j: f64,
+    pub samples: Vec<Sample>,
+}
+
+/// A grain's gap (m, centre to surface) to `wall` where its drive puts it at `t_s`, from the
+/// host's own geometry (f64).
+pub fn wall_gap_at(wall: &crate::scenario::Wall, x: [f64; 3], t_s: f64) -> f64 {
+    let (disp, axis) = match &wall.motion {
+        Some(m) => {
+            let ph = 2.0 * std::f64::consts::PI * m.frequency_hz * t_s + m.phase_rad;
+            (m.amplitude_m * ph.sin(), m.axis)
+        }
+        None => (0.0, [0.0; 3]),
+    };
+    wall.gap([0, 1, 2].map(|k| x[k] - wall.point_m[k] - disp * axis[k]), GRAIN_R).0
 }
 
 /// Mechanical energy of a sample: grains' kinetic + potential + elastic, and each z-body's.
-fn mechanical(s: &Sample, scene: &Scene) -> f64 {
+pub fn mechanical(s: &Sample, scene: &Scene) -> f64 {
     let mut e = s.energy();
     let nw = scene.walls.len();
     for (b, body) in scene.bodies.iter().enumerate() {
@@ -736,10 +740,11 @@ fn mechanical(s: &Sample, scene: &Scene) -> f64 {
 }
 
 /// Runs `steps` in chunks of `chunk` (sampled every 5 steps: a contact lasts ~100, so its peak
-/// overlap is seen to ~1%), checking every grain's gap to every moving wall and to the lid from
-/// the host's own geometry after each chunk.
-fn watch(sim: &mut Simulation, scene: &Scene, steps: u64, chunk: u64) -> Result<Watch> {
+/// overlap is seen to ~1%), checking every grain's gap to every moving wall and to the lid (the
+/// first body that moves along z, if any) from the host's own geometry after each chunk.
+pub fn watch(sim: &mut Simulation, scene: &Scene, steps: u64, chunk: u64) -> Result<Watch> {
     let mut w = Watch { worst_gap_r: f64::INFINITY, under_lid_m: f64::INFINITY, ..Default::default() };
+    let lid = scene.bodies.iter().position(|b| b.dof == crate::scenario::Dof::TranslateZ);
     let first = sim.sample_now()?.remove(0);
     let mut done = 0;
     while done < steps {
@@ -751,18 +756,11 @@ fn watch(sim: &mut Simulation, scene: &Scene, steps: u64, chunk: u64) -> Result<
         for g in &state[..sim.n_grains] {
             w.non_finite |= g.x_m.iter().chain(&g.v_m_s).any(|x| !x.is_finite());
             for wall in &scene.walls {
-                let (disp, axis) = match &wall.motion {
-                    Some(m) => {
-                        let ph = 2.0 * std::f64::consts::PI * m.frequency_hz * last.t_s + m.phase_rad;
-                        (m.amplitude_m * ph.sin(), m.axis)
-                    }
-                    None => (0.0, [0.0; 3]),
-                };
-                let rel = [0, 1, 2].map(|k| g.x_m[k] - wall.point_m[k] - disp * axis[k]);
-                let (h, _, _) = wall.gap(rel, GRAIN_R);
-                w.worst_gap_r = w.worst_gap_r.min((h - GRAIN_R) / GRAIN_R);
+                w.worst_gap_r = w.worst_gap_r.min((wall_gap_at(wall, g.x_m, last.t_s) - GRAIN_R) / GRAIN_R);
             }
-            w.under_lid_m = w.under_lid_m.min(last.get(field::body(scene.walls.len(), 0, 0)) - g.x_m[2]);
+            if let Some(b) = lid {
+                w.under_lid_m = w.under_lid_m.min(last.get(field::body(scene.walls.len(), b, 0)) - g.x_m[2]);
+            }
         }
         w.e_in_j += got.iter().map(|s| s.get(field::E_IN)).sum::<f64>();
         w.max_overlap_r = got.iter().map(|s| s.get(field::MAX_OVERLAP) / GRAIN_R).fold(w.max_overlap_r, f64::max);
