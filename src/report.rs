@@ -211,7 +211,7 @@ pub fn profile(name: &str) -> Result<Profile> {
             vane_lammps: Some(VaneTwin {
                 scenario: "scenarios/bench/vane2600.toml",
                 input: "benches/lammps/vane2600.in",
-                runs: 4,
+                runs: 16,
                 perturb: 1e-4,
                 frequency_hz: 200.0,
                 set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
