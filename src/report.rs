@@ -192,7 +192,8 @@ pub fn profile(name: &str) -> Result<Profile> {
                 "50 points of 66,981 steps (dt = 2.7e-6 s): 3.3e6 replica-steps of the bed with lid and vane; on \
                  2026-12-24 (ce3f69b, a 2-core lavapipe shared with builds and tests) the gamma_n sweep (18 points, \
                  batches of 16 and 2) took 37 minutes, k_n and A (14 points) about 20, the vane (18 points) 19: \
-                 about 1.3 hours in all; the LAMMPS comparison (6 points in each code) about 40 minutes more"
+                 about 1.3 hours in all; the LAMMPS comparison (6 points in each code) 5 minutes more and the vane \
+                 ensembles (16 runs in each code) 12"
                     .into(),
             ],
             vane: Some(VaneSweep {
