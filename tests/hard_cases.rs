@@ -48,36 +48,20 @@ fn assert_stable(what: &str, w: &Watch, bound_r: f64, lid: bool) {
 
 // ---------------------------------------------------------------- the small apparatus
 
-/// tests/data/small_apparatus.toml with `n` grains, the container driven at (amp, freq).
+// the selftest's small-apparatus scenes (src/selftest/checks.rs), panicking where it returns errors
+use vibrodem::selftest::checks;
+
 fn apparatus(n: usize, amp: f64, freq: f64, extra: &[String]) -> Scene {
-    // the run's own overlap stop is set far out: each case asserts its stated bound itself
-    let mut set = vec![format!("particles.random.count={n}"), "run.max_overlap_ratio=0.9".into()];
-    for w in 0..2 {
-        set.push(format!("walls.{w}.motion.amplitude_m={amp:e}"));
-        set.push(format!("walls.{w}.motion.frequency_hz={freq:e}"));
-    }
-    set.extend(extra.iter().cloned());
-    let set: Vec<&str> = set.iter().map(String::as_str).collect();
-    scene_with(include_str!("../scenarios/selftest/small_apparatus.toml"), &set)
+    checks::apparatus(n, amp, freq, extra).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// 60 grains and the 20 g lid settled in the small apparatus, once per test binary.
 fn settled() -> State {
-    use std::sync::OnceLock;
-    static ST: OnceLock<State> = OnceLock::new();
-    ST.get_or_init(|| {
-        let s = apparatus(60, 0.0, 0.0, &[]);
-        let path = std::env::temp_dir().join(format!("vibrodem-hard-{}.state", std::process::id()));
-        vibrodem::prepare::prepare(gpu(), &s, &path, false).unwrap_or_else(|e| panic!("{e:#}"));
-        State::load(&path).unwrap()
-    })
-    .clone()
+    checks::settled(gpu()).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
-fn continuing(mut s: Scene, st: &State) -> (Scene, Simulation<'static>) {
-    st.apply(&mut s, "<settled>").unwrap();
-    let sim = Simulation::with_states(gpu(), std::slice::from_ref(&s), &[st]).unwrap();
-    (s, sim)
+fn continuing(s: Scene, st: &State) -> (Scene, Simulation<'static>) {
+    checks::continuing(gpu(), s, st).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 #[test]

@@ -815,7 +815,7 @@ const SMALL_APPARATUS: &str = include_str!("../../scenarios/selftest/small_appar
 
 /// scenarios/selftest/small_apparatus.toml with `n` grains, the container driven at (amp, freq);
 /// the run's own overlap stop far out (each case judges its stated bound itself).
-fn apparatus(n: usize, amp: f64, freq: f64, extra: &[String]) -> Result<Scene> {
+pub fn apparatus(n: usize, amp: f64, freq: f64, extra: &[String]) -> Result<Scene> {
     let mut set = vec![format!("particles.random.count={n}"), "run.max_overlap_ratio=0.9".into()];
     for w in 0..2 {
         set.push(format!("walls.{w}.motion.amplitude_m={amp:e}"));
@@ -827,7 +827,7 @@ fn apparatus(n: usize, amp: f64, freq: f64, extra: &[String]) -> Result<Scene> {
 }
 
 /// 60 grains and the 20 g lid settled in the small apparatus (prepare), once per process.
-fn settled(gpu: &Gpu) -> Result<State> {
+pub fn settled(gpu: &Gpu) -> Result<State> {
     use std::sync::Mutex;
     static ST: Mutex<Option<State>> = Mutex::new(None);
     let mut g = ST.lock().unwrap_or_else(|e| e.into_inner());
@@ -842,7 +842,8 @@ fn settled(gpu: &Gpu) -> Result<State> {
     Ok(g.clone().expect("set above"))
 }
 
-fn continuing<'g>(gpu: &'g Gpu, mut s: Scene, st: &State) -> Result<(Scene, Simulation<'g>)> {
+/// A simulation of `s` continuing the state `st`.
+pub fn continuing<'g>(gpu: &'g Gpu, mut s: Scene, st: &State) -> Result<(Scene, Simulation<'g>)> {
     st.apply(&mut s, "<settled>")?;
     let sim = Simulation::with_states(gpu, std::slice::from_ref(&s), &[st])?;
     Ok((s, sim))
