@@ -100,11 +100,19 @@ pub fn data_file(atoms: &[Atom], lo: [f64; 3], hi: [f64; 3]) -> Result<String> {
     Ok(s)
 }
 
-/// The `fix rigid` infile (benches/lammps/vane2600.in) of the body whose members are the atoms
+/// The `fix rigid` infile (benches/lammps/vane2600.in, lid2600.in) of the body whose members are the atoms
 /// of type `ty`: body `bi`'s mass and I_zz from the scenario, the inertia tensor's shape from its
 /// members (point masses about their centre, scaled so that I_zz is the scenario's), at rest;
 /// and the members' sum of x^2 + y^2 (m^2), which spreads a torque over them as tangential forces.
 pub fn rigid_infile(scene: &Scene, atoms: &[Atom], ty: usize, bi: usize) -> Result<(String, f64)> {
+    let (line, sr2) = rigid_body_line(scene, atoms, ty, bi, 1)?;
+    Ok((format!("1\n{line}"), sr2))
+}
+
+/// One body's line of a `fix rigid` infile (body id `id`, from 1), as `rigid_infile` describes,
+/// and its members' sum of x^2 + y^2 (m^2). A file of several bodies is their count, then their
+/// lines (benches/lammps/lid_vane2600.in).
+pub fn rigid_body_line(scene: &Scene, atoms: &[Atom], ty: usize, bi: usize, id: usize) -> Result<(String, f64)> {
     let b = scene.bodies.get(bi).ok_or_else(|| anyhow!("no body {bi} in the scenario"))?;
     let mem: Vec<[f64; 3]> = atoms.iter().filter(|a| a.ty == ty).map(|a| a.x_m).collect();
     if mem.is_empty() {
@@ -122,10 +130,12 @@ pub fn rigid_infile(scene: &Scene, atoms: &[Atom], ty: usize, bi: usize) -> Resu
             }
         }
     }
-    let s = b.inertia_kg_m2 / t[2][2];
+    // a body that does not turn (the lid: dof z, no inertia in the scenario) gets its members'
+    // own tensor as point masses; `fix rigid` needs one, though no torque acts on it
+    let s = if b.inertia_kg_m2 > 0.0 { b.inertia_kg_m2 / t[2][2] } else { b.mass_kg / n };
     let t = t.map(|row| row.map(|v| v * s));
     let text = format!(
-        "1\n1 {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} 0 0 0 0 0 0 0 0 0\n",
+        "{id} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} 0 0 0 0 0 0 0 0 0\n",
         b.mass_kg, c[0], c[1], c[2], t[0][0], t[1][1], t[2][2], t[0][1], t[0][2], t[1][2]
     );
     Ok((text, mem.iter().map(|p| p[0] * p[0] + p[1] * p[1]).sum()))
@@ -139,6 +149,10 @@ pub struct Thermo {
     pub k_j: f64,
     pub k_rot_j: f64,
     pub omega_rad_s: Option<f64>,
+    /// the lid's height (`v_zlid`, m), where the input reports it
+    pub z_lid_m: Option<f64>,
+    /// new grain-floor contacts since the row before (`v_nfloor`), where the input counts them
+    pub new_floor: Option<f64>,
 }
 
 /// One LAMMPS run: its thermo rows and the loop's wall time.
@@ -169,6 +183,39 @@ pub fn run(lmp: &str, input: &Path, vars: &[(&str, String)], log: &Path) -> Resu
         .with_context(|| format!("reading the LAMMPS log {}", log.display()))
 }
 
+/// The run a finished log of `steps` steps holds, so that a resumed comparison does not rerun
+/// it; None where the log is missing, unfinished or of another length.
+pub fn finished_log(log: &Path, steps: u64) -> Option<Run> {
+    let text = std::fs::read_to_string(log).ok()?;
+    let (rows, loop_s, atoms, n) = parse_log(&text).ok()?;
+    (n == steps).then(|| Run { rows, loop_s, atoms, steps: n, log: log.into() })
+}
+
+/// Runs `job(i)` for i in 0..n, `workers` at a time (LAMMPS runs one rank each), and returns the
+/// first error once all have stopped: a failed run does not stop the others, whose results stay.
+pub fn run_parallel(n: usize, workers: usize, job: impl Fn(usize) -> Result<()> + Sync) -> Result<()> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let next = AtomicUsize::new(0);
+    let errors = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..workers.min(n) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= n {
+                    break;
+                }
+                if let Err(e) = job(i) {
+                    errors.lock().unwrap().push(e);
+                }
+            });
+        }
+    });
+    match errors.into_inner().unwrap().into_iter().next() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
 type Parsed = (Vec<Thermo>, f64, usize, u64);
 
 /// The last thermo block of a log and its "Loop time of T on P procs for N steps with A atoms".
@@ -189,7 +236,14 @@ pub fn parse_log(text: &str) -> Result<Parsed> {
             if w.len() == c.len() {
                 let at = |name: &str| c.iter().position(|x| *x == name).and_then(|i| w[i].parse::<f64>().ok());
                 if let (Some(st), Some(k), Some(kr)) = (at("Step"), at("c_K"), at("c_Krot")) {
-                    rows.push(Thermo { step: st as u64, k_j: k, k_rot_j: kr, omega_rad_s: at("v_omega") });
+                    rows.push(Thermo {
+                        step: st as u64,
+                        k_j: k,
+                        k_rot_j: kr,
+                        omega_rad_s: at("v_omega"),
+                        z_lid_m: at("v_zlid"),
+                        new_floor: at("v_nfloor"),
+                    });
                 }
             }
         }
@@ -213,11 +267,15 @@ mod tests {
         let log = "units si\nStep Time c_K c_Krot Atoms \n0 0 1e-5 2e-6 3\n370 0.000999 2.5e-5 3e-6 3\n\
                    Loop time of 1.5 on 1 procs for 370 steps with 3 atoms\n";
         let (rows, s, atoms, steps) = parse_log(log).unwrap();
-        let t = |step, k_j, k_rot_j| Thermo { step, k_j, k_rot_j, omega_rad_s: None };
+        let t = |step, k_j, k_rot_j| Thermo { step, k_j, k_rot_j, omega_rad_s: None, z_lid_m: None, new_floor: None };
         assert_eq!(rows, vec![t(0, 1e-5, 2e-6), t(370, 2.5e-5, 3e-6)]);
         let vane = "Step Time c_K c_Krot v_omega\n0 0 1 1 0\n370 1e-3 1 1 2.5\n\
                     Loop time of 1 on 1 procs for 370 steps with 3 atoms\n";
         assert_eq!(parse_log(vane).unwrap().0[1].omega_rad_s, Some(2.5));
+        let lid = "Step Time c_K c_Krot v_zlid v_nfloor\n0 0 1 1 0.033 0\n370 1e-3 1 1 0.034 12\n\
+                   Loop time of 1 on 1 procs for 370 steps with 3 atoms\n";
+        let r = parse_log(lid).unwrap().0;
+        assert_eq!((r[1].z_lid_m, r[1].new_floor, r[1].omega_rad_s), (Some(0.034), Some(12.0), None));
         assert_eq!((s, atoms, steps), (1.5, 3, 370));
         assert!(parse_log("Step Time c_K c_Krot Atoms\n0 0 1 1 3\n").is_err(), "an unfinished run is an error");
         assert!(parse_log(

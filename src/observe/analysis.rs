@@ -4,11 +4,18 @@
 
 use rustfft::{num_complex::Complex, FftPlanner};
 
-/// A mean and its standard error.
+/// A mean and its standard error. An unmeasured one is NaN, which JSON writes as null: null
+/// reads back as NaN.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Mean {
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub se: f64,
+}
+
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Mean with a block-averaging standard error (Flyvbjerg & Petersen 1989): the series is halved
@@ -149,4 +156,18 @@ pub fn peaks(spec: &[(f64, f64)], k: usize) -> Vec<(f64, f64)> {
     p.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap());
     p.truncate(k);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unmeasured_mean_survives_json() {
+        let m = Mean { mean: f64::NAN, se: 0.5 };
+        let text = serde_json::to_string(&m).unwrap();
+        assert_eq!(text, r#"{"mean":null,"se":0.5}"#);
+        let back: Mean = serde_json::from_str(&text).unwrap();
+        assert!(back.mean.is_nan() && back.se == 0.5);
+    }
 }
