@@ -168,8 +168,10 @@ enum Cmd {
         #[arg(long)]
         force: bool,
         /// Run (or continue) only this sweep of the profile and write no report: gamma_n, k_n, A,
-        /// vane, lammps (K(f) of the bed without lid in both codes) or vane_lammps (the vane's
-        /// <Omega> in both codes, ensembles); the last two need `lmp`. Killed, it
+        /// vane, lammps (K(f) of the bed without lid in both codes), vane_lammps (the vane's
+        /// <Omega> in both codes, ensembles) or lammps_claims (the gamma_n, k_n and A sweeps
+        /// rerun by LAMMPS, for its verdicts; needs `lmp` as the two before it) or windows (the
+        /// points without a plateau rerun with a longer window, and claim 6's cage study). Killed, it
         /// continues from its checkpoints: the full profile runs in chunks
         #[arg(long)]
         only: Option<String>,
@@ -476,15 +478,46 @@ fn real_main() -> Result<()> {
             eprintln!("adapter: {}", gpu.describe());
             let work = work.join(p.name);
             if only.as_deref() == Some("vane_lammps") {
-                let v = vibrodem::report::run_vane_lammps(&gpu, &p, &work)?;
-                match v {
-                    Some(v) => println!(
-                        "vane_lammps: {} runs per code, <Omega> differs by {:+.2} combined standard errors ({})",
+                let all = vibrodem::report::run_vane_lammps(&gpu, &p, &work)?;
+                if all.is_empty() {
+                    println!("vane_lammps: the {} profile has no vane comparison", p.name);
+                }
+                for v in all {
+                    println!(
+                        "vane_lammps {:.0} Hz: {} runs per code, <Omega> differs by {:+.2} combined standard errors ({})",
+                        v.frequency_hz,
                         v.torques_n_m.len(),
                         v.z(),
                         work.join("vane_lammps").display()
+                    );
+                }
+                return Ok(());
+            }
+            if only.as_deref() == Some("lammps_claims") {
+                match vibrodem::report::lammps_claims::run(&gpu, &p, &work)? {
+                    Some(l) => println!(
+                        "lammps_claims: {} + {} + {} + {} points in {} ({:.0} s of LAMMPS loop time)",
+                        l.gamma_sweep.len(),
+                        l.kn_sweep.len(),
+                        l.amp_sweep.len(),
+                        l.vane_sweep.len(),
+                        work.join("lammps_claims").display(),
+                        l.loop_s
                     ),
-                    None => println!("vane_lammps: the {} profile has no vane comparison", p.name),
+                    None => println!("lammps_claims: the {} profile has no LAMMPS twin of its bed", p.name),
+                }
+                return Ok(());
+            }
+            if only.as_deref() == Some("windows") {
+                match vibrodem::report::windows::run(&gpu, &p, &work)? {
+                    Some(w) => println!(
+                        "windows: {} points rerun ({} still to run), {} cage runs, in {}",
+                        w.reruns.len(),
+                        w.missing,
+                        w.cage.len(),
+                        work.display()
+                    ),
+                    None => println!("windows: the {} profile has no window study", p.name),
                 }
                 return Ok(());
             }

@@ -167,7 +167,9 @@ impl Bed {
             amp_sweep: self.sweep(&mut noise, ("f", &p.amp_freqs), ("A", &p.amps)),
             vane_sweep: self.sweep(&mut noise, ("gamma_n", &v.gammas), ("f", &v.freqs)),
             lammps: Vec::new(),
-            vane_lammps: None,
+            vane_lammps: Vec::new(),
+            lammps_claims: None,
+            windows: None,
             fits: String::new(),
             seconds: None,
         }
@@ -322,4 +324,46 @@ fn a_bed_at_the_edge_of_a_claim_leaves_it_unresolved() {
     let v = verdicts(what, &Bed { a0: 5.0, ..t.clone() });
     assert_eq!(v[7], UNRESOLVED, "{what}");
     three_to_seven_hold(what, &v);
+}
+
+/// LAMMPS's sweeps of a bed as the report holds them.
+fn lammps_of(r: Results, missing: usize) -> report::lammps_claims::LammpsSweeps {
+    report::lammps_claims::LammpsSweeps {
+        gamma_sweep: r.gamma_sweep,
+        kn_sweep: r.kn_sweep,
+        amp_sweep: r.amp_sweep,
+        vane_sweep: r.vane_sweep,
+        loop_s: 0.0,
+        missing,
+    }
+}
+
+#[test]
+fn lammps_verdicts_come_from_lammps_points_by_the_same_functions() {
+    let p = profile();
+    let ours = TRUE_BED.results(&p);
+    let verdicts_of = |lammps: Bed, missing: usize| -> Vec<String> {
+        let mut r = TRUE_BED.results(&p);
+        r.lammps_claims = Some(lammps_of(lammps.results(&p), missing));
+        report::lammps_claims::rows(&p, &r).expect("LAMMPS has run").into_iter().map(|x| x.2).collect()
+    };
+    assert!(report::lammps_claims::rows(&p, &ours).is_none(), "no LAMMPS points: no LAMMPS column");
+    // the same points in both codes: the same verdicts, but claim 6 (no tracers in LAMMPS)
+    let same = verdicts_of(TRUE_BED, 0);
+    let mine: Vec<String> = report::claims(&p, &ours).into_iter().map(|x| x.2).collect();
+    for i in 0..8 {
+        let want = if i == 5 { "not run" } else { mine[i].as_str() };
+        assert_eq!(same[i], want, "claim {}", i + 1);
+    }
+    // LAMMPS's points with K_rot = 0.8 K and a collision rate ~ f^2: LAMMPS's claims 4 and 7
+    // fail while vibrodem's hold
+    let broken = verdicts_of(Bed { rot: 0.8, rate_power: 2.0, ..TRUE_BED }, 0);
+    assert_eq!((broken[3].as_str(), broken[6].as_str()), (FAILS, FAILS));
+    assert_eq!((mine[3].as_str(), mine[6].as_str()), (HOLDS, HOLDS));
+    assert_eq!(broken[0], HOLDS, "claim 1 reads K alone");
+    // a LAMMPS sweep with points missing is not judged
+    assert!(verdicts_of(TRUE_BED, 3)
+        .iter()
+        .enumerate()
+        .all(|(i, v)| v == if i == 5 { "not run" } else { "not judged" }));
 }

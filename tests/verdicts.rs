@@ -86,7 +86,9 @@ impl Bed {
             amp_sweep: self.sweep(("f", &p.amp_freqs), ("A", &p.amps)),
             vane_sweep: vane,
             lammps: Vec::new(),
-            vane_lammps: None,
+            vane_lammps: Vec::new(),
+            lammps_claims: None,
+            windows: None,
             fits: String::new(),
             seconds: None,
         }

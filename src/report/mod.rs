@@ -17,6 +17,12 @@ use crate::state::State;
 use crate::sweep::{self, Axis, PointResult, SweepInput};
 use crate::verdict::{self, Interval, Verdict};
 
+pub mod lammps_claims;
+pub mod vane_lammps;
+pub mod windows;
+
+pub use vane_lammps::{run_vane_lammps, write_vane_lammps, VaneEnsembles};
+
 pub struct Profile {
     pub name: &'static str,
     pub scenario: &'static str,
@@ -35,6 +41,12 @@ pub struct Profile {
     pub lammps: Option<LammpsTwin>,
     /// The vane against LAMMPS `fix rigid`, ensembles of perturbed runs; None where the profile has none
     pub vane_lammps: Option<VaneTwin>,
+    /// The LAMMPS twin of `scenario` (the bed with its lid as `fix rigid`) that reruns the gamma_n,
+    /// k_n and A sweeps for LAMMPS's verdicts; None where the profile has none
+    pub lammps_claims: Option<lammps_claims::ClaimsTwin>,
+    /// The points without a plateau rerun with a longer window, and claim 6's cage study; None
+    /// where the profile has none
+    pub windows: Option<windows::WindowStudy>,
     /// Steps between a batch's checkpoints: a multiple of the 20,000-step chunks a sweep advances
     /// by, so that checkpoints add no stop and move no number; a killed batch loses at most this
     pub checkpoint_every: u64,
@@ -48,33 +60,9 @@ pub struct VaneTwin {
     pub input: &'static str,
     pub runs: usize,
     pub perturb: f64,
-    pub frequency_hz: f64,
+    /// one ensemble per code at each frequency
+    pub frequencies_hz: Vec<f64>,
     pub set: Vec<String>,
-}
-
-/// The two ensembles: each run's torque and its <Omega> over the window, in each code.
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct VaneEnsembles {
-    pub frequency_hz: f64,
-    pub torques_n_m: Vec<f64>,
-    pub vibrodem_omega_rad_s: Vec<f64>,
-    pub lammps_omega_rad_s: Vec<f64>,
-    pub lammps_loop_s: Vec<f64>,
-}
-
-impl VaneEnsembles {
-    /// An ensemble's mean and the standard error of that mean (its spread / sqrt(runs)).
-    pub fn stats(v: &[f64]) -> Mean {
-        let n = v.len() as f64;
-        let m = v.iter().sum::<f64>() / n;
-        Mean { mean: m, se: (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt() }
-    }
-
-    /// The difference of the ensembles' means in units of their combined standard error.
-    pub fn z(&self) -> f64 {
-        let (a, b) = (Self::stats(&self.vibrodem_omega_rad_s), Self::stats(&self.lammps_omega_rad_s));
-        (a.mean - b.mean) / a.se.hypot(b.se)
-    }
 }
 
 /// K against f of the paper's bed without lid, run by vibrodem and by LAMMPS from the same
@@ -95,7 +83,7 @@ pub struct VaneSweep {
 }
 
 /// The sweeps of a report by name, in the order it runs them (`vibrodem report --only NAME`).
-pub const PARTS: [&str; 6] = ["gamma_n", "k_n", "A", "vane", "lammps", "vane_lammps"];
+pub const PARTS: [&str; 8] = ["gamma_n", "k_n", "A", "vane", "lammps", "vane_lammps", "lammps_claims", "windows"];
 
 /// The report's profiles by name (`vibrodem report --profile NAME`).
 pub const PROFILES: [&str; 3] = ["quick", "standard", "full"];
@@ -163,6 +151,8 @@ pub fn profile(name: &str) -> Result<Profile> {
             vane: None,
             lammps: None,
             vane_lammps: None,
+            lammps_claims: None,
+            windows: None,
             checkpoint_every: 20_000,
         }),
         "standard" => Ok(Profile {
@@ -214,8 +204,23 @@ pub fn profile(name: &str) -> Result<Profile> {
                 input: "benches/lammps/vane2600.in",
                 runs: 16,
                 perturb: 1e-4,
-                frequency_hz: 200.0,
+                // below f_1 = 98 Hz (0.71 f_1), next to it, and the peak's range
+                frequencies_hz: vec![70.0, 100.0, 200.0],
                 set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
+            }),
+            lammps_claims: Some(lammps_claims::ClaimsTwin {
+                bed: "benches/lammps/lid2600.in",
+                vane: "benches/lammps/lid_vane2600.in",
+            }),
+            windows: Some(windows::WindowStudy {
+                long_window_s: 0.6,
+                cage: Some(windows::CageStudy {
+                    fine_every: 37,
+                    fine_window_s: 0.05,
+                    // the points with Gamma > 1
+                    fine_freqs: logspace(50.0, 1000.0, 6)[2..].to_vec(),
+                    windows: vec![(0.5, vec![logspace(50.0, 1000.0, 6)[3], 1000.0]), (1.0, vec![logspace(50.0, 1000.0, 6)[3]])],
+                }),
             }),
             checkpoint_every: 20_000,
         }),
@@ -251,9 +256,14 @@ pub fn profile(name: &str) -> Result<Profile> {
                 input: "benches/lammps/vane2600.in",
                 runs: 4,
                 perturb: 1e-4,
-                frequency_hz: 200.0,
+                frequencies_hz: vec![200.0],
                 set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
             }),
+            lammps_claims: Some(lammps_claims::ClaimsTwin {
+                bed: "benches/lammps/lid2600.in",
+                vane: "benches/lammps/lid_vane2600.in",
+            }),
+            windows: None,
             checkpoint_every: 100_000,
         }),
         _ => Err(crate::error::bad_input(anyhow::anyhow!(
@@ -272,14 +282,18 @@ pub struct Results {
     pub vane_sweep: Vec<PointResult>,
     /// empty where the profile has no LAMMPS comparison
     pub lammps: Vec<TwinPoint>,
-    /// None where the profile has no vane comparison or it has not run
-    pub vane_lammps: Option<VaneEnsembles>,
+    /// One per frequency of the vane comparison that has run (empty where none has)
+    pub vane_lammps: Vec<VaneEnsembles>,
+    /// The bed sweeps as LAMMPS ran them; None where none has run
+    pub lammps_claims: Option<lammps_claims::LammpsSweeps>,
+    /// The window study; None where the profile has none or none has run
+    pub windows: Option<windows::Windows>,
     pub fits: String,
     /// wall time of the invocation that ran the sweeps; None when it only read finished ones
     pub seconds: Option<f64>,
 }
 
-fn run_sweep(
+pub(crate) fn run_sweep(
     gpu: &Gpu,
     origin: &str,
     set: &[String],
@@ -312,7 +326,7 @@ fn run_sweep(
 }
 
 /// The settled state of `scenario` in `path`, prepared there first if missing.
-fn settled(gpu: &Gpu, scenario: &str, set: &[String], path: &Path) -> Result<State> {
+pub(crate) fn settled(gpu: &Gpu, scenario: &str, set: &[String], path: &Path) -> Result<State> {
     if !path.exists() {
         let scene = crate::scenario::load_file(Path::new(scenario), set)?;
         crate::prepare::prepare(gpu, &scene, path, true)?;
@@ -333,8 +347,8 @@ pub fn run_part(gpu: &Gpu, p: &Profile, work: &Path, part: &str) -> Result<Vec<P
             Some(v) => (v.scenario, vec![ax("gamma_n", &v.gammas), ax("f", &v.freqs)]),
             None => return Ok(Vec::new()),
         },
-        "lammps" | "vane_lammps" => {
-            anyhow::bail!("report: the LAMMPS comparisons run by run_lammps and run_vane_lammps")
+        "lammps" | "vane_lammps" | "lammps_claims" | "windows" => {
+            anyhow::bail!("report: the LAMMPS comparisons run by run_lammps, run_vane_lammps and lammps_claims::run")
         }
         _ => anyhow::bail!("report --only: `{part}` is not a sweep of the report (valid: {})", PARTS.join(", ")),
     };
@@ -463,13 +477,7 @@ pub fn finished(p: &Profile, work: &Path) -> Result<Results> {
         }
         _ => Vec::new(),
     };
-    let vane_file = work.join("vane_lammps").join("ensembles.json");
-    let vane_lammps: Option<VaneEnsembles> = match std::fs::read(&vane_file) {
-        Ok(b) if p.vane_lammps.is_some() => {
-            Some(serde_json::from_slice(&b).with_context(|| format!("cannot read {}", vane_file.display()))?)
-        }
-        _ => None,
-    };
+    let vane_lammps = vane_lammps::finished(p, work)?;
     let gamma_csv = work.join("gamma_n").join("points.csv");
     let fits = if gamma_csv.exists() {
         // f_k held at the paper's value, then free (fit.json keeps the latter)
@@ -483,102 +491,24 @@ pub fn finished(p: &Profile, work: &Path) -> Result<Results> {
             crate::plot::plot_dir(&work.join(d))?;
         }
     }
-    Ok(Results { gamma_sweep, kn_sweep, amp_sweep, vane_sweep, lammps, vane_lammps, fits, seconds: None })
-}
-
-/// Runs (or reads back) the vane comparison of the profile in `work/vane_lammps`: the vane bed
-/// prepared once; vibrodem's ensemble as one batched sweep over the perturbed torques; LAMMPS's,
-/// one `fix rigid` run each from the same packing (grains and members as a data file, the body's
-/// mass and inertia as its infile), <Omega> averaged over the same window.
-pub fn run_vane_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Option<VaneEnsembles>> {
-    let Some(t) = &p.vane_lammps else { return Ok(None) };
-    let dir = work.join("vane_lammps");
-    let done = dir.join("ensembles.json");
-    if let Ok(b) = std::fs::read(&done) {
-        let v: VaneEnsembles = serde_json::from_slice(&b).with_context(|| format!("cannot read {}", done.display()))?;
-        if v.torques_n_m.len() == t.runs {
-            return Ok(Some(v));
-        }
-    }
-    let lmp = crate::lammps::binary().ok_or_else(|| {
-        anyhow::anyhow!(
-            "report: the vane comparison needs LAMMPS: apt-get install -y lammps (binary `lmp`, or set LMP=path)"
-        )
-    })?;
-    std::fs::create_dir_all(&dir)?;
-    let state = settled(gpu, t.scenario, &[], &work.join("vane_bed.state"))?;
-    let scene = crate::scenario::load_file(Path::new(t.scenario), &t.set)?;
-    let (bi, body) = scene
-        .bodies
-        .iter()
-        .enumerate()
-        .find(|(_, b)| b.dof == crate::scenario::Dof::RotateZ)
-        .ok_or_else(|| anyhow::anyhow!("{}: no vane (a body with dof rot_z)", t.scenario))?;
-    let torques: Vec<f64> = (0..t.runs).map(|k| body.torque_n_m * (1.0 + k as f64 * t.perturb)).collect();
-    let axes = [
-        Axis { key: "f".into(), values: vec![t.frequency_hz] },
-        Axis { key: format!("bodies.{bi}.torque_n_m"), values: torques.clone() },
-    ];
-    let ours = run_sweep(gpu, t.scenario, &t.set, &axes, &state, &dir.join("vibrodem"), p.checkpoint_every)?;
-    let atoms = crate::lammps::scene_atoms(&scene, &state, t.scenario)?;
-    let member_type = atoms.iter().map(|a| a.ty).max().unwrap_or(1);
-    let (infile, sr2) = crate::lammps::rigid_infile(&scene, &atoms, member_type, bi)?;
-    let data = dir.join("vane.data");
-    let bodyfile = dir.join("vane.body");
-    crate::files::write_atomic(
-        &data,
-        crate::lammps::data_file(&atoms, scene.domain_lo_m, scene.domain_hi_m)?.as_bytes(),
-    )?;
-    crate::files::write_atomic(&bodyfile, infile.as_bytes())?;
-    let file: crate::scenario::schema::ScenarioFile = toml::from_str(&scene.resolved)?;
-    let plan = sweep::plan(&file, t.scenario)?;
-    let every = scene.sample_every;
-    let transient = (plan.transient_s / scene.dt_s).round() as u64;
-    let window = ((plan.window_s / scene.dt_s).round() as u64).div_ceil(every) * every;
-    let mut lammps_omega = Vec::new();
-    let mut lammps_loop_s = Vec::new();
-    for (k, tq) in torques.iter().enumerate() {
-        let log = dir.join(format!("lammps_{k}.log"));
-        eprintln!("LAMMPS: vane run {k}, T = {tq:e} N m, {} steps ({})", transient + window, log.display());
-        let run = crate::lammps::run(
-            &lmp,
-            Path::new(t.input),
-            &[
-                ("data", data.display().to_string()),
-                ("body", bodyfile.display().to_string()),
-                ("sr2", format!("{sr2:?}")),
-                ("T", format!("{tq:?}")),
-                ("freq", format!("{:?}", t.frequency_hz)),
-                ("steps", (transient + window).to_string()),
-                ("every", every.to_string()),
-            ],
-            &log,
-        )?;
-        let om: Vec<f64> = run.rows.iter().filter(|x| x.step > transient).filter_map(|x| x.omega_rad_s).collect();
-        if om.is_empty() {
-            anyhow::bail!("{}: no v_omega column in the thermo rows", log.display());
-        }
-        lammps_omega.push(om.iter().sum::<f64>() / om.len() as f64);
-        lammps_loop_s.push(run.loop_s);
-    }
-    let vibrodem_omega: Vec<f64> = torques
-        .iter()
-        .map(|tq| {
-            ours.iter()
-                .find(|r| r.params.get(&axes[1].key).is_some_and(|x| (x / tq - 1.0).abs() < 1e-12))
-                .and_then(|r| r.vane_omega_rad_s.map(|m| m.mean))
-                .ok_or_else(|| anyhow::anyhow!("the vibrodem ensemble has no run at T = {tq:e} N m"))
-        })
-        .collect::<Result<_>>()?;
-    let v = VaneEnsembles {
-        frequency_hz: t.frequency_hz,
-        torques_n_m: torques,
-        vibrodem_omega_rad_s: vibrodem_omega,
-        lammps_omega_rad_s: lammps_omega,
-        lammps_loop_s,
+    let lammps_claims = match p.lammps_claims {
+        Some(_) => lammps_claims::finished([&gamma_sweep, &kn_sweep, &amp_sweep, &vane_sweep], work)?,
+        None => None,
     };
-    crate::files::write_atomic(&done, &serde_json::to_vec_pretty(&v)?)?;
-    Ok(Some(v))
+    let mut r = Results {
+        gamma_sweep,
+        kn_sweep,
+        amp_sweep,
+        vane_sweep,
+        lammps,
+        vane_lammps,
+        lammps_claims,
+        windows: None,
+        fits,
+        seconds: None,
+    };
+    r.windows = windows::finished(p, work, &r)?;
+    Ok(r)
 }
 
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
@@ -588,6 +518,8 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Results> {
     }
     run_lammps(gpu, p, work)?;
     run_vane_lammps(gpu, p, work)?;
+    lammps_claims::run(gpu, p, work)?;
+    windows::run(gpu, p, work)?;
     // every sweep is finished now: the report reads them back as `--no-run` does
     let mut r = finished(p, work)?;
     r.seconds = Some(t0.elapsed().as_secs_f64());
@@ -1254,61 +1186,6 @@ fn write_vane_points(s: &mut String, r: &Results) {
     }
 }
 
-/// The vane comparison: both ensembles, run by run, and the difference of their means.
-fn write_vane_lammps(s: &mut String, p: &Profile, r: &Results) {
-    let _ = writeln!(s, "\n## The vane against LAMMPS `fix rigid`\n");
-    let Some(t) = &p.vane_lammps else {
-        let _ = writeln!(s, "This profile has no vane comparison (the standard and full profiles run it).");
-        return;
-    };
-    let Some(v) = &r.vane_lammps else {
-        let _ = writeln!(s, "Not run: `vibrodem report --profile {} --only vane_lammps` (needs `lmp`).", p.name);
-        return;
-    };
-    let (a, b) = (VaneEnsembles::stats(&v.vibrodem_omega_rad_s), VaneEnsembles::stats(&v.lammps_omega_rad_s));
-    let z = v.z();
-    let _ = writeln!(
-        s,
-        "`{}` (the flat 2600-grain bed with the paper's vane, no lid) at {:.0} Hz, and its LAMMPS twin `{}` (the \
-         vane as `fix rigid single`, torque only about z, the torque T as tangential `fix addforce` on the members), \
-         {} runs per code from the same packing with T (1 + k {:e}), k = 0..{}, {}. <Omega> over the window: \
-         vibrodem {:.4} +- {:.4} rad/s, LAMMPS {:.4} +- {:.4} rad/s (ensemble mean +- its standard error); \
-         difference {:+.4} rad/s = {z:+.2} combined standard errors: {}. Made by `vibrodem report --profile {} \
-         --only vane_lammps`.\n",
-        t.scenario,
-        v.frequency_hz,
-        t.input,
-        t.runs,
-        t.perturb,
-        t.runs - 1,
-        t.set.join(", "),
-        a.mean,
-        a.se,
-        b.mean,
-        b.se,
-        a.mean - b.mean,
-        if z.abs() < 2.0 {
-            format!(
-                "the two codes agree within the ensembles' errors (the means differ by {:.1}%, which {} runs per code do \
-                 not resolve)",
-                100.0 * (a.mean / b.mean - 1.0),
-                t.runs
-            )
-        } else {
-            "they differ beyond the ensembles' errors: no vane claim should be judged until the cause is found".into()
-        },
-        p.name
-    );
-    let _ = writeln!(s, "| run | T (N m) | <Omega> vibrodem (rad/s) | <Omega> LAMMPS (rad/s) | LAMMPS loop (s) |\n|---|---|---|---|---|");
-    for k in 0..v.torques_n_m.len() {
-        let _ = writeln!(
-            s,
-            "| {k} | {:.6e} | {:.4} | {:.4} | {:.1} |",
-            v.torques_n_m[k], v.vibrodem_omega_rad_s[k], v.lammps_omega_rad_s[k], v.lammps_loop_s[k]
-        );
-    }
-}
-
 /// The LAMMPS comparison: its table, its figure (into `figdir`) and the commands.
 fn write_lammps(s: &mut String, p: &Profile, r: &Results, figdir: &Path) -> Result<()> {
     let _ = writeln!(s, "\n## vibrodem and LAMMPS side by side\n");
@@ -1445,10 +1322,19 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
          and is not resolved when the interval straddles the criterion's edge.\n",
         verdict::DRAWS
     );
-    let _ = writeln!(s, "| claim | measured | verdict |\n|---|---|---|");
-    for (c, m, v) in claims(p, r) {
-        let _ = writeln!(s, "| {c} | {m} | {v} |");
+    let theirs = lammps_claims::rows(p, r);
+    let _ = writeln!(
+        s,
+        "LAMMPS's verdict is the same claim judged by the same function on LAMMPS's run of the same points (section \
+         \"LAMMPS's verdicts beside vibrodem's\"). Why each failing claim fails is said below the table.\n"
+    );
+    let _ = writeln!(s, "| claim | measured (vibrodem) | vibrodem | LAMMPS |\n|---|---|---|---|");
+    let ours = claims(p, r);
+    for (i, (c, m, v)) in ours.iter().enumerate() {
+        let l = theirs.as_ref().map(|t| t[i].2.clone()).unwrap_or_else(|| "not run".into());
+        let _ = writeln!(s, "| {c} | {m} | {v} | {l} |");
     }
+    write_why(&mut s, p, &ours, theirs.as_deref());
     let _ = writeln!(
         s,
         "\nFits of the oscillator model (alpha = 2/3 held; first with f_k = 1895 Hz held as well, then with f_k \
@@ -1493,6 +1379,8 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     }
     write_channels(&mut s, p, r, work, &figdir)?;
     write_vane_points(&mut s, r);
+    windows::write_section(&mut s, p, r);
+    lammps_claims::write_section(&mut s, p, r, &figdir)?;
     write_lammps(&mut s, p, r, &figdir)?;
     write_vane_lammps(&mut s, p, r);
     let _ = writeln!(s, "\n## Figures\n");
@@ -1501,4 +1389,61 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
     }
     crate::files::write_atomic(dest, s.as_bytes())?;
     Ok(dest.to_path_buf())
+}
+
+/// One line per failing claim saying where the failure lies: the engine (the codes disagree),
+/// the model or an apparatus setting the paper does not state (LAMMPS fails it too), the window
+/// or the grid. `ours` and `theirs` are the claims tables of vibrodem and LAMMPS.
+fn write_why(s: &mut String, p: &Profile, ours: &[Row], theirs: Option<&[Row]>) {
+    let failing: Vec<usize> = (0..ours.len()).filter(|&i| ours[i].2 != Verdict::Holds.text()).collect();
+    if failing.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\nWhy each failing claim fails:\n");
+    for i in failing {
+        let lv = theirs.map(|t| t[i].2.as_str());
+        let codes = match lv {
+            None => "LAMMPS has not run it".to_string(),
+            Some("not run") => "LAMMPS does not run it".to_string(),
+            Some("not judged") => "LAMMPS has not judged it yet".to_string(),
+            Some(l) if l == ours[i].2 => {
+                "not the engine: LAMMPS, on the same points, gives the same verdict".to_string()
+            }
+            Some(l) if l == Verdict::Holds.text() => format!(
+                "the engine, until shown otherwise: LAMMPS finds that it holds on the same points (vibrodem: {})",
+                ours[i].2
+            ),
+            Some(l) => format!("not the engine alone: LAMMPS fails it too ({l})"),
+        };
+        let cause = match i {
+            1 => {
+                "the model's setting and the grid: at the largest gamma_n the bed is overdamped and its largest K \
+                  lies at the sweep's last frequency in both codes, so the peak is beyond the grid and the slope \
+                  through it is a bound, not a measurement; between the two smaller gamma_n the peak does move \
+                  down. The paper does not state Fig. 2's gamma_n values: a largest gamma_n whose peak lies inside \
+                  the grid (below about 1e8 1/(m s)), or a grid past 1000 Hz, tests the claim. The k_n half is \
+                  not resolved: the two peaks differ by less than a 4-point grid resolves"
+            }
+            4 => {
+                "the apparatus: below 0.8 f_1 the vane is not still: <Omega> stays under 0.35 rad/s but it \
+                  rattles, slipping where the floor's acceleration lowers the grains' load on it, so K_v below \
+                  f_1 is a quarter of its maximum rather than ~0. The paper's quiet vane needs a setting it does \
+                  not state (the vane's depth in the bed, its clearance to the floor, or the torque relative to \
+                  the bed's friction)"
+            }
+            5 => {
+                "the window: the MSD of the tracers shows no cage plateau within a 0.15 s window at any \
+                  point; the window study says what longer windows give"
+            }
+            7 => {
+                "the model: fitted with f_k free, as the paper fits it, f_k is not identified (the overdamped \
+                  fit only fixes a / f_k^2) and the model's peak lies below the measured one by more than half \
+                  a grid step; the oscillator with alpha = 2/3 does not place this bed's peak. At the largest \
+                  gamma_n the measured peak is beyond the grid (not resolved there)"
+            }
+            _ => "not yet diagnosed",
+        };
+        let _ = writeln!(s, "- **{}** (vibrodem: {}): {codes}; {cause}.", TITLES[i], ours[i].2);
+    }
+    let _ = p;
 }
