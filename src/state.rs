@@ -357,6 +357,13 @@ impl State {
 }
 
 impl State {
+    /// This state with every contact's tangential history at zero and no stored forces (they
+    /// are recomputed when a run starts): the initial condition a LAMMPS data file gives, which
+    /// carries no histories.
+    pub fn without_histories(&self) -> State {
+        State { pairs: Vec::new(), walls: Vec::new(), forces: Vec::new(), ..self.clone() }
+    }
+
     /// This state without body `name`: its member spheres leave the layout, and the histories
     /// of their contacts go with them (what `bench --effects` uses to time a bed without it).
     pub fn without_body(&self, name: &str) -> Result<State> {
@@ -398,6 +405,14 @@ pub fn save(path: &Path, state: &State) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn without_histories_keeps_all_but_the_contacts_memory() {
+        let st = sample();
+        let fresh = st.without_histories();
+        assert!(fresh.pairs.is_empty() && fresh.walls.is_empty() && fresh.forces.is_empty());
+        assert_eq!((fresh.grains, fresh.bodies, fresh.order, fresh.step), (st.grains, st.bodies, st.order, st.step));
+    }
 
     fn sample() -> State {
         let g = |id: u64, x: f64| Particle {

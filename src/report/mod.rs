@@ -62,6 +62,9 @@ pub struct VaneTwin {
     pub perturb: f64,
     /// one ensemble per code at each frequency
     pub frequencies_hz: Vec<f64>,
+    /// frequencies where vibrodem's ensemble is run a second time from the packing with its
+    /// tangential histories at zero, LAMMPS's initial condition (a data file carries none)
+    pub fresh_histories_hz: Vec<f64>,
     pub set: Vec<String>,
 }
 
@@ -206,6 +209,9 @@ pub fn profile(name: &str) -> Result<Profile> {
                 perturb: 1e-4,
                 // below f_1 = 98 Hz (0.71 f_1), next to it, and the peak's range
                 frequencies_hz: vec![70.0, 100.0, 200.0],
+                // where K_v differed between the codes by more than 3 errors (8% at 70 Hz, 12% at
+                // 200 Hz): below f_1 the bed hardly moves and its contacts keep the settling history
+                fresh_histories_hz: vec![70.0, 200.0],
                 set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
             }),
             lammps_claims: Some(lammps_claims::ClaimsTwin {
@@ -257,6 +263,7 @@ pub fn profile(name: &str) -> Result<Profile> {
                 runs: 4,
                 perturb: 1e-4,
                 frequencies_hz: vec![200.0],
+                fresh_histories_hz: Vec::new(),
                 set: vec!["sweep.transient_s=0.05".into(), "sweep.window_s=0.15".into()],
             }),
             lammps_claims: Some(lammps_claims::ClaimsTwin {
@@ -1334,7 +1341,7 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
         let l = theirs.as_ref().map(|t| t[i].2.clone()).unwrap_or_else(|| "not run".into());
         let _ = writeln!(s, "| {c} | {m} | {v} | {l} |");
     }
-    write_why(&mut s, p, &ours, theirs.as_deref());
+    write_why(&mut s, p, r, &ours, theirs.as_deref());
     let _ = writeln!(
         s,
         "\nFits of the oscillator model (alpha = 2/3 held; first with f_k = 1895 Hz held as well, then with f_k \
@@ -1394,7 +1401,7 @@ pub fn write_markdown(p: &Profile, r: &Results, work: &Path, dest: &Path, adapte
 /// One line per failing claim saying where the failure lies: the engine (the codes disagree),
 /// the model or an apparatus setting the paper does not state (LAMMPS fails it too), the window
 /// or the grid. `ours` and `theirs` are the claims tables of vibrodem and LAMMPS.
-fn write_why(s: &mut String, p: &Profile, ours: &[Row], theirs: Option<&[Row]>) {
+fn write_why(s: &mut String, p: &Profile, r: &Results, ours: &[Row], theirs: Option<&[Row]>) {
     let failing: Vec<usize> = (0..ours.len()).filter(|&i| ours[i].2 != Verdict::Holds.text()).collect();
     if failing.is_empty() {
         return;
@@ -1415,35 +1422,116 @@ fn write_why(s: &mut String, p: &Profile, ours: &[Row], theirs: Option<&[Row]>) 
             ),
             Some(l) => format!("not the engine alone: LAMMPS fails it too ({l})"),
         };
-        let cause = match i {
-            1 => {
-                "the model's setting and the grid: at the largest gamma_n the bed is overdamped and its largest K \
-                  lies at the sweep's last frequency in both codes, so the peak is beyond the grid and the slope \
-                  through it is a bound, not a measurement; between the two smaller gamma_n the peak does move \
-                  down. The paper does not state Fig. 2's gamma_n values: a largest gamma_n whose peak lies inside \
-                  the grid (below about 1e8 1/(m s)), or a grid past 1000 Hz, tests the claim. The k_n half is \
-                  not resolved: the two peaks differ by less than a 4-point grid resolves"
-            }
-            4 => {
-                "the apparatus: below 0.8 f_1 the vane is not still: <Omega> stays under 0.35 rad/s but it \
-                  rattles, slipping where the floor's acceleration lowers the grains' load on it, so K_v below \
-                  f_1 is a quarter of its maximum rather than ~0. The paper's quiet vane needs a setting it does \
-                  not state (the vane's depth in the bed, its clearance to the floor, or the torque relative to \
-                  the bed's friction)"
-            }
-            5 => {
-                "the window: the MSD of the tracers shows no cage plateau within a 0.15 s window at any \
-                  point; the window study says what longer windows give"
-            }
-            7 => {
-                "the model: fitted with f_k free, as the paper fits it, f_k is not identified (the overdamped \
-                  fit only fixes a / f_k^2) and the model's peak lies below the measured one by more than half \
-                  a grid step; the oscillator with alpha = 2/3 does not place this bed's peak. At the largest \
-                  gamma_n the measured peak is beyond the grid (not resolved there)"
-            }
-            _ => "not yet diagnosed",
-        };
+        let cause = cause_of(i, p, r);
         let _ = writeln!(s, "- **{}** (vibrodem: {}): {codes}; {cause}.", TITLES[i], ours[i].2);
     }
-    let _ = p;
+}
+
+/// Where claim `i` (from 0) fails, from the points: which point or gamma_n breaks it, and what
+/// would decide it.
+fn cause_of(i: usize, p: &Profile, r: &Results) -> String {
+    let peaks = |keys: &[f64], key: &str, v: &[PointResult]| -> Vec<String> {
+        keys.iter()
+            .map(|&x| {
+                let g = group(v, key, x);
+                let (f, k, _) = k_series(&g);
+                format!("{x:.1e}: {}{:.0} Hz", edge_mark(&g), peak_of(&f, &k))
+            })
+            .collect()
+    };
+    match i {
+        1 => format!(
+            "the grid, and a setting the paper does not state: K's peak by gamma_n is {}; a peak marked >= is the \
+             largest K at the grid's last frequency, beyond which the peak lies, so the slope through it is a bound \
+             (the bed is overdamped there and K still rises at 1000 Hz); the interior peaks do fall as gamma_n grows. \
+             The paper does not give Fig. 2's gamma_n values: gamma_n whose peaks lie inside the grid, or a grid past \
+             1000 Hz, would decide it. The k_n half (peaks {}) is unresolved on a {}-point grid, whose step is wider \
+             than the peaks' difference",
+            peaks(&p.gammas, "gamma_n", &r.gamma_sweep).join(", "),
+            peaks(&p.k_ns, "k_n", &r.kn_sweep).join(", "),
+            p.kn_freqs.len()
+        ),
+        4 => {
+            let Some(v) = &p.vane else { return "no vane sweep".into() };
+            let mut parts = Vec::new();
+            for &gm in &v.gammas {
+                let g = group(&r.vane_sweep, "gamma_n", gm);
+                let kv: Vec<f64> = g.iter().map(|x| x.vane_k_v_j.unwrap_or(f64::NAN)).collect();
+                let top = kv.iter().cloned().fold(f64::MIN, f64::max);
+                let f1 =
+                    g.first().map(|x| (9.81 / x.amplitude_m).sqrt() / (2.0 * std::f64::consts::PI)).unwrap_or(f64::NAN);
+                let below: Vec<String> = g
+                    .iter()
+                    .zip(&kv)
+                    .filter(|(x, _)| x.frequency_hz < QUIET_BELOW * f1)
+                    .map(|(x, k)| format!("{:.0} Hz (Gamma {:.2}) {:.3}", x.frequency_hz, x.gamma, k / top))
+                    .collect();
+                let above = g.iter().zip(&kv).find(|(x, _)| x.frequency_hz > f1);
+                parts.push(format!(
+                    "gamma_n {gm:.1e}: K_v / max K_v below 0.8 f_1 = {}{}",
+                    below.join(", "),
+                    above
+                        .map(|(x, k)| format!("; at {:.0} Hz, just above f_1, {:.3}", x.frequency_hz, k / top))
+                        .unwrap_or_default()
+                ));
+            }
+            format!(
+                "the apparatus: {}. The vane is quiet far below f_1 and the quiet range fails on its last point, \
+                 where the floor's acceleration (its Gamma above) lowers the grains' load on the vane once a period \
+                 and the vane slips: K_v there exceeds its value just above f_1. The paper's quiet range needs a \
+                 setting it does not state (the vane's depth, its clearance to the floor, the torque against the \
+                 bed's friction), or a criterion on the points below about 0.6 f_1",
+                parts.join("; ")
+            )
+        }
+        5 => match r.windows.as_ref().map(|w| &w.cage) {
+            Some(cage) if !cage.is_empty() => {
+                let runs: Vec<String> = cage
+                    .iter()
+                    .map(|(what, pts)| {
+                        let found = pts.iter().filter(|x| x.tau_c_s.is_some()).count();
+                        format!("{what}: a cage time at {found} of {} points", pts.len())
+                    })
+                    .collect();
+                format!(
+                    "the measurement more than the window: in the report's 0.15 s window, sampled every 1 ms, the XY \
+                     MSD's local slope stays above 1 at every lag from 1 ms on, so there is no end of the ballistic \
+                     regime to read; the cage study: {} (its table below)",
+                    runs.join("; ")
+                )
+            }
+            _ => "the window or the sampling: in the report's 0.15 s window, sampled every 1 ms, the XY MSD's local \
+                  slope stays above 1 at every lag from 1 ms on; `--only windows` runs the cage study"
+                .into(),
+        },
+        7 => {
+            let txt: Vec<String> = p
+                .gammas
+                .iter()
+                .filter_map(|&gm| {
+                    let g = group(&r.gamma_sweep, "gamma_n", gm);
+                    let (f, k, _) = k_series(&g);
+                    let amp = g.first()?.amplitude_m;
+                    let fit = model::fit_k_of_f(&f, &k, amp, Some(2.0 / 3.0), None).ok()?;
+                    let m = peak_of(&f, &k);
+                    Some(if edge_mark(&g).is_empty() {
+                        format!(
+                            "{gm:.1e}: model peak {:.0} Hz, measured {m:.0} Hz ({:+.0}%)",
+                            fit.peak_hz,
+                            100.0 * (fit.peak_hz / m - 1.0)
+                        )
+                    } else {
+                        format!("{gm:.1e}: measured peak beyond the grid (not resolved)")
+                    })
+                })
+                .collect();
+            format!(
+                "the model: fitted with f_k free, as the paper fits it, the oscillator puts its peak below the \
+                 measured one by more than half a grid step ({}), and f_k is not identified (the overdamped fit fixes \
+                 only a / f_k^2); with alpha = 2/3 it does not place this bed's peak",
+                txt.join("; ")
+            )
+        }
+        _ => "not yet diagnosed".into(),
+    }
 }

@@ -10,7 +10,7 @@ use anyhow::{anyhow, Context, Result};
 use super::{run_sweep, settled, Profile, Results};
 use crate::gpu::Gpu;
 use crate::observe::analysis::Mean;
-use crate::sweep::{self, Axis};
+use crate::sweep::{self, Axis, PointResult};
 
 /// LAMMPS runs at once.
 const WORKERS: usize = 2;
@@ -34,6 +34,14 @@ pub struct VaneEnsembles {
     #[serde(default)]
     pub lammps_k_j: Vec<f64>,
     pub lammps_loop_s: Vec<f64>,
+    /// vibrodem's ensemble again from the packing without tangential histories (LAMMPS's initial
+    /// condition): <Omega>, K_v, K of each run; empty where not run
+    #[serde(default)]
+    pub fresh_omega_rad_s: Vec<f64>,
+    #[serde(default)]
+    pub fresh_k_v_j: Vec<f64>,
+    #[serde(default)]
+    pub fresh_k_j: Vec<f64>,
 }
 
 impl VaneEnsembles {
@@ -59,6 +67,12 @@ impl VaneEnsembles {
 /// One LAMMPS run's <Omega> (rad/s), K_v (J), grains' K (J) and loop time (s).
 type RunStats = (f64, f64, f64, f64);
 
+/// Whether `v` holds every run the twin asks for at its frequency.
+fn complete(t: &super::VaneTwin, v: &VaneEnsembles) -> bool {
+    let fresh = !t.fresh_histories_hz.contains(&v.frequency_hz) || v.fresh_k_v_j.len() == t.runs;
+    v.torques_n_m.len() == t.runs && v.lammps_k_v_j.len() == t.runs && fresh
+}
+
 fn dir_of(work: &Path, f: f64) -> PathBuf {
     work.join("vane_lammps").join(format!("f{f:.0}"))
 }
@@ -72,7 +86,7 @@ pub fn finished(p: &Profile, work: &Path) -> Result<Vec<VaneEnsembles>> {
         if let Ok(b) = std::fs::read(&done) {
             let v: VaneEnsembles =
                 serde_json::from_slice(&b).with_context(|| format!("cannot read {}", done.display()))?;
-            if v.torques_n_m.len() == t.runs && v.lammps_k_v_j.len() == t.runs {
+            if complete(t, &v) {
                 out.push(v);
             }
         }
@@ -115,7 +129,7 @@ pub fn run_vane_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Vec<VaneEn
         if let Ok(b) = std::fs::read(&done) {
             let v: VaneEnsembles =
                 serde_json::from_slice(&b).with_context(|| format!("cannot read {}", done.display()))?;
-            if v.torques_n_m.len() == t.runs && v.lammps_k_v_j.len() == t.runs {
+            if complete(t, &v) {
                 all.push(v);
                 continue;
             }
@@ -126,6 +140,12 @@ pub fn run_vane_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Vec<VaneEn
             Axis { key: format!("bodies.{bi}.torque_n_m"), values: torques.clone() },
         ];
         let ours = run_sweep(gpu, t.scenario, &t.set, &axes, &state, &dir.join("vibrodem"), p.checkpoint_every)?;
+        let fresh = if t.fresh_histories_hz.contains(&f) {
+            let st = state.without_histories();
+            run_sweep(gpu, t.scenario, &t.set, &axes, &st, &dir.join("vibrodem_fresh"), p.checkpoint_every)?
+        } else {
+            Vec::new()
+        };
         let data = dir.join("vane.data");
         let bodyfile = dir.join("vane.body");
         crate::files::write_atomic(
@@ -181,16 +201,29 @@ pub fn run_vane_lammps(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Vec<VaneEn
             vibrodem_k_j: Vec::new(),
             lammps_k_j: runs.iter().map(|r| r.2).collect(),
             lammps_loop_s: runs.iter().map(|r| r.3).collect(),
+            fresh_omega_rad_s: Vec::new(),
+            fresh_k_v_j: Vec::new(),
+            fresh_k_j: Vec::new(),
         };
         for tq in &torques {
-            let r = ours
-                .iter()
-                .find(|r| r.params.get(&axes[1].key).is_some_and(|x| (x / tq - 1.0).abs() < 1e-12))
-                .ok_or_else(|| anyhow!("the vibrodem ensemble has no run at T = {tq:e} N m"))?;
-            let om = r.vane_omega_rad_s.ok_or_else(|| anyhow!("the vibrodem run at T = {tq:e} N m has no vane"))?;
-            v.vibrodem_omega_rad_s.push(om.mean);
-            v.vibrodem_k_v_j.push(r.vane_k_v_j.unwrap_or(f64::NAN));
-            v.vibrodem_k_j.push(r.k_j.mean);
+            let at = |pts: &[PointResult]| -> Result<(f64, f64, f64)> {
+                let r = pts
+                    .iter()
+                    .find(|r| r.params.get(&axes[1].key).is_some_and(|x| (x / tq - 1.0).abs() < 1e-12))
+                    .ok_or_else(|| anyhow!("the vibrodem ensemble has no run at T = {tq:e} N m"))?;
+                let om = r.vane_omega_rad_s.ok_or_else(|| anyhow!("the vibrodem run at T = {tq:e} N m has no vane"))?;
+                Ok((om.mean, r.vane_k_v_j.unwrap_or(f64::NAN), r.k_j.mean))
+            };
+            let (om, kv, k) = at(&ours)?;
+            v.vibrodem_omega_rad_s.push(om);
+            v.vibrodem_k_v_j.push(kv);
+            v.vibrodem_k_j.push(k);
+            if !fresh.is_empty() {
+                let (om, kv, k) = at(&fresh)?;
+                v.fresh_omega_rad_s.push(om);
+                v.fresh_k_v_j.push(kv);
+                v.fresh_k_j.push(k);
+            }
         }
         crate::files::write_atomic(&done, &serde_json::to_vec_pretty(&v)?)?;
         all.push(v);
@@ -235,6 +268,7 @@ pub fn write_vane_lammps(s: &mut String, p: &Profile, r: &Results) {
         format!("{:.4e} +- {:.1e}", m.mean, m.se)
     };
     let mut zs = Vec::new();
+    let mut fresh_rows = Vec::new();
     for v in &r.vane_lammps {
         let z = [
             VaneEnsembles::z_of(&v.vibrodem_omega_rad_s, &v.lammps_omega_rad_s),
@@ -242,6 +276,26 @@ pub fn write_vane_lammps(s: &mut String, p: &Profile, r: &Results) {
             VaneEnsembles::z_of(&v.vibrodem_k_j, &v.lammps_k_j),
         ];
         zs.extend(z);
+        if !v.fresh_k_v_j.is_empty() {
+            let z = [
+                VaneEnsembles::z_of(&v.fresh_omega_rad_s, &v.lammps_omega_rad_s),
+                VaneEnsembles::z_of(&v.fresh_k_v_j, &v.lammps_k_v_j),
+                VaneEnsembles::z_of(&v.fresh_k_j, &v.lammps_k_j),
+            ];
+            fresh_rows.push(format!(
+                "| {:.0}, vibrodem without the packing's histories | {} | {} | {:+.2} | {} | {} | {:+.2} | {} | {} | {:+.2} |",
+                v.frequency_hz,
+                cell(&v.fresh_omega_rad_s),
+                cell(&v.lammps_omega_rad_s),
+                z[0],
+                cell(&v.fresh_k_v_j),
+                cell(&v.lammps_k_v_j),
+                z[1],
+                cell(&v.fresh_k_j),
+                cell(&v.lammps_k_j),
+                z[2]
+            ));
+        }
         let _ = writeln!(
             s,
             "| {:.0} | {} | {} | {:+.2} | {} | {} | {:+.2} | {} | {} | {:+.2} |",
@@ -255,6 +309,17 @@ pub fn write_vane_lammps(s: &mut String, p: &Profile, r: &Results) {
             cell(&v.vibrodem_k_j),
             cell(&v.lammps_k_j),
             z[2]
+        );
+    }
+    for row in &fresh_rows {
+        let _ = writeln!(s, "{row}");
+    }
+    if !fresh_rows.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nThe rows \"without the packing's histories\" are vibrodem's ensemble run again from the same packing with \
+             every contact's tangential history at zero, as LAMMPS starts (its data file carries none); the counts \
+             below are of the other rows."
         );
     }
     let worst = zs.iter().cloned().fold(0.0, |a: f64, b| a.max(b.abs()));
