@@ -1490,14 +1490,58 @@ fn cause_of(i: usize, p: &Profile, r: &Results) -> String {
                     .iter()
                     .map(|(what, pts)| {
                         let found = pts.iter().filter(|x| x.tau_c_s.is_some()).count();
-                        format!("{what}: a cage time at {found} of {} points", pts.len())
+                        format!("{what}: a slope below 1 at {found} of {} points", pts.len())
                     })
                     .collect();
+                // the finest-sampled run: where its slope's first minimum lies, in drive periods
+                let fine = cage.iter().min_by(|a, b| {
+                    let lag =
+                        |v: &[PointResult]| v.first().and_then(|x| x.msd.first()).map(|m| m.0).unwrap_or(f64::MAX);
+                    lag(&a.1).total_cmp(&lag(&b.1))
+                });
+                let dip = fine
+                    .map(|(what, pts)| {
+                        let (i, n) = windows::minimum_scaling(pts);
+                        let periods: Vec<String> = pts
+                            .iter()
+                            .filter_map(|x| {
+                                windows::slope_minimum(&x.msd).map(|(t, _)| format!("{:.2}", t * x.frequency_hz))
+                            })
+                            .collect();
+                        format!(
+                            "; {what}, the end of the ballistic regime shows as the slope's first minimum, at {} drive \
+                             periods, so it scales as f^{} ({n} points) where the paper has f^-0.67: in this apparatus \
+                             the time the grains take to lose their flight is set by the drive's cycle",
+                            periods.join(", "),
+                            i.show(2)
+                        )
+                    })
+                    .unwrap_or_default();
+                // the local slopes past 1 ms, over every run: their range says whether the MSD turns
+                let late: Vec<f64> = cage
+                    .iter()
+                    .flat_map(|(_, pts)| pts.iter())
+                    .flat_map(|x| {
+                        x.msd
+                            .windows(2)
+                            .filter(|w| w[0].0 >= 1e-3 && w[0].1 > 0.0 && w[1].1 > 0.0)
+                            .map(|w| (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln())
+                            .collect::<Vec<_>>()
+                    })
+                    .collect();
+                let longest = cage
+                    .iter()
+                    .flat_map(|(_, pts)| pts.iter())
+                    .filter_map(|x| x.msd.last())
+                    .map(|m| m.0)
+                    .fold(0.0, f64::max);
                 format!(
-                    "the measurement more than the window: in the report's 0.15 s window, sampled every 1 ms, the XY \
-                     MSD's local slope stays above 1 at every lag from 1 ms on, so there is no end of the ballistic \
-                     regime to read; the cage study: {} (its table below)",
-                    runs.join("; ")
+                    "the measurement more than the window: {}; past 1 ms the local slope lies between {:.2} and {:.2} \
+                     up to lags of {longest:.2} s, superdiffusive (a slow flow of the bed), so the rule 'first lag with \
+                     slope < 1' finds no cage in any window{dip}",
+                    runs.join("; "),
+                    late.iter().cloned().fold(f64::INFINITY, f64::min),
+                    late.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
                 )
             }
             _ => "the window or the sampling: in the report's 0.15 s window, sampled every 1 ms, the XY MSD's local \

@@ -240,13 +240,15 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
             )
         }
     );
-    if !w.reruns.is_empty() && w.missing == 0 {
+    if !w.reruns.is_empty() {
         let long = substituted(r, w);
         let (a, b) = (claims(p, r), claims(p, &long));
         let _ = writeln!(
             s,
-            "The claims judged again with the rerun points in place of their first runs:\n\n| claim | first windows | \
-             with the longer windows |\n|---|---|---|"
+            "The claims judged again with the {} rerun points in place of their first runs{}:\n\n| claim | first \
+             windows | with the longer windows |\n|---|---|---|",
+            w.reruns.len(),
+            if w.missing > 0 { format!(" ({} points without a plateau not rerun)", w.missing) } else { String::new() }
         );
         for (x, y) in a.iter().zip(&b) {
             let _ = writeln!(s, "| {} | {} | {} |", x.0, x.2, y.2);
@@ -257,29 +259,68 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
             s,
             "\nClaim 6's cage time (the first lag where the XY MSD's local slope falls below 1, the end of the \
              ballistic regime), gamma_n = 2.9e7, looked for at finer sampling ({} steps = {:.2} ms) and in longer \
-             windows; the local slopes at the shortest and longest lags say what the MSD does:\n\n| run | f (Hz) | \
-             tau_c (s) | S_c (m) | slope at the first lags | slope at the last lags | longest lag (s) |\n|---|---|---|---|---|---|---|",
+             windows; the local slopes at the shortest and longest lags say what the MSD does, and the slope's first \
+             minimum (the end of the ballistic regime where the slope never falls below 1) is given with the drive's \
+             period T = 1/f:\n\n| run | f (Hz) | tau_c (s) | S_c (m) | slope at the first lags | slope at the last lags | \
+             longest lag (s) | slope's first minimum: lag (s), slope, lag / T |\n|---|---|---|---|---|---|---|---|",
             c.fine_every,
             c.fine_every as f64 * 2.7e-3
         );
+        let mut scaling = Vec::new();
         for (what, pts) in &w.cage {
+            let (i, n) = minimum_scaling(pts);
+            if n >= 3 {
+                scaling.push(format!("{what}: lag ~ f^{} over {n} points", i.show(2)));
+            }
             for x in pts {
                 let sl = slopes(&x.msd);
                 let show = |v: &[f64]| v.iter().map(|x| format!("{x:.2}")).collect::<Vec<_>>().join(", ");
                 let n = sl.len();
                 let _ = writeln!(
                     s,
-                    "| {what} | {:.0} | {} | {} | {} | {} | {:.3} |",
+                    "| {what} | {:.0} | {} | {} | {} | {} | {:.3} | {} |",
                     x.frequency_hz,
                     x.tau_c_s.map(|t| format!("{t:.2e}")).unwrap_or("-".into()),
                     x.s_c_m.map(|t| format!("{t:.2e}")).unwrap_or("-".into()),
                     show(&sl[..n.min(3)]),
                     show(&sl[n.saturating_sub(3)..]),
-                    x.msd.last().map(|m| m.0).unwrap_or(f64::NAN)
+                    x.msd.last().map(|m| m.0).unwrap_or(f64::NAN),
+                    slope_minimum(&x.msd)
+                        .map(|(t, k)| format!("{t:.2e}, {k:.2}, {:.2}", t * x.frequency_hz))
+                        .unwrap_or("-".into())
                 );
             }
         }
+        if !scaling.is_empty() {
+            let _ = writeln!(
+                s,
+                "\nThe slope's first minimum against f (least squares, 95% Student t interval; the paper's tau_c ~ \
+                 f^-0.67): {}.",
+                scaling.join("; ")
+            );
+        }
     }
+}
+
+/// The log-log slope of the slope's first minimum against f over a cage run's points (least
+/// squares, Student t interval), and how many points have one.
+pub fn minimum_scaling(pts: &[PointResult]) -> (crate::verdict::Interval, usize) {
+    let (f, t): (Vec<f64>, Vec<f64>) =
+        pts.iter().filter_map(|x| slope_minimum(&x.msd).map(|(t, _)| (x.frequency_hz, t))).unzip();
+    (crate::verdict::loglog_slope_ols(&f, &t), f.len())
+}
+
+/// The end of the ballistic regime read where the MSD's local slope has its first local minimum
+/// (the lag, s, at the geometric middle of the two lags it spans, and the slope there): the rule
+/// for an MSD that never turns sub-diffusive, as here, where a slow flow of the bed keeps it
+/// above 1. None where the slope only falls (no minimum inside the lags).
+pub fn slope_minimum(msd: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = msd
+        .windows(2)
+        .filter(|w| w[0].1 > 0.0 && w[1].1 > 0.0)
+        .map(|w| ((w[0].0 * w[1].0).sqrt(), (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln()))
+        .collect();
+    (1..pts.len().saturating_sub(1)).find(|&k| pts[k].1 < pts[k - 1].1 && pts[k].1 <= pts[k + 1].1).map(|k| pts[k])
 }
 
 /// The MSD's local slopes d ln MSD / d ln t between successive lags.
@@ -301,6 +342,22 @@ mod tests {
         assert_eq!(with_window(&set, 0.6, None), vec!["sweep.transient_s=0.03", "sweep.window_s=0.6"]);
         let fine = with_window(&[set.clone(), vec!["run.sample_every=370".into()]].concat(), 0.05, Some(37));
         assert_eq!(fine, vec!["sweep.transient_s=0.03", "sweep.window_s=0.05", "run.sample_every=37"]);
+    }
+
+    #[test]
+    fn the_slopes_first_minimum_is_where_the_ballistic_regime_ends() {
+        // ballistic to tau = 1 ms, then diffusive, then a slow drift (b t^2) takes over near
+        // 0.1 s: the slope falls from 2 towards 1 and rises again, its minimum between
+        let msd: Vec<(f64, f64)> = (0..42)
+            .map(|k| {
+                let t = 1e-4 * 1.25f64.powi(k);
+                (t, t * t / (1.0 + t / 1e-3) + 1e-2 * t * t)
+            })
+            .collect();
+        let (t, k) = slope_minimum(&msd).expect("a minimum");
+        assert!(t > 2e-3 && t < 5e-2 && k < 1.5, "{t} {k}");
+        let power: Vec<(f64, f64)> = (1..20).map(|k| (k as f64 * 1e-3, (k as f64 * 1e-3).powf(1.6))).collect();
+        assert!(slope_minimum(&power).is_none() || slope_minimum(&power).unwrap().1 > 1.59, "a power law has no dip");
     }
 
     #[test]
