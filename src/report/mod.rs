@@ -1535,10 +1535,25 @@ fn cause_of(i: usize, p: &Profile, r: &Results) -> String {
                     .filter_map(|x| x.msd.last())
                     .map(|m| m.0)
                     .fold(0.0, f64::max);
+                let found: Vec<String> = cage
+                    .iter()
+                    .flat_map(|(what, pts)| pts.iter().map(move |x| (what, x)))
+                    .filter_map(|(what, x)| {
+                        x.tau_c_s.map(|t| format!("tau_c = {t:.2e} s at {:.0} Hz ({what})", x.frequency_hz))
+                    })
+                    .collect();
+                let rule = if found.is_empty() {
+                    "the rule 'first lag with slope < 1' finds no cage in any window".to_string()
+                } else {
+                    format!(
+                        "the rule 'first lag with slope < 1' finds a cage only where the slope's noise dips it \
+                         below 1 ({})",
+                        found.join("; ")
+                    )
+                };
                 format!(
                     "the measurement more than the window: {}; past 1 ms the local slope lies between {:.2} and {:.2} \
-                     up to lags of {longest:.2} s, superdiffusive (a slow flow of the bed), so the rule 'first lag with \
-                     slope < 1' finds no cage in any window{dip}",
+                     up to lags of {longest:.2} s, mostly superdiffusive (a slow flow of the bed), so {rule}{dip}",
                     runs.join("; "),
                     late.iter().cloned().fold(f64::INFINITY, f64::min),
                     late.iter().cloned().fold(f64::NEG_INFINITY, f64::max),

@@ -321,6 +321,27 @@ pub fn write_vane_lammps(s: &mut String, p: &Profile, r: &Results) {
              every contact's tangential history at zero, as LAMMPS starts (its data file carries none); the counts \
              below are of the other rows."
         );
+        for v in r.vane_lammps.iter().filter(|v| !v.fresh_k_v_j.is_empty()) {
+            let zh = VaneEnsembles::z_of(&v.vibrodem_k_v_j, &v.lammps_k_v_j);
+            let zf = VaneEnsembles::z_of(&v.fresh_k_v_j, &v.lammps_k_v_j);
+            let zs = VaneEnsembles::z_of(&v.vibrodem_k_v_j, &v.fresh_k_v_j);
+            let zk = VaneEnsembles::z_of(&v.fresh_k_j, &v.lammps_k_j);
+            let verdict = if zh.abs() >= 2.0 && zf.abs() < 2.0 {
+                "the settling histories, which LAMMPS's data file cannot carry, are what separated the codes' K_v"
+            } else if zf.abs() >= 2.0 {
+                "the codes' K_v differ from the same initial condition too: the gap is not the initial histories alone"
+            } else {
+                "the codes agree from either start"
+            };
+            let _ = writeln!(
+                s,
+                "\n{:.0} Hz: K_v differs from LAMMPS's by {zh:+.2} combined errors from the settled packing and by {zf:+.2} \
+                 from the history-free one, and vibrodem's two starts differ by {zs:+.2}: {verdict}. From the history-free \
+                 start the grains' K differs from LAMMPS's by {:+.2}% ({zk:+.2} errors).",
+                v.frequency_hz,
+                100.0 * (VaneEnsembles::stats(&v.fresh_k_j).mean / VaneEnsembles::stats(&v.lammps_k_j).mean - 1.0)
+            );
+        }
     }
     let worst = zs.iter().cloned().fold(0.0, |a: f64, b| a.max(b.abs()));
     let beyond = zs.iter().filter(|z| z.abs() >= 2.0).count();

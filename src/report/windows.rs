@@ -37,6 +37,45 @@ pub struct Windows {
     pub missing: usize,
     /// the cage study's runs: (what, its points)
     pub cage: Vec<(String, Vec<PointResult>)>,
+    /// the longer cage runs' K by consecutive blocks of `BLOCK_S`: (what, f in Hz, block means in J)
+    pub k_blocks: Vec<(String, f64, Vec<f64>)>,
+}
+
+/// The block length (s) over which the long runs' K is shown in sequence.
+const BLOCK_S: f64 = 0.1;
+
+/// K's means over consecutive whole blocks of `BLOCK_S` from a sweep point's series (t_s, K_J).
+fn k_blocks(path: &Path) -> Result<Vec<f64>> {
+    let text = std::fs::read_to_string(path)?;
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col =
+        |n: &str| head.iter().position(|h| *h == n).ok_or_else(|| anyhow::anyhow!("{}: no column {n}", path.display()));
+    let (ct, ck) = (col("t_s")?, col("K_J")?);
+    let rows: Vec<(f64, f64)> = lines
+        .filter_map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            Some((v.get(ct)?.parse().ok()?, v.get(ck)?.parse().ok()?))
+        })
+        .collect();
+    let Some(&(t0, _)) = rows.first() else { return Ok(Vec::new()) };
+    let mut out = Vec::new();
+    let mut k = 0;
+    loop {
+        let blk: Vec<f64> = rows
+            .iter()
+            .filter(|(t, _)| *t >= t0 + k as f64 * BLOCK_S && *t < t0 + (k + 1) as f64 * BLOCK_S)
+            .map(|x| x.1)
+            .collect();
+        // whole blocks only: the last, cut by the window's end, is left out
+        let dt = rows.get(1).map(|r| r.0 - t0).unwrap_or(BLOCK_S);
+        if (blk.len() as f64) < 0.99 * BLOCK_S / dt {
+            break;
+        }
+        out.push(blk.iter().sum::<f64>() / blk.len() as f64);
+        k += 1;
+    }
+    Ok(out)
 }
 
 const PARTS: [&str; 4] = ["gamma_n", "k_n", "A", "vane"];
@@ -125,7 +164,7 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Option<Windows>> {
 /// The window study's runs finished so far (None where the profile has none or none has run).
 pub fn finished(p: &Profile, work: &Path, r: &Results) -> Result<Option<Windows>> {
     let Some(study) = &p.windows else { return Ok(None) };
-    let mut w = Windows { reruns: Vec::new(), missing: 0, cage: Vec::new() };
+    let mut w = Windows { reruns: Vec::new(), missing: 0, cage: Vec::new(), k_blocks: Vec::new() };
     for part in PARTS {
         for pt in part_of(r, part).iter().filter(|x| !x.k_plateau) {
             match sweep::finished_points(&rerun_dir(work, part, pt.index))?.into_iter().next() {
@@ -138,6 +177,12 @@ pub fn finished(p: &Profile, work: &Path, r: &Results) -> Result<Option<Windows>
         for (what, dir, _, _, freqs) in cage_runs(c) {
             let pts = sweep::finished_points(&work.join("cage").join(&dir))?;
             if pts.len() == freqs.len() {
+                if pts.first().is_some_and(|x| x.window_s >= 4.0 * BLOCK_S) {
+                    for x in &pts {
+                        let series = work.join("cage").join(&dir).join("series").join(format!("p{:04}.csv", x.index));
+                        w.k_blocks.push((what.clone(), x.frequency_hz, k_blocks(&series)?));
+                    }
+                }
                 w.cage.push((what, pts));
             }
         }
@@ -194,7 +239,7 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
     );
     let _ = writeln!(
         s,
-        "| sweep | point | f (Hz) | K, first window (J) | plateau | K, {} s window (J) | plateau | samples |\n|---|---|---|---|---|---|---|---|",
+        "| sweep | point | f (Hz) | K, first window (J) | plateau | K, {} s window (J) | plateau | samples | change of K |\n|---|---|---|---|---|---|---|---|---|",
         study.long_window_s
     );
     let yn = |b: bool| if b { "yes" } else { "no" };
@@ -209,7 +254,7 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
             .join(", ");
         let _ = writeln!(
             s,
-            "| {part} | {params} | {:.0} | {:.4e} +- {:.1e} | {} | {:.4e} +- {:.1e} | {} | {} |",
+            "| {part} | {params} | {:.0} | {:.4e} +- {:.1e} | {} | {:.4e} +- {:.1e} | {} | {} | {:+.1}% |",
             first.frequency_hz,
             first.k_j.mean,
             first.k_j.se,
@@ -217,11 +262,29 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
             long.k_j.mean,
             long.k_j.se,
             yn(long.k_plateau),
-            long.samples
+            long.samples,
+            100.0 * (long.k_j.mean / first.k_j.mean - 1.0)
         );
         if !long.k_plateau {
-            still.push(format!("{part} {params} at {:.0} Hz", first.frequency_hz));
+            still.push(format!("{params} at {:.0} Hz ({part} sweep)", first.frequency_hz));
         }
+    }
+    let change: Vec<f64> = w.reruns.iter().map(|(_, a, b)| 100.0 * (b.k_j.mean / a.k_j.mean - 1.0)).collect();
+    if !change.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nK moves by {:+.1}% .. {:+.1}% from the first window to the longer one: where \
+             it falls, the bed is still settling after the {} transient (its K drifts down over the first second), and \
+             a drifting mean has no plateau; such a point needs a longer transient before its window, not only a \
+             longer window.",
+            change.iter().cloned().fold(f64::INFINITY, f64::min),
+            change.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            p.set
+                .iter()
+                .find(|x| x.starts_with("sweep.transient_s="))
+                .map(|x| format!("{} s", &x[18..]))
+                .unwrap_or("profile's".into())
+        );
     }
     let _ = writeln!(
         s,
@@ -233,8 +296,9 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
             String::new()
         } else {
             format!(
-                " Still without it: {}; each needs a window longer than {} s (the plateau's test needs the error \
-                 flat over the last two of at least four block levels of 16 or more blocks).",
+                " Still without it: {}; each needs a longer transient where K drifts, and a window longer than {} s \
+                 (the plateau's test needs the error flat over the last two of at least four block levels of 16 or \
+                 more blocks).",
                 still.join("; "),
                 study.long_window_s
             )
@@ -262,7 +326,7 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
              windows; the local slopes at the shortest and longest lags say what the MSD does, and the slope's first \
              minimum (the end of the ballistic regime where the slope never falls below 1) is given with the drive's \
              period T = 1/f:\n\n| run | f (Hz) | tau_c (s) | S_c (m) | slope at the first lags | slope at the last lags | \
-             longest lag (s) | slope's first minimum: lag (s), slope, lag / T |\n|---|---|---|---|---|---|---|---|",
+             longest lag (s) | slope's first minimum: lag (s), slope, lag / T | K (J), plateau |\n|---|---|---|---|---|---|---|---|---|",
             c.fine_every,
             c.fine_every as f64 * 2.7e-3
         );
@@ -278,7 +342,7 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
                 let n = sl.len();
                 let _ = writeln!(
                     s,
-                    "| {what} | {:.0} | {} | {} | {} | {} | {:.3} | {} |",
+                    "| {what} | {:.0} | {} | {} | {} | {} | {:.3} | {} | {:.3e}, {} |",
                     x.frequency_hz,
                     x.tau_c_s.map(|t| format!("{t:.2e}")).unwrap_or("-".into()),
                     x.s_c_m.map(|t| format!("{t:.2e}")).unwrap_or("-".into()),
@@ -287,8 +351,22 @@ pub fn write_section(s: &mut String, p: &Profile, r: &Results) {
                     x.msd.last().map(|m| m.0).unwrap_or(f64::NAN),
                     slope_minimum(&x.msd)
                         .map(|(t, k)| format!("{t:.2e}, {k:.2}, {:.2}", t * x.frequency_hz))
-                        .unwrap_or("-".into())
+                        .unwrap_or("-".into()),
+                    x.k_j.mean,
+                    yn(x.k_plateau)
                 );
+            }
+        }
+        if !w.k_blocks.is_empty() {
+            let _ = writeln!(
+                s,
+                "\nK (J) over consecutive {BLOCK_S} s blocks of the longer runs, from the end of the transient: how \
+                 long the bed takes to settle into its driven state, and how slow its slowest swing is (a plateau \
+                 needs 16 or more blocks longer than that swing):\n"
+            );
+            for (what, f, b) in &w.k_blocks {
+                let shown: Vec<String> = b.iter().map(|k| format!("{k:.3e}")).collect();
+                let _ = writeln!(s, "- {what}, {f:.0} Hz: {}", shown.join(", "));
             }
         }
         if !scaling.is_empty() {
@@ -412,6 +490,7 @@ mod tests {
             reruns: vec![("gamma_n", r.gamma_sweep[1].clone(), pt(0, 2.5e-4, true))],
             missing: 0,
             cage: vec![],
+            k_blocks: vec![],
         };
         let s = substituted(&r, &w);
         assert_eq!(s.gamma_sweep[0].k_j.mean, 1e-4);
