@@ -185,8 +185,13 @@ pub fn profile(name: &str) -> Result<Profile> {
                 "50 points of 66,981 steps (dt = 2.7e-6 s): 3.3e6 replica-steps of the bed with lid and vane; on \
                  2026-12-24 (ce3f69b, a 2-core lavapipe shared with builds and tests) the gamma_n sweep (18 points, \
                  batches of 16 and 2) took 37 minutes, k_n and A (14 points) about 20, the vane (18 points) 19: \
-                 about 1.3 hours in all; the LAMMPS comparison (6 points in each code) 5 minutes more and the vane \
-                 ensembles (16 runs in each code) 12"
+                 about 1.3 hours in all; the LAMMPS comparison (6 points in each code) 5 minutes more"
+                    .into(),
+                "LAMMPS's verdicts (`--only lammps_claims`): the 50 points again in LAMMPS, two at a time, 14 minutes \
+                 (1649 s of loop time on one core, 2026-12-24, 7fae98d); the vane ensembles (`--only vane_lammps`, 16 \
+                 runs per code at 70, 100 and 200 Hz): about 12 minutes per frequency, and 8 more for each history-free \
+                 rerun of vibrodem's ensemble (70 and 200 Hz); the window study (`--only windows`): the cage study's \
+                 runs about 20 minutes, each point rerun with a 0.6 s window about 5"
                     .into(),
             ],
             vane: Some(VaneSweep {
