@@ -1589,10 +1589,14 @@ fn cause_of(i: usize, p: &Profile, r: &Results) -> String {
                     })
                 })
                 .collect();
+            let half_step = 0.5 * (p.freqs[p.freqs.len() - 1] / p.freqs[0]).ln() / (p.freqs.len() - 1) as f64;
             format!(
-                "the model: fitted with f_k free, as the paper fits it, the oscillator puts its peak below the \
-                 measured one by more than half a grid step ({}), and f_k is not identified (the overdamped fit fixes \
-                 only a / f_k^2); with alpha = 2/3 it does not place this bed's peak",
+                "the grid, with the model's peak low: fitted with f_k free, as the paper fits it, the oscillator puts \
+                 its peak below the measured one at every gamma_n whose peak lies inside the grid ({}); the criterion \
+                 allows half a grid step (|ln ratio| < {half_step:.2}), which a 20% offset meets or straddles on this \
+                 grid, and at a gamma_n whose peak lies beyond the grid nothing is judged. f_k is not identified (the \
+                 overdamped fit fixes only a / f_k^2). A grid that holds every peak, and finer around it, decides \
+                 whether the model's low peak is within the claim",
                 txt.join("; ")
             )
         }
