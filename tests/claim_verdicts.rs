@@ -161,18 +161,12 @@ impl Bed {
     fn results(&self, p: &Profile) -> Results {
         let mut noise = Normal::new(self.seed);
         let v = p.vane.as_ref().unwrap();
-        Results {
-            gamma_sweep: self.sweep(&mut noise, ("gamma_n", &p.gammas), ("f", &p.freqs)),
-            kn_sweep: self.sweep(&mut noise, ("k_n", &p.k_ns), ("f", &p.kn_freqs)),
-            amp_sweep: self.sweep(&mut noise, ("f", &p.amp_freqs), ("A", &p.amps)),
-            vane_sweep: self.sweep(&mut noise, ("gamma_n", &v.gammas), ("f", &v.freqs)),
-            lammps: Vec::new(),
-            vane_lammps: Vec::new(),
-            lammps_claims: None,
-            windows: None,
-            fits: String::new(),
-            seconds: None,
-        }
+        // drawn in this order: the noise sequence is the bed's
+        let gamma = self.sweep(&mut noise, ("gamma_n", &p.gammas), ("f", &p.freqs));
+        let kn = self.sweep(&mut noise, ("k_n", &p.k_ns), ("f", &p.kn_freqs));
+        let amp = self.sweep(&mut noise, ("f", &p.amp_freqs), ("A", &p.amps));
+        let vane = self.sweep(&mut noise, ("gamma_n", &v.gammas), ("f", &v.freqs));
+        Results::of_sweeps(gamma, kn, amp, vane)
     }
 }
 

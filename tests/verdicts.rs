@@ -80,18 +80,12 @@ impl Bed {
 
     fn results(&self, p: &Profile) -> Results {
         let vane = p.vane.as_ref().map(|v| self.sweep(("gamma_n", &v.gammas), ("f", &v.freqs))).unwrap_or_default();
-        Results {
-            gamma_sweep: self.sweep(("gamma_n", &p.gammas), ("f", &p.freqs)),
-            kn_sweep: self.sweep(("k_n", &p.k_ns), ("f", &p.kn_freqs)),
-            amp_sweep: self.sweep(("f", &p.amp_freqs), ("A", &p.amps)),
-            vane_sweep: vane,
-            lammps: Vec::new(),
-            vane_lammps: Vec::new(),
-            lammps_claims: None,
-            windows: None,
-            fits: String::new(),
-            seconds: None,
-        }
+        Results::of_sweeps(
+            self.sweep(("gamma_n", &p.gammas), ("f", &p.freqs)),
+            self.sweep(("k_n", &p.k_ns), ("f", &p.kn_freqs)),
+            self.sweep(("f", &p.amp_freqs), ("A", &p.amps)),
+            vane,
+        )
     }
 }
 

@@ -269,18 +269,7 @@ pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Option<LammpsSweeps>> 
 
 /// LAMMPS's points as the claims read them (the bed sweeps only).
 fn as_results(l: &LammpsSweeps) -> Results {
-    Results {
-        gamma_sweep: l.gamma_sweep.clone(),
-        kn_sweep: l.kn_sweep.clone(),
-        amp_sweep: l.amp_sweep.clone(),
-        vane_sweep: l.vane_sweep.clone(),
-        lammps: Vec::new(),
-        vane_lammps: Vec::new(),
-        lammps_claims: None,
-        windows: None,
-        fits: String::new(),
-        seconds: None,
-    }
+    Results::of_sweeps(l.gamma_sweep.clone(), l.kn_sweep.clone(), l.amp_sweep.clone(), l.vane_sweep.clone())
 }
 
 /// Why LAMMPS does not judge claim 6: the same reason in every report.

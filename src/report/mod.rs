@@ -305,6 +305,30 @@ pub struct Results {
     pub seconds: Option<f64>,
 }
 
+impl Results {
+    /// The four sweeps' points alone, as the claims read them (no comparisons, fits or timing):
+    /// LAMMPS's points, a window study's substitutions, synthetic beds in tests.
+    pub fn of_sweeps(
+        gamma_sweep: Vec<PointResult>,
+        kn_sweep: Vec<PointResult>,
+        amp_sweep: Vec<PointResult>,
+        vane_sweep: Vec<PointResult>,
+    ) -> Results {
+        Results {
+            gamma_sweep,
+            kn_sweep,
+            amp_sweep,
+            vane_sweep,
+            lammps: Vec::new(),
+            vane_lammps: Vec::new(),
+            lammps_claims: None,
+            windows: None,
+            fits: String::new(),
+            seconds: None,
+        }
+    }
+}
+
 pub(crate) fn run_sweep(
     gpu: &Gpu,
     origin: &str,
@@ -671,7 +695,7 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
         let kv: Vec<f64> = g.iter().map(|x| x.vane_k_v_j.unwrap_or(f64::NAN)).collect();
         let se: Vec<f64> = g.iter().map(|x| x.vane_k_v_se.unwrap_or(0.0)).collect();
         let amp = g[0].amplitude_m;
-        let f1 = (9.81 / amp).sqrt() / (2.0 * std::f64::consts::PI);
+        let f1 = f1_hz(amp);
         let n = kv.len();
         // the quiet range is f < 0.8 f_1, not f < f_1: the vane is held by friction whose normal
         // load swings as (1 - Gamma sin wt) of the static one, so it slips once per period where
@@ -720,6 +744,11 @@ fn claim_vane(p: &Profile, r: &Results) -> Row {
         txt.push("|ln f_2 ratio| between the extreme gamma_n: undefined, an f_2 lies beyond the sweep".into());
     }
     (claim, txt.join("; "), verdict.text().into())
+}
+
+/// f_1 = sqrt(g / A) / (2 pi) (Hz), where the floor's peak acceleration reaches g.
+fn f1_hz(amplitude_m: f64) -> f64 {
+    (9.81 / amplitude_m).sqrt() / (2.0 * std::f64::consts::PI)
 }
 
 /// Claim 5's quiet range, as a fraction of f_1 (claim_vane says why not 1).
@@ -1463,8 +1492,7 @@ fn cause_of(i: usize, p: &Profile, r: &Results) -> String {
                 let g = group(&r.vane_sweep, "gamma_n", gm);
                 let kv: Vec<f64> = g.iter().map(|x| x.vane_k_v_j.unwrap_or(f64::NAN)).collect();
                 let top = kv.iter().cloned().fold(f64::MIN, f64::max);
-                let f1 =
-                    g.first().map(|x| (9.81 / x.amplitude_m).sqrt() / (2.0 * std::f64::consts::PI)).unwrap_or(f64::NAN);
+                let f1 = g.first().map(|x| f1_hz(x.amplitude_m)).unwrap_or(f64::NAN);
                 let below: Vec<String> = g
                     .iter()
                     .zip(&kv)
@@ -1526,13 +1554,9 @@ fn cause_of(i: usize, p: &Profile, r: &Results) -> String {
                 let late: Vec<f64> = cage
                     .iter()
                     .flat_map(|(_, pts)| pts.iter())
-                    .flat_map(|x| {
-                        x.msd
-                            .windows(2)
-                            .filter(|w| w[0].0 >= 1e-3 && w[0].1 > 0.0 && w[1].1 > 0.0)
-                            .map(|w| (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln())
-                            .collect::<Vec<_>>()
-                    })
+                    .flat_map(|x| windows::local_slopes(&x.msd))
+                    .filter(|&(t0, _, _)| t0 >= 1e-3)
+                    .map(|x| x.2)
                     .collect();
                 let longest = cage
                     .iter()

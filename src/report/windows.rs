@@ -128,7 +128,9 @@ fn cage_runs(c: &CageStudy) -> Vec<CageRun> {
 /// Runs (or resumes, or reads back) the window study of `p`, after the sweeps it reruns.
 pub fn run(gpu: &Gpu, p: &Profile, work: &Path) -> Result<Option<Windows>> {
     let Some(study) = &p.windows else { return Ok(None) };
-    let r = super::finished(p, work)?;
+    // the sweeps' points only: `finished` would also redraw their figures and refit
+    let part = |d: &str| sweep::finished_points(&work.join(d));
+    let r = Results::of_sweeps(part("gamma_n")?, part("k_n")?, part("A")?, part("vane")?);
     // the cage study first: it is the cheaper, and claim 6 hangs on it
     if let Some(c) = &study.cage {
         let st = settled(gpu, p.scenario, &p.set, &work.join("bed.state"))?;
@@ -203,18 +205,12 @@ fn substituted(r: &Results, w: &Windows) -> Results {
             })
             .collect()
     };
-    Results {
-        gamma_sweep: swap("gamma_n", &r.gamma_sweep),
-        kn_sweep: swap("k_n", &r.kn_sweep),
-        amp_sweep: swap("A", &r.amp_sweep),
-        vane_sweep: swap("vane", &r.vane_sweep),
-        lammps: Vec::new(),
-        vane_lammps: Vec::new(),
-        lammps_claims: None,
-        windows: None,
-        fits: String::new(),
-        seconds: None,
-    }
+    Results::of_sweeps(
+        swap("gamma_n", &r.gamma_sweep),
+        swap("k_n", &r.kn_sweep),
+        swap("A", &r.amp_sweep),
+        swap("vane", &r.vane_sweep),
+    )
 }
 
 /// The window study's section: each rerun point's K and plateau in both windows, the claims
@@ -393,20 +389,22 @@ pub fn minimum_scaling(pts: &[PointResult]) -> (crate::verdict::Interval, usize)
 /// for an MSD that never turns sub-diffusive, as here, where a slow flow of the bed keeps it
 /// above 1. None where the slope only falls (no minimum inside the lags).
 pub fn slope_minimum(msd: &[(f64, f64)]) -> Option<(f64, f64)> {
-    let pts: Vec<(f64, f64)> = msd
-        .windows(2)
-        .filter(|w| w[0].1 > 0.0 && w[1].1 > 0.0)
-        .map(|w| ((w[0].0 * w[1].0).sqrt(), (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln()))
-        .collect();
+    let pts: Vec<(f64, f64)> = local_slopes(msd).into_iter().map(|(_, mid, k)| (mid, k)).collect();
     (1..pts.len().saturating_sub(1)).find(|&k| pts[k].1 < pts[k - 1].1 && pts[k].1 <= pts[k + 1].1).map(|k| pts[k])
 }
 
-/// The MSD's local slopes d ln MSD / d ln t between successive lags.
-fn slopes(msd: &[(f64, f64)]) -> Vec<f64> {
+/// The MSD's local slopes d ln MSD / d ln t between successive lags: (the first lag, the
+/// lags' geometric middle, both in s; the slope), over pairs with a positive MSD.
+pub fn local_slopes(msd: &[(f64, f64)]) -> Vec<(f64, f64, f64)> {
     msd.windows(2)
         .filter(|w| w[0].1 > 0.0 && w[1].1 > 0.0)
-        .map(|w| (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln())
+        .map(|w| (w[0].0, (w[0].0 * w[1].0).sqrt(), (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln()))
         .collect()
+}
+
+/// The local slopes alone.
+fn slopes(msd: &[(f64, f64)]) -> Vec<f64> {
+    local_slopes(msd).into_iter().map(|x| x.2).collect()
 }
 
 #[cfg(test)]
@@ -473,18 +471,12 @@ mod tests {
             window_s: 0.15,
             msd: Vec::new(),
         };
-        let r = Results {
-            gamma_sweep: vec![pt(0, 1e-4, true), pt(1, 2e-4, false)],
-            kn_sweep: vec![pt(1, 3e-4, false)],
-            amp_sweep: Vec::new(),
-            vane_sweep: Vec::new(),
-            lammps: Vec::new(),
-            vane_lammps: Vec::new(),
-            lammps_claims: None,
-            windows: None,
-            fits: String::new(),
-            seconds: None,
-        };
+        let r = Results::of_sweeps(
+            vec![pt(0, 1e-4, true), pt(1, 2e-4, false)],
+            vec![pt(1, 3e-4, false)],
+            Vec::new(),
+            Vec::new(),
+        );
         // the rerun's own sweep numbers its single point 0
         let w = Windows {
             reruns: vec![("gamma_n", r.gamma_sweep[1].clone(), pt(0, 2.5e-4, true))],
